@@ -1,0 +1,28 @@
+"""Run the benchmark modules and print their figures (``python -m edge.bench [name ...]``)."""
+
+from __future__ import annotations
+
+import importlib
+import json
+import pkgutil
+import sys
+from pathlib import Path
+
+
+def main(argv: list[str]) -> int:
+    here = Path(__file__).parent
+    names = sorted(m.name for m in pkgutil.iter_modules([str(here)]) if not m.name.startswith("_"))
+    chosen = argv or names
+    results = {}
+    for name in chosen:
+        if name not in names:
+            print(f"unknown benchmark {name!r}; have {names}", file=sys.stderr)
+            return 2
+        print(f"== {name}", flush=True)
+        results[name] = importlib.import_module(f"edge.bench.{name}").main()
+    print(json.dumps(results, indent=2, default=float))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
