@@ -1,0 +1,289 @@
+"""Debounced low-adhesion event detector over per-wheelset estimates (pure logic, frame time).
+
+Per output instant the wheelsets' classes are combined into one vehicle-level view
+(``cfg.events.combine``):
+
+* ``leading`` — the foremost wheelset that has a usable estimate (1 is at the front): it meets a
+  contaminated patch first and its reading is not disturbed by the leading axles' cleaning effect;
+* ``any`` — low as soon as one wheelset is low (most sensitive);
+* ``majority`` — low when more than half of the wheelsets with a usable estimate are low.
+
+An event *opens* once the view has been low for ``open_after`` seconds and *closes* once it has
+been recovered (class dry and μ ≥ ``classes.low + hysteresis``) for ``close_after`` seconds. The
+event's start/end are the instants the condition first began/ended (not the debounced instants),
+so the reported positions sit at the patch's ends. ``unknown`` estimates (warm-up, low speed,
+missing sensors) neither open nor close anything: the state is held.
+
+Each event has a deterministic id ``<vehicle>-<start time in ms>``: stable across restarts and
+replays, so every consumer can deduplicate by id.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from edge.records import AdhesionClass, AdhesionEstimate
+
+EVENT_SCHEMA = "adhesion-edge/event"
+EVENT_SCHEMA_VERSION = 1
+_LOW = (AdhesionClass.LOW, AdhesionClass.VERY_LOW)
+
+
+def _finite(x: float | None) -> bool:
+    return x is not None and isinstance(x, (int, float)) and math.isfinite(x)
+
+
+@dataclass
+class _Open:
+    """Accumulators of the event being tracked."""
+
+    doc: dict
+    mu_sum: float = 0.0
+    mu_n: int = 0
+    conf_sum: float = 0.0
+    conf_n: int = 0
+    t_last: float = 0.0
+    t_update: float = 0.0  # frame time of the last opened/updated message
+    recovered_since: float | None = None
+    recovered_pos: dict | None = None
+    wheelsets: set[int] = field(default_factory=set)
+
+
+class EventDetector:
+    """Feed estimates (any grouping) with :meth:`push`; get the event messages to store and publish.
+
+    ``cfg`` is the whole :class:`~edge.config.EdgeConfig` (uses ``events``, ``assessment.classes``).
+    """
+
+    def __init__(self, cfg, *, vehicle: str | None = None, fleet: str | None = None) -> None:
+        self.ev = cfg.events
+        self.low_threshold = cfg.assessment.classes.low
+        self.vehicle = vehicle or cfg.zenoh.vehicle
+        self.fleet = fleet or cfg.zenoh.fleet
+        # a restored event older than this (frame time) is closed as interrupted, not extended
+        self.max_gap = max(self.ev.close_after, self.ev.update_interval) * 2 + 10.0
+        self._ws: dict[int, AdhesionEstimate] = {}
+        self._pending_since: float | None = None
+        self._pending_pos: dict | None = None
+        self._pending_ws: set[int] = set()
+        self._open: _Open | None = None
+        self._positions: deque[tuple[float, dict]] = deque(maxlen=4096)
+        self._t_prev: float | None = None
+        self.counters = {"opened": 0, "closed": 0, "updated": 0, "recovered": 0}
+
+    # -------------------------------------------------------------- vehicle-level view
+    def _is_low(self, e: AdhesionEstimate) -> bool | None:
+        if e.adhesion_class in _LOW:
+            return True
+        if e.adhesion_class is AdhesionClass.DRY:
+            return False
+        return None
+
+    def _recovered(self, e: AdhesionEstimate) -> bool:
+        if e.adhesion_class is not AdhesionClass.DRY:
+            return False
+        return not _finite(e.mu) or e.mu >= self.low_threshold + self.ev.hysteresis
+
+    def view(self) -> tuple[bool | None, bool, list[AdhesionEstimate]]:
+        """(low?, recovered?, contributing estimates) over the latest estimate of each wheelset."""
+        known = sorted(
+            (e for e in self._ws.values() if self._is_low(e) is not None), key=lambda e: e.wheelset
+        )
+        if not known:
+            return None, False, []
+        if self.ev.combine == "leading":
+            lead = known[0]
+            return bool(self._is_low(lead)), self._recovered(lead), [lead]
+        lows = [e for e in known if self._is_low(e)]
+        if self.ev.combine == "any":
+            return bool(lows), all(self._recovered(e) for e in known), lows or known
+        low = len(lows) * 2 > len(known)
+        rec = sum(self._recovered(e) for e in known) * 2 > len(known)
+        return low, rec, lows if low else known
+
+    # -------------------------------------------------------------- positions
+    def _position_at(self, t: float) -> dict | None:
+        best = None
+        for tp, pos in reversed(self._positions):
+            best = pos
+            if tp <= t:
+                break
+        return best
+
+    # -------------------------------------------------------------- main entry
+    def push(self, estimates: Iterable[AdhesionEstimate], position: dict | None = None) -> list[dict]:
+        """Consume estimates (sorted by time or grouped per tick); returns event messages (dicts)."""
+        out: list[dict] = []
+        batch = sorted(estimates, key=lambda e: (e.t, e.wheelset))
+        i = 0
+        while i < len(batch):
+            t = batch[i].t
+            while i < len(batch) and batch[i].t == t:
+                self._ws[batch[i].wheelset] = batch[i]
+                i += 1
+            out.extend(self._tick(t, position))
+        return out
+
+    def _tick(self, t: float, position: dict | None) -> list[dict]:
+        out: list[dict] = []
+        if position is not None:
+            self._positions.append((t, position))
+        speed = self._speed()
+        if self._open is not None and t - self._open.t_last > self.max_gap:
+            out.append(self._close(self._open.t_last, reason="interrupted"))
+        dt = 0.0 if self._t_prev is None or t <= self._t_prev else min(t - self._t_prev, 5.0)
+        self._t_prev = t
+        low, recovered, contrib = self.view()
+        if self._open is None:
+            if low:
+                if self._pending_since is None:
+                    self._pending_since, self._pending_pos = t, self._position_at(t)
+                    self._pending_ws = set()
+                self._pending_ws.update(e.wheelset for e in contrib)
+                if t - self._pending_since >= self.ev.open_after:
+                    out.append(self._start(t, contrib))
+            elif low is False:
+                self._pending_since = None
+            return out
+        ev = self._open
+        ev.doc["distance"] += speed * dt if _finite(speed) else 0.0
+        ev.t_last = t
+        if low:
+            ev.recovered_since = None
+            self._accumulate(ev, contrib)
+        elif recovered:
+            if ev.recovered_since is None:
+                ev.recovered_since, ev.recovered_pos = t, self._position_at(t)
+            if t - ev.recovered_since >= self.ev.close_after:
+                out.append(self._close(ev.recovered_since, reason="recovered", pos=ev.recovered_pos))
+                return out
+        else:
+            ev.recovered_since = None  # low-ish but above the threshold: inside the hysteresis band
+        if t - ev.t_update >= self.ev.update_interval:
+            ev.t_update = t
+            out.append(self._emit("updated", position=self._position_at(t)))
+        return out
+
+    def _speed(self) -> float | None:
+        speeds = [e.speed for e in self._ws.values() if _finite(e.speed)]
+        return sum(speeds) / len(speeds) if speeds else None
+
+    def _accumulate(self, ev: _Open, contrib: list[AdhesionEstimate]) -> None:
+        mus = [e.mu for e in contrib if _finite(e.mu)]
+        if mus:
+            worst = min(mus)
+            ev.mu_sum += sum(mus) / len(mus)
+            ev.mu_n += 1
+            if ev.doc["worst_mu"] is None or worst < ev.doc["worst_mu"]:
+                ev.doc["worst_mu"] = worst
+        for e in contrib:
+            if self._is_low(e):
+                ev.wheelsets.add(e.wheelset)
+                if e.adhesion_class is AdhesionClass.VERY_LOW:
+                    ev.doc["adhesion_class"] = AdhesionClass.VERY_LOW.value
+            if _finite(e.confidence):
+                ev.conf_sum += e.confidence
+                ev.conf_n += 1
+
+    def _start(self, t: float, contrib: list[AdhesionEstimate]) -> dict:
+        t0 = self._pending_since if self._pending_since is not None else t
+        doc = {
+            "schema": EVENT_SCHEMA,
+            "schema_version": EVENT_SCHEMA_VERSION,
+            "event_id": f"{self.vehicle}-{int(round(t0 * 1000))}",
+            "fleet": self.fleet,
+            "vehicle": self.vehicle,
+            "kind": "low-adhesion",
+            "state": "opened",
+            "seq": 0,
+            "start_time": t0,
+            "end_time": None,
+            "last_time": t,
+            "start_position": self._pending_pos or self._position_at(t0),
+            "end_position": None,
+            "last_position": self._position_at(t),
+            "distance": 0.0,
+            "duration": t - t0,
+            "worst_mu": None,
+            "mean_mu": None,
+            "adhesion_class": AdhesionClass.LOW.value,
+            "wheelsets": [],
+            "confidence": None,
+            "samples": 0,
+            "combine": self.ev.combine,
+            "recovered": False,
+            "close_reason": None,
+        }
+        spd = self._speed()
+        if _finite(spd):
+            doc["distance"] = spd * (t - t0)  # the debounce interval is part of the event
+        ev = _Open(doc=doc, t_last=t, t_update=t)
+        ev.wheelsets.update(self._pending_ws)
+        self._open = ev
+        self._pending_since = None
+        self._accumulate(ev, contrib)
+        self.counters["opened"] += 1
+        return self._emit("opened", position=self._position_at(t))
+
+    def _emit(self, state: str, *, position: dict | None = None) -> dict:
+        ev = self._open
+        assert ev is not None
+        d = ev.doc
+        d["state"] = state
+        if state != "opened":
+            d["seq"] += 1
+            if state == "updated":
+                self.counters["updated"] += 1
+        d["last_time"] = ev.t_last
+        if position is not None:
+            d["last_position"] = position
+        d["duration"] = (d["end_time"] if d["end_time"] is not None else ev.t_last) - d["start_time"]
+        d["mean_mu"] = ev.mu_sum / ev.mu_n if ev.mu_n else None
+        d["confidence"] = ev.conf_sum / ev.conf_n if ev.conf_n else None
+        d["samples"] = ev.mu_n
+        d["wheelsets"] = sorted(ev.wheelsets)
+        return dict(d)
+
+    def _close(self, t_end: float, *, reason: str, pos: dict | None = None) -> dict:
+        ev = self._open
+        assert ev is not None
+        ev.doc["end_time"] = t_end
+        ev.doc["end_position"] = pos or self._position_at(t_end) or ev.doc.get("last_position")
+        ev.doc["close_reason"] = reason
+        if ev.recovered_since is not None and _finite(self._speed()):
+            # the debounce tail after recovery is not part of the event's length
+            ev.doc["distance"] = max(0.0, ev.doc["distance"] - self._speed() * (ev.t_last - t_end))
+        msg = self._emit("closed")
+        self._open = None
+        self._pending_since = None
+        self.counters["closed"] += 1
+        return msg
+
+    # -------------------------------------------------------------- restart recovery
+    @property
+    def open_event(self) -> dict | None:
+        return dict(self._open.doc) if self._open is not None else None
+
+    def restore(self, doc: dict) -> None:
+        """Adopt an event that was open when the service stopped (from the store)."""
+        ev = _Open(doc=dict(doc), t_last=float(doc.get("last_time") or doc["start_time"]))
+        ev.t_update = ev.t_last
+        n = int(doc.get("samples") or 0)
+        if doc.get("mean_mu") is not None and n:
+            ev.mu_sum, ev.mu_n = float(doc["mean_mu"]) * n, n
+        if doc.get("confidence") is not None and n:
+            ev.conf_sum, ev.conf_n = float(doc["confidence"]) * n, n
+        ev.wheelsets = set(doc.get("wheelsets") or [])
+        ev.doc["recovered"] = True
+        self._open = ev
+        self._t_prev = ev.t_last
+        self.counters["recovered"] += 1
+
+    def finish(self, t: float | None = None) -> list[dict]:
+        """End of input (replay/demo end): close the open event at its last instant."""
+        if self._open is None:
+            return []
+        return [self._close(t if t is not None else self._open.t_last, reason="end_of_data")]
