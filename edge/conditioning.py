@@ -1,0 +1,156 @@
+"""Signal conditioning: sensor-box samples on the tick grid -> the estimator's inputs per wheelset.
+
+Steps, per node (sensor box):
+
+1. **Mounting rotation.** ``v_vehicle = R v_box`` with ``R = Rz(yaw) Ry(pitch) Rx(roll)`` from
+   ``node.orientation_deg`` (contracts: x forward, y left, z up). Only the lateral specific force a_y and the
+   yaw rate r (vehicle axes) are used; gravity sits on z and constant offsets are removed by step 3.
+2. **Lever arm.** A box at longitudinal offset x from the centre of the body that carries it (wheelset or
+   bogie frame; ``node.position[0]``) sees the lateral motion of that point: y_P = y_c + x sin(psi) ~ y_c +
+   x psi, so y_c = y_P - x psi, v_c = v_P - x r and a_c = a_P - x r'. This matters for the bogie box; the
+   lateral offset only adds a centripetal -y r^2 term to a_x, which is not used. The correction is applied
+   in the filtered domain: y_c = II(a_P) - x I(r), v_c = I(a_P) - x HP(r), a_c = HP(a_P) - x DIFF(r).
+3. **Band-limited integration.** Every signal passes through the same LTI filter
+   W(s) = HP(s) LP(s): a Butterworth high-pass of order ``conditioning.highpass_order`` (>= 2) at
+   ``conditioning.highpass_hz`` and a 2nd-order Butterworth low-pass at ``conditioning.lowpass_hz``.
+   Displacement is W(s)/s^2 applied to acceleration, velocity W(s)/s, angle W(s)/s applied to rate, and
+   yaw acceleration W(s) s (a band-limited differentiator). Each is realised by the bilinear transform
+   (corners pre-warped), so the integrator poles at z = 1 cancel exactly against the high-pass zeros and
+   every output is stable and bias-free. Because W is the SAME LTI filter on every input and output of
+   the (LTI) wheelset model, the model equations hold exactly for the filtered signals: the filtered states
+   and filtered contact forces satisfy eqs 1-9 with the filtered inputs. The estimator therefore estimates
+   W-filtered F_FF and M_FF; compare with truth passed through W (see :func:`reference_filter`).
+
+Filters are stateful (``sosfilt`` with carried ``zi``), so processing a record in one call or in any split
+gives the same output. Per-node resets zero that node's filter states.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import bilinear_zpk, butter, sosfilt, zpk2sos
+
+from edge.config import ConditioningConfig, EdgeConfig, NodeConfig
+
+LP_ORDER = 2  # the anti-noise low-pass (order 2 keeps the differentiator proper)
+KINDS = ("acc", "int1", "int2", "diff")  # W, W/s, W/s^2, W s
+
+
+def rotation_matrix(orientation_deg: tuple[float, float, float] | list[float]) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll), taking box axes to vehicle axes."""
+    roll, pitch, yaw = np.deg2rad(np.asarray(orientation_deg, dtype=float))
+    cr, sr = np.cos(roll), np.sin(roll)
+    cp, sp = np.cos(pitch), np.sin(pitch)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def _analog_w(cfg: ConditioningConfig, fs: float):
+    """Zeros, poles, gain of W(s) = HP(s) LP(s) with pre-warped corners (rad/s)."""
+    if cfg.highpass_order < 2:
+        raise ValueError("conditioning.highpass_order must be >= 2 (double integration of acceleration)")
+    if not cfg.highpass_hz < cfg.lowpass_hz < fs / 2:
+        raise ValueError(
+            f"need highpass_hz < lowpass_hz < fs/2, got {cfg.highpass_hz}, {cfg.lowpass_hz}, fs {fs}"
+        )
+    whp = 2 * fs * np.tan(np.pi * cfg.highpass_hz / fs)
+    wlp = 2 * fs * np.tan(np.pi * cfg.lowpass_hz / fs)
+    zh, ph, kh = butter(cfg.highpass_order, whp, "highpass", analog=True, output="zpk")
+    _, pl, kl = butter(LP_ORDER, wlp, "lowpass", analog=True, output="zpk")
+    return np.asarray(zh), np.concatenate([ph, pl]), kh * kl
+
+
+def design_sos(cfg: ConditioningConfig, fs: float, kind: str) -> np.ndarray:
+    """Digital SOS of W(s) times 1 ('acc'), 1/s ('int1'), 1/s^2 ('int2') or s ('diff')."""
+    z, p, k = _analog_w(cfg, fs)
+    if kind == "acc":
+        pass
+    elif kind == "int1":
+        z = z[1:]  # W/s: one high-pass zero at s = 0 cancels the integrator pole
+    elif kind == "int2":
+        z = z[2:]
+    elif kind == "diff":
+        z = np.concatenate([z, [0.0]])
+    else:
+        raise ValueError(f"unknown filter kind {kind!r}")
+    zd, pd, kd = bilinear_zpk(z, p, k, fs)
+    return zpk2sos(zd, pd, kd)
+
+
+def reference_filter(cfg: ConditioningConfig, fs: float) -> np.ndarray:
+    """SOS of W itself: pass truth through this to compare it with the estimates on equal terms."""
+    return design_sos(cfg, fs, "acc")
+
+
+@dataclass
+class WheelsetSignals:
+    """Conditioned (W-filtered) signals of one wheelset over a segment, all (N,) arrays."""
+
+    z: np.ndarray  # (N, 4) measurements [ay_w, r_w, y_w, psi_w]
+    u: np.ndarray  # (N, 4) inputs [y_b, vy_b, psi_b, r_b] (bogie centre)
+    vy_w: np.ndarray  # wheelset lateral velocity (for the lateral creepage)
+    yaw_acc_w: np.ndarray  # wheelset yaw acceleration (the paper's normaliser)
+
+
+class Conditioner:
+    """Stateful conditioning of the nodes of one vehicle (the nodes that feed wheelset estimators)."""
+
+    def __init__(self, cfg: EdgeConfig, fs: float, nodes: list[NodeConfig]) -> None:
+        self.cfg = cfg
+        self.fs = fs
+        self.nodes = list(nodes)
+        self.names = [n.name for n in self.nodes]
+        self.R = {n.name: rotation_matrix(n.orientation_deg) for n in self.nodes}
+        self.lever = {n.name: float(n.position[0]) for n in self.nodes}
+        self.sos = {k: design_sos(cfg.conditioning, fs, k) for k in KINDS}
+        self.ncol = 2 * len(self.nodes)  # per node: lateral acceleration, yaw rate
+        self.reset()
+
+    def reset(self, names: list[str] | None = None) -> None:
+        """Zero the filter states of ``names`` (default: all nodes)."""
+        if names is None:
+            self.zi = {k: np.zeros((s.shape[0], 2, self.ncol)) for k, s in self.sos.items()}
+            return
+        for name in names:
+            j = self.names.index(name)
+            for zi in self.zi.values():
+                zi[:, :, 2 * j : 2 * j + 2] = 0.0
+
+    def vehicle_axes(self, data: dict[str, np.ndarray]) -> np.ndarray:
+        """(N, 2*nodes) raw [a_y, r] per node in vehicle axes (non-finite values replaced by 0)."""
+        cols = []
+        for name in self.names:
+            x = data[name]
+            acc = x[:, 0:3] @ self.R[name].T
+            gyr = x[:, 3:6] @ self.R[name].T
+            cols.append(acc[:, 1])
+            cols.append(gyr[:, 2])
+        raw = np.column_stack(cols) if cols else np.zeros((0, 0))
+        return np.where(np.isfinite(raw), raw, 0.0)
+
+    def filter(self, raw: np.ndarray) -> dict[str, np.ndarray]:
+        """Run the four filters over raw (N, ncol), carrying state."""
+        out = {}
+        for k, sos in self.sos.items():
+            out[k], self.zi[k] = sosfilt(sos, raw, axis=0, zi=self.zi[k])
+        return out
+
+    def wheelset(self, f: dict[str, np.ndarray], ws_node: str, bg_node: str) -> WheelsetSignals:
+        """Assemble one wheelset's measurement and input vectors from the filtered node signals."""
+        jw, jb = self.names.index(ws_node), self.names.index(bg_node)
+        aw, rw = 2 * jw, 2 * jw + 1
+        ab, rb = 2 * jb, 2 * jb + 1
+        xw, xb = self.lever[ws_node], self.lever[bg_node]
+        ay_w = f["acc"][:, aw] - xw * f["diff"][:, rw]
+        vy_w = f["int1"][:, aw] - xw * f["acc"][:, rw]
+        y_w = f["int2"][:, aw] - xw * f["int1"][:, rw]
+        z = np.column_stack([ay_w, f["acc"][:, rw], y_w, f["int1"][:, rw]])
+        y_b = f["int2"][:, ab] - xb * f["int1"][:, rb]
+        vy_b = f["int1"][:, ab] - xb * f["acc"][:, rb]
+        u = np.column_stack([y_b, vy_b, f["int1"][:, rb], f["acc"][:, rb]])
+        return WheelsetSignals(z=z, u=u, vy_w=vy_w, yaw_acc_w=f["diff"][:, rw])

@@ -1,0 +1,162 @@
+"""Kalman filter numerics: textbook predict/update, steady-state gain, and a fast constant-gain filter.
+
+Model (see :mod:`edge.model`):  x[k] = F x[k-1] + G u[k-1] + G1 u[k] + w,   z[k] = H x[k] + D u[k] + v.
+
+The fast path runs the steady-state (constant-gain) filter over a whole segment at once. With
+A_cl = (I - K H) F the filter is the linear recursion
+
+    x[k] = A_cl x[k-1] + b[k],    b[k] = (I - K H)(G u[k-1] + G1 u[k]) + K (z[k] - D u[k]),
+
+which is diagonalised once, A_cl = V diag(lam) V^-1, and run as one first-order complex IIR per mode with
+``scipy.signal.lfilter`` (the mode's state is carried between calls, so any split of the samples gives the
+same result). :func:`run_reference` is the per-step implementation it is tested against.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve, matrix_balance, solve_discrete_are
+from scipy.signal import lfilter
+
+from edge.model import DiscreteModel
+
+
+def predict(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray, Bu: np.ndarray | None = None):
+    """Time update. Returns (x_prior, P_prior)."""
+    x = F @ x  # x- = F x
+    if Bu is not None:
+        x = x + Bu  # x- += G u[k-1] + G1 u[k]
+    P = F @ P @ F.T + Q  # P- = F P F^T + Q
+    return x, P
+
+
+def update(
+    x: np.ndarray,
+    P: np.ndarray,
+    z: np.ndarray,
+    H: np.ndarray,
+    R: np.ndarray,
+    Du: np.ndarray | None = None,
+):
+    """Measurement update (Joseph form). Returns (x_post, P_post, innovation, K)."""
+    zhat = H @ x if Du is None else H @ x + Du  # z^ = H x- + D u
+    y = z - zhat  # innovation
+    PHt = P @ H.T
+    S = H @ PHt + R  # S = H P- H^T + R
+    c = cho_factor(S)
+    K = cho_solve(c, PHt.T).T  # K = P- H^T S^-1   (S symmetric positive definite)
+    x = x + K @ y  # x+ = x- + K y
+    IKH = np.eye(P.shape[0]) - K @ H
+    P = IKH @ P @ IKH.T + K @ R @ K.T  # Joseph form keeps P symmetric positive
+    return x, P, y, K
+
+
+def steady_state(dm: DiscreteModel) -> tuple[np.ndarray, np.ndarray]:
+    """Steady-state prior covariance P- (discrete Riccati equation) and gain K = P- H^T (H P- H^T + R)^-1."""
+    P = solve_discrete_are(dm.F.T, dm.H.T, dm.Q, dm.R)
+    P = 0.5 * (P + P.T)
+    S = dm.H @ P @ dm.H.T + dm.R
+    K = cho_solve(cho_factor(S), (P @ dm.H.T).T).T
+    return P, K
+
+
+def closed_loop(dm: DiscreteModel, K: np.ndarray) -> np.ndarray:
+    """Error dynamics of the predict-update filter: e[k] = (I - K H) F e[k-1] + noise."""
+    return (np.eye(dm.n) - K @ dm.H) @ dm.F
+
+
+def drive(dm: DiscreteModel, K: np.ndarray, u_prev: np.ndarray, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """The input sequence b[k] of the constant-gain recursion, for samples (N, m) and (N, p) -> (N, n)."""
+    IKH = np.eye(dm.n) - K @ dm.H
+    up = np.vstack([u_prev[None, :], u[:-1]])  # u[k-1]
+    b = (up @ dm.G.T + u @ dm.G1.T) @ IKH.T
+    b += (z - u @ dm.D.T) @ K.T
+    return b
+
+
+class ConstantGainFilter:
+    """Steady-state Kalman filter over whole segments (modal form), with its state carried between calls."""
+
+    def __init__(self, dm: DiscreteModel, K: np.ndarray | None = None) -> None:
+        self.dm = dm
+        self.K = steady_state(dm)[1] if K is None else K
+        self.A_cl = closed_loop(dm, self.K)
+        # the states span m .. N m (12 orders of magnitude): balance before the eigen-decomposition so the
+        # eigenvector matrix is well conditioned; A_cl = S A_b S^-1 with S diagonal
+        A_b, S = matrix_balance(self.A_cl, permute=False, separate=True)
+        s = S[0]
+        lam, Vb = np.linalg.eig(A_b)
+        V = Vb * s[:, None]
+        if np.max(np.abs(lam)) >= 1.0:
+            raise ValueError(f"closed-loop filter is unstable (max |eig| = {np.max(np.abs(lam)):.6f})")
+        cond = np.linalg.cond(Vb)
+        if not np.isfinite(cond) or cond > 1e8:
+            raise ValueError(f"closed-loop matrix is (nearly) defective: cond(V) = {cond:.3g}")
+        self.lam = lam
+        self.V = V
+        self.Vinv = np.linalg.inv(Vb) / s[None, :]
+        self.reset()
+
+    def reset(self, x0: np.ndarray | None = None, u0: np.ndarray | None = None) -> None:
+        """Restart from state ``x0`` (default 0), with ``u0`` taken as the input before the first sample."""
+        n, m = self.dm.n, self.dm.G.shape[1]
+        self.x = np.zeros(n) if x0 is None else np.asarray(x0, float).copy()
+        self.u_prev = None if u0 is None else np.asarray(u0, float).copy()
+        self._xi = self.Vinv @ self.x.astype(complex)
+        self._m = m
+
+    def run(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Filter samples u (N, m), z (N, p); returns the posterior states (N, n)."""
+        N = u.shape[0]
+        if N == 0:
+            return np.zeros((0, self.dm.n))
+        u_prev = u[0] if self.u_prev is None else self.u_prev
+        b = drive(self.dm, self.K, u_prev, u, z)
+        beta = b @ self.Vinv.T  # modal inputs (N, n) complex
+        xi = np.empty_like(beta)
+        for i, lam in enumerate(self.lam):
+            # xi[k] = lam xi[k-1] + beta[k]; the initial condition is zi = lam * xi[-1]
+            xi[:, i], _ = lfilter([1.0], [1.0, -lam], beta[:, i], zi=[lam * self._xi[i]])
+        self._xi = xi[-1].copy()
+        x = (xi @ self.V.T).real
+        self.x = x[-1].copy()
+        self.u_prev = u[-1].copy()
+        return x
+
+
+def run_reference(
+    dm: DiscreteModel,
+    u: np.ndarray,
+    z: np.ndarray,
+    *,
+    x0: np.ndarray | None = None,
+    P0: np.ndarray | None = None,
+    u_prev: np.ndarray | None = None,
+    K: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-step Kalman filter (predict, then update at every sample). Returns (states (N, n), last prior P).
+
+    ``P0`` is the prior covariance of the first sample (default: the steady-state one, so the gain stays
+    at the steady-state gain and this is the per-step reference of :class:`ConstantGainFilter`). With
+    ``K`` given the covariance is not propagated and ``K`` is used at every step.
+    """
+    n = dm.n
+    x = np.zeros(n) if x0 is None else np.asarray(x0, float).copy()
+    P_prior = steady_state(dm)[0] if P0 is None else np.asarray(P0, float).copy()
+    up = u[0] if u_prev is None else np.asarray(u_prev, float)
+    out = np.empty((u.shape[0], n))
+    P_post = None
+    for k in range(u.shape[0]):
+        Bu = dm.G @ up + dm.G1 @ u[k]
+        if K is not None:
+            xk = dm.F @ x + Bu  # x- = F x + G u[k-1] + G1 u[k]
+            x = xk + K @ (z[k] - dm.H @ xk - dm.D @ u[k])  # x+ = x- + K (z - H x- - D u)
+        else:
+            if P_post is None:
+                xk = dm.F @ x + Bu  # first step: the prior covariance is given
+            else:
+                xk, P_prior = predict(x, P_post, dm.F, dm.Q, Bu)
+            x, P_post, _, _ = update(xk, P_prior, z[k], dm.H, dm.R, dm.D @ u[k])
+        out[k] = x
+        up = u[k]
+    return out, P_prior
