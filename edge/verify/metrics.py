@@ -77,8 +77,9 @@ def confusion_matrix(
     return matrix
 
 
-def settling_time(t: np.ndarray, est_cls: np.ndarray, t_step: float, target: str,
-                  t_end: float | None = None) -> float | None:
+def settling_time(
+    t: np.ndarray, est_cls: np.ndarray, t_step: float, target: str, t_end: float | None = None
+) -> float | None:
     """Time from ``t_step`` until ``est_cls`` enters ``target`` and stays there until ``t_end``.
 
     Only instants in ``[t_step, t_end)`` count. ``None`` if there are none, or if the last one is
@@ -163,8 +164,9 @@ def events_per_100km(n_events: int, distance_m: float) -> float:
     return float(n_events) / (distance_m / 100_000.0)
 
 
-def patches_found(patch_intervals: Sequence[tuple[float, float]], events: Sequence[Event],
-                  tolerance: float) -> list[bool]:
+def patches_found(
+    patch_intervals: Sequence[tuple[float, float]], events: Sequence[Event], tolerance: float
+) -> list[bool]:
     """Per patch (time on, time off): does any event overlap ``[on, off + tolerance]``?
 
     The tolerance covers the estimate's known lag (RMS window plus the detector's debounce).
@@ -176,8 +178,9 @@ def patches_found(patch_intervals: Sequence[tuple[float, float]], events: Sequen
     return found
 
 
-def false_events(events: Sequence[Event], patch_intervals: Sequence[tuple[float, float]],
-                 tolerance: float) -> int:
+def false_events(
+    events: Sequence[Event], patch_intervals: Sequence[tuple[float, float]], tolerance: float
+) -> int:
     """Events that overlap no patch window ``[on, off + tolerance]`` (false alarms)."""
     n = 0
     for ev in events:

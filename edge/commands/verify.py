@@ -1,0 +1,108 @@
+"""``adhesion-edge verify``: run a scenario suite through the full pipeline and write the report.
+
+Each scenario is simulated, written as a CAN log and replayed through :func:`edge.pipeline.replay`
+(the live service's code) once per variant. Writes ``metrics.json`` (deterministic), ``report.md``
+and the figures (PNG) into ``--report``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from edge.config import load_config
+
+DEFAULT_VARIANTS = ("paper", "creep_slope")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--suite", required=True, help="folder of scenario YAML files")
+    parser.add_argument("--report", required=True, help="output folder (metrics.json, report.md, PNGs)")
+    parser.add_argument("--config", default=None, help="service config (default: the embedded one)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config key for every variant (repeatable)",
+    )
+    parser.add_argument(
+        "--method",
+        action="append",
+        default=None,
+        choices=["paper", "creep_slope"],
+        help="assessment method to score (repeatable; default: paper and creep_slope)",
+    )
+    parser.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="LABEL:KEY=VAL[,KEY=VAL]",
+        help="an extra assessment variant, e.g. 'w3:assessment.method=creep_slope,"
+        "assessment.window=3' (repeatable)",
+    )
+    parser.add_argument("--jobs", type=int, default=1, help="scenarios simulated in parallel (processes)")
+    parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from edge.verify import figures, report
+    from edge.verify.suite import Variant, run_suite, scenario_files
+
+    started = time.perf_counter()
+    variants = [Variant.parse(m) for m in (args.method or DEFAULT_VARIANTS)]
+    variants += [Variant.parse(v) for v in args.variant]
+    labels = [v.label for v in variants]
+    if len(set(labels)) != len(labels):
+        from edge.errors import ConfigError
+
+        raise ConfigError(f"variant labels must be unique, got {labels}", key="--variant")
+    cfg = load_config(args.config, args.set)
+    n = len(scenario_files(args.suite))
+    out_dir = Path(args.report)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    def progress(it):
+        return tqdm(it, total=n, desc="verify", unit="scenario", disable=args.no_progress)
+
+    outcomes = run_suite(
+        args.suite, variants, config_path=args.config, overrides=args.set, jobs=args.jobs, progress=progress
+    )
+    doc = report.build_metrics(outcomes, cfg, suite=_suite_label(args.suite), variants=labels)
+    report.write_metrics(doc, out_dir / "metrics.json")
+    figs = [] if args.no_figures else figures.draw_all(outcomes, out_dir, labels, cfg.assessment.window)
+    elapsed = time.perf_counter() - started
+    report.write_report(doc, out_dir / "report.md", figs, runtime_s=elapsed)
+    # Wall-clock figures stay out of metrics.json (which must be identical run to run).
+    (out_dir / "timing.json").write_text(
+        json.dumps({"seconds": round(elapsed, 1), "jobs": args.jobs, "scenarios": n, "variants": labels})
+        + "\n"
+    )
+    for label in labels:
+        bc = doc["variants"][label]["table1"]["by_class"]
+        print(
+            f"{label:>14}: in region dry {_pct(bc['dry']['time_in_region'])}, low "
+            f"{_pct(bc['low']['time_in_region'])}, very low {_pct(bc['very_low']['time_in_region'])}"
+        )
+    print(f"verify: {n} scenarios x {len(labels)} variants in {elapsed:.1f} s -> {out_dir}")
+    return 0
+
+
+def _pct(v) -> str:
+    return "n/a" if v is None else f"{100 * v:.1f} %"
+
+
+def _suite_label(path: str) -> str:
+    """The suite as a repo-relative path when it is inside the repo (keeps metrics.json portable)."""
+    from edge.paths import REPO_ROOT
+
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(REPO_ROOT))
+    except ValueError:
+        return p.name

@@ -1,0 +1,543 @@
+"""Aggregate run outcomes into ``metrics.json`` and write ``report.md`` beside the paper's numbers.
+
+Everything in ``metrics.json`` is a function of the suite, the config and the code: no dates, no
+wall-clock times, floats rounded to 6 significant digits and keys sorted, so two runs of the same
+suite give the same file byte for byte (the run time goes to the console and ``timing.json``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from edge.config import EdgeConfig
+from edge.verify import metrics as m
+from edge.verify.suite import RunOutcome, steady_mask
+
+# The paper's Table 1 and step figure (percent of time in region; seconds).
+PAPER_TABLE1 = {m.DRY: (0.56, 69.0), m.LOW: (0.072, 75.0), m.VERY_LOW: (0.038, 99.0)}
+PAPER_STEP_S = 5.0
+# Issue 5's targets on the held-out set.
+TARGETS = {"time_in_region": {m.DRY: 0.90, m.LOW: 0.90, m.VERY_LOW: 0.99}, "step_s": 3.0}
+# Constant runs at μ below this are 'wet-rail' levels near the low-class boundary: events there are
+# counted and reported, but are not *false* alarms in the sense of the target.
+DRY_RUN_MIN_MU = 0.3
+
+
+def _round(x):
+    if isinstance(x, float):
+        if not math.isfinite(x):
+            return None
+        return float(f"{x:.6g}")
+    if isinstance(x, dict):
+        return {str(k): _round(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_round(v) for v in x]
+    if isinstance(x, (np.floating,)):
+        return _round(float(x))
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+def _events(t: np.ndarray, cls: np.ndarray, cfg: EdgeConfig) -> list[m.Event]:
+    return m.detect_events(t, cls, cfg.events.open_after, cfg.events.close_after)
+
+
+def _vehicle_patches(out: RunOutcome) -> list[tuple[float, float]]:
+    """Each patch from the first wheelset entering it to the last one leaving it."""
+    lists = [out.patches[ws] for ws in sorted(out.patches)]
+    if not lists:
+        return []
+    n = min(len(x) for x in lists)
+    return [(min(x[i][0] for x in lists), max(x[i][1] for x in lists)) for i in range(n)]
+
+
+def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
+    """Every metric of one variant over its runs."""
+    th = cfg.assessment.classes
+    tol = cfg.assessment.window + cfg.events.open_after  # the estimate's lag behind the truth
+    # --- Table 1, MAE and confusion on constant-adhesion runs --------------------------------------
+    by_mu: dict[float, dict[str, list]] = defaultdict(lambda: {"true": [], "est": [], "cls": [], "runs": []})
+    true_cls_all: list = []
+    est_cls_all: list = []
+    for out in outcomes:
+        if out.kind != "constant":
+            continue
+        key = round(out.base_mu, 4)
+        by_mu[key]["runs"].append(out.scenario)
+        for tr in out.traces.values():
+            sel = steady_mask(tr)
+            by_mu[key]["true"].append(tr.mu_true[sel])
+            by_mu[key]["est"].append(tr.mu_est[sel])
+            by_mu[key]["cls"].append(tr.cls_est[sel])
+            true_cls_all.extend(m.classify_mu(tr.mu_true[sel], th.low, th.very_low))
+            est_cls_all.extend(tr.cls_est[sel])
+    levels = []
+    pooled: dict[str, dict[str, list]] = {lv: {"ok": [], "err": []} for lv in m.LEVELS}
+    for mu in sorted(by_mu, reverse=True):
+        d = by_mu[mu]
+        true = np.concatenate(d["true"]) if d["true"] else np.zeros(0)
+        est = np.concatenate(d["est"]) if d["est"] else np.zeros(0)
+        level = str(m.classify_mu(mu, th.low, th.very_low)[0])
+        ok = m.in_region(level, true, est)
+        pooled[level]["ok"].append(ok)
+        pooled[level]["err"].append(np.abs(est - true))
+        cls = np.concatenate(d["cls"]) if d["cls"] else np.zeros(0, dtype=object)
+        levels.append(
+            {
+                "mu": mu,
+                "level": level,
+                "region": f"mu_est {'>' if level == m.DRY else '<'} {m.REGION_FACTOR[level] * mu:.4g}",
+                "runs": len(d["runs"]),
+                "instants": int(true.size),
+                "time_in_region": float(ok.mean()) if ok.size else float("nan"),
+                "mae": m.mean_abs_error(true, est),
+                "mean_mu_est": float(np.nanmean(est)) if np.isfinite(est).any() else float("nan"),
+                "class_correct": float(np.mean(cls == level)) if cls.size else float("nan"),
+            }
+        )
+    by_class = {}
+    for lv, d in pooled.items():
+        ok = np.concatenate(d["ok"]) if d["ok"] else np.zeros(0, dtype=bool)
+        err = np.concatenate(d["err"]) if d["err"] else np.zeros(0)
+        err = err[np.isfinite(err)]
+        by_class[lv] = {
+            "instants": int(ok.size),
+            "time_in_region": float(ok.mean()) if ok.size else float("nan"),
+            "mae": float(err.mean()) if err.size else float("nan"),
+        }
+    confusion = m.confusion_matrix(true_cls_all, [str(c) for c in est_cls_all])
+
+    # --- Step response ---------------------------------------------------------------------------
+    steps = []
+    for out in outcomes:
+        if out.kind != "steps":
+            continue
+        tr_by_ws = out.traces
+        for ch in out.changes:
+            tr = tr_by_ws.get(ch.wheelset)
+            if tr is None:
+                continue
+            before = str(m.classify_mu(ch.mu_before, th.low, th.very_low)[0])
+            target = str(m.classify_mu(ch.mu_after, th.low, th.very_low)[0])
+            settle = m.settling_time(tr.t, tr.cls_est, ch.t, target, ch.t_end)
+            low_now = np.isin(tr.cls_est, [m.LOW, m.VERY_LOW]).astype(object)
+            detect = m.settling_time(tr.t, low_now, ch.t, True, ch.t_end) if target != m.DRY else None
+            steps.append(
+                {
+                    "scenario": out.scenario,
+                    "wheelset": ch.wheelset,
+                    "t_step": ch.t - _t0(out),
+                    "mu_before": ch.mu_before,
+                    "mu_after": ch.mu_after,
+                    "from": before,
+                    "to": target,
+                    "settle_s": settle,
+                    "detect_s": detect,
+                }
+            )
+    step_groups = {}
+    for key in ("dry->low", "dry->very_low", "low->dry", "very_low->dry"):
+        a, b = key.split("->")
+        sel = [s for s in steps if s["from"] == a and s["to"] == b]
+        if sel:
+            step_groups[key] = {
+                "settle": m.summary_stats([s["settle_s"] for s in sel]),
+                "detect": m.summary_stats([s["detect_s"] for s in sel]) if b != m.DRY else None,
+                "leading_settle": m.summary_stats([s["settle_s"] for s in sel if s["wheelset"] == 1]),
+            }
+
+    # --- False alarms on dry runs, patches -------------------------------------------------------
+    dry_runs = []
+    for out in outcomes:
+        if out.kind == "constant" and out.base_mu >= DRY_RUN_MIN_MU:
+            per_ws = {ws: len(_events(tr.t, tr.cls_est, cfg)) for ws, tr in sorted(out.traces.items())}
+            dry_runs.append(
+                {
+                    "scenario": out.scenario,
+                    "mu": out.base_mu,
+                    "distance_km": out.distance / 1000,
+                    "events": len(out.events.get("service", [])),
+                    "events_any": len(out.events.get("any", [])),
+                    "events_per_wheelset": per_ws,
+                }
+            )
+    dist = sum(r["distance_km"] for r in dry_runs) * 1000.0
+    n_ev = sum(r["events"] for r in dry_runs)
+    n_any = sum(r["events_any"] for r in dry_runs)
+    false_alarms = {
+        "runs": len(dry_runs),
+        "distance_km": dist / 1000.0,
+        "events": n_ev,
+        "events_any": n_any,
+        "per_100km": m.events_per_100km(n_ev, dist) if dist > 0 else None,
+        "per_100km_any": m.events_per_100km(n_any, dist) if dist > 0 else None,
+        "per_run": dry_runs,
+    }
+    patch_runs = []
+    for out in outcomes:
+        if out.kind != "patches":
+            continue
+        pv = _vehicle_patches(out)
+        row = {"scenario": out.scenario, "patches": len(pv), "distance_km": out.distance / 1000}
+        for view in ("service", "any"):
+            ev = out.events.get(view, [])
+            found = m.patches_found(pv, ev, tol)
+            sfx = "" if view == "service" else "_any"
+            row["found" + sfx] = int(sum(found))
+            row["missed_at_s" + sfx] = [p[0] - _t0(out) for p, f in zip(pv, found, strict=True) if not f]
+            row["false_events" + sfx] = m.false_events(ev, pv, tol)
+        patch_runs.append(row)
+    patches = {
+        "runs": len(patch_runs),
+        "total": sum(r["patches"] for r in patch_runs),
+        "found": sum(r["found"] for r in patch_runs),
+        "found_any": sum(r["found_any"] for r in patch_runs),
+        "false_events": sum(r["false_events"] for r in patch_runs),
+        "false_events_any": sum(r["false_events_any"] for r in patch_runs),
+        "tolerance_s": tol,
+        "per_run": patch_runs,
+    }
+
+    # --- Figure-2 force tracking (smooth track, 5 mm step) ---------------------------------------
+    force = {}
+    for out in outcomes:
+        if out.kind == "force" and out.fig:
+            est, true = out.fig["yaw_moment_est"], out.fig["yaw_moment_true"]
+            ok = np.isfinite(est) & np.isfinite(true)
+            if ok.sum() > 2 and np.std(true[ok]) > 0 and np.std(est[ok]) > 0:
+                err = est[ok] - true[ok]
+                force[out.scenario] = {
+                    "corr": float(np.corrcoef(est[ok], true[ok])[0, 1]),
+                    "rms_error_rel": float(np.sqrt(np.mean(err**2)) / np.sqrt(np.mean(true[ok] ** 2))),
+                    "peak_true": float(np.max(np.abs(true[ok]))),
+                    "peak_est": float(np.max(np.abs(est[ok]))),
+                }
+
+    targets = _targets(by_class, step_groups, steps, false_alarms, patches)
+    return {
+        "table1": {"levels": levels, "by_class": by_class},
+        "confusion": confusion,
+        "steps": steps,
+        "step_summary": step_groups,
+        "false_alarms": false_alarms,
+        "patches": patches,
+        "force_tracking": force,
+        "targets": targets,
+    }
+
+
+def _t0(out: RunOutcome) -> float:
+    for tr in out.traces.values():
+        if tr.t.size:
+            return float(tr.t[0])
+    return 0.0
+
+
+def _targets(by_class, step_groups, steps, false_alarms, patches) -> dict:
+    t = {}
+    for lv, floor in TARGETS["time_in_region"].items():
+        v = by_class[lv]["time_in_region"]
+        t[f"time_in_region_{lv}"] = {
+            "target": floor,
+            "value": v,
+            "met": bool(v == v and v >= floor) if by_class[lv]["instants"] else None,
+        }
+    down = [s for s in steps if s["from"] == m.DRY and s["to"] in (m.LOW, m.VERY_LOW)]
+    worst = [s["settle_s"] for s in down]
+    t["steps_within_3s"] = {
+        "target": TARGETS["step_s"],
+        "value": (None if any(v is None for v in worst) else max(worst)) if worst else None,
+        "not_settled": sum(v is None for v in worst),
+        "count": len(worst),
+        "met": (all(v is not None and v <= TARGETS["step_s"] for v in worst)) if worst else None,
+    }
+    t["no_false_event_dry"] = {
+        "target": 0,
+        "value": false_alarms["events"],
+        "met": false_alarms["events"] == 0 if false_alarms["runs"] else None,
+    }
+    t["every_patch_found"] = {
+        "target": patches["total"],
+        "value": patches["found"],
+        "met": patches["found"] == patches["total"] if patches["runs"] else None,
+    }
+    return t
+
+
+def build_metrics(
+    outcomes: Sequence[RunOutcome], cfg: EdgeConfig, suite: str, variants: Sequence[str]
+) -> dict:
+    """The whole ``metrics.json`` document."""
+    runs, seen = [], set()
+    for out in outcomes:
+        if out.file in seen:
+            continue
+        seen.add(out.file)
+        runs.append(
+            {
+                "scenario": out.scenario,
+                "file": out.file,
+                "kind": out.kind,
+                "seed": out.seed,
+                "speed_kmh": out.speed * 3.6,
+                "irregularity": out.irregularity,
+                "base_mu": out.base_mu,
+                "distance_km": out.distance / 1000.0,
+                "duration_s": out.duration,
+                "vehicle_overrides": out.vehicle_overrides,
+            }
+        )
+    th = cfg.assessment.classes
+    doc = {
+        "suite": suite,
+        "definitions": {
+            "time_in_region": "fraction of output instants (after the RMS warm-up) with mu_est > 0.8 mu_true "
+            "at dry, mu_est < 1.2 mu_true at low and very low; NaN counts as outside",
+            "levels": f"very_low: mu < {th.very_low}, low: mu < {th.low}, else dry",
+            "step_settle": "time from the wheelset reaching the step to the estimated class entering the new "
+            "class and staying there until the next change",
+            "step_detect": "same, for 'class is low or very low'",
+            "events": "the service's own detector (edge.events.EventDetector, events.combine = "
+            f"{cfg.events.combine}, open after {cfg.events.open_after} s, close after "
+            f"{cfg.events.close_after} s); "
+            "'any' = the same with combine=any (any wheelset low). Per-wheelset counts use the class "
+            "debounce of edge.verify.metrics.detect_events",
+            "dry_runs": f"constant-adhesion runs with mu >= {DRY_RUN_MIN_MU}",
+            "patch_found": "an event overlaps [first wheelset on the patch, last wheelset off it "
+            "+ window + open_after]",
+        },
+        "paper": {"table1_percent": {k: v[1] for k, v in PAPER_TABLE1.items()}, "step_s": PAPER_STEP_S},
+        "targets": TARGETS,
+        "runs": runs,
+        "variants": {},
+    }
+    for label in variants:
+        sel = [o for o in outcomes if o.variant == label]
+        doc["variants"][label] = variant_metrics(sel, cfg)
+    return _round(doc)
+
+
+def write_metrics(doc: dict, path: str | Path) -> None:
+    Path(path).write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+
+
+# --------------------------------------------------------------------------------------------------
+# report.md
+
+
+def _pct(v) -> str:
+    return "–" if v is None else f"{100.0 * v:.1f} %"
+
+
+def _s(v) -> str:
+    return "not settled" if v is None else f"{v:.2f} s"
+
+
+def _met(v) -> str:
+    return {True: "met", False: "**not met**", None: "n/a"}[v]
+
+
+def write_report(
+    doc: dict, path: str | Path, figures: Sequence[str] = (), runtime_s: float | None = None
+) -> None:
+    """``report.md``: headline table beside the paper, per-level detail, steps, events, figures."""
+    variants = list(doc["variants"])
+    lines = [f"# Verification report — suite `{doc['suite']}`", ""]
+    lines += [
+        "Generated by `adhesion-edge verify`. Every scenario was simulated, written as a CAN log and "
+        "replayed through the full pipeline (decode, align, estimator, assessment: the live "
+        "service's code). All "
+        "variants score the same logs. Numbers are in `metrics.json`.",
+        "",
+        "## Headline: time in region (Table 1 definition) and step response",
+        "",
+    ]
+    head = "| level | paper (Table 1) | " + " | ".join(f"`{v}`" for v in variants) + " | target |"
+    lines += [head, "|" + "---|" * (3 + len(variants))]
+    for lv in m.LEVELS:
+        mu, paper = PAPER_TABLE1[lv]
+        cells = [_pct(doc["variants"][v]["table1"]["by_class"][lv]["time_in_region"]) for v in variants]
+        lines.append(
+            f"| {lv} | {paper:.0f} % (μ = {mu}) | "
+            + " | ".join(cells)
+            + f" | ≥ {100 * TARGETS['time_in_region'][lv]:.0f} % |"
+        )
+    for key in ("dry->low", "dry->very_low"):
+        cells = []
+        for v in variants:
+            g = doc["variants"][v]["step_summary"].get(key)
+            if not g:
+                cells.append("–")
+                continue
+            st = g["settle"]
+            worst = "not settled" if st["detected"] < st["count"] else _s(st["max"])
+            cells.append(f"worst {worst} ({st['detected']}/{st['count']} settled, mean {_s(st['mean'])})")
+        lines.append(f"| step {key} | ≈ {PAPER_STEP_S:.0f} s | " + " | ".join(cells) + " | ≤ 3 s |")
+    lines.append("")
+    lines += [
+        "## Targets of issue 5",
+        "",
+        "| target | " + " | ".join(f"`{v}`" for v in variants) + " |",
+        "|---|" + "---|" * len(variants),
+    ]
+    names = {
+        "time_in_region_dry": "time in region, dry ≥ 90 %",
+        "time_in_region_low": "time in region, low ≥ 90 %",
+        "time_in_region_very_low": "time in region, very low ≥ 99 %",
+        "steps_within_3s": "every dry→low / dry→very low step settled within 3 s (worst)",
+        "no_false_event_dry": "no low-adhesion event on dry runs (events)",
+        "every_patch_found": "every leaf patch found (found)",
+    }
+    for key, label in names.items():
+        cells = []
+        for v in variants:
+            tg = doc["variants"][v]["targets"][key]
+            val = tg["value"]
+            if key.startswith("time_in_region"):
+                txt = _pct(val)
+            elif key == "steps_within_3s":
+                txt = (
+                    f"{tg['not_settled']} of {tg['count']} not settled"
+                    if tg.get("not_settled")
+                    else _s(val)
+                    if val is not None
+                    else "–"
+                )
+            elif key == "every_patch_found":
+                txt = f"{val} of {tg['target']}"
+            else:
+                txt = str(val)
+            cells.append(f"{_met(tg['met'])}: {txt}")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines += ["## Per adhesion level (constant-adhesion runs, all wheelsets pooled)", ""]
+    lines += [
+        "| μ | level | region | runs | "
+        + " | ".join(f"`{v}` in region / MAE / mean μ_est" for v in variants)
+        + " |",
+        "|---|---|---|---|" + "---|" * len(variants),
+    ]
+    rows = {}
+    for v in variants:
+        for row in doc["variants"][v]["table1"]["levels"]:
+            rows.setdefault(row["mu"], {})[v] = row
+    for mu in sorted(rows, reverse=True):
+        any_row = next(iter(rows[mu].values()))
+        cells = []
+        for v in variants:
+            r = rows[mu].get(v)
+            cells.append(
+                "–"
+                if r is None
+                else f"{_pct(r['time_in_region'])} / {_num(r['mae'])} / {_num(r['mean_mu_est'])}"
+            )
+        lines.append(
+            f"| {mu} | {any_row['level']} | {any_row['region']} | {any_row['runs']} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    lines.append("")
+    lines += ["## Confusion matrix of the class (rows: true, columns: estimated; constant runs)", ""]
+    for v in variants:
+        cm = doc["variants"][v]["confusion"]
+        lines += [
+            f"`{v}`",
+            "",
+            "| true \\ est | " + " | ".join(m.CLASS_LABELS) + " |",
+            "|---|" + "---|" * len(m.CLASS_LABELS),
+        ]
+        for a in m.LEVELS:
+            lines.append(f"| {a} | " + " | ".join(str(cm[a][b]) for b in m.CLASS_LABELS) + " |")
+        lines.append("")
+    lines += [
+        "## Steps (per wheelset)",
+        "",
+        "| scenario | ws | μ | " + " | ".join(f"`{v}` settle / detect" for v in variants) + " |",
+        "|---|---|---|" + "---|" * len(variants),
+    ]
+    step_rows: dict = {}
+    for v in variants:
+        for s in doc["variants"][v]["steps"]:
+            step_rows.setdefault((s["scenario"], s["wheelset"], s["t_step"]), {})[v] = s
+    for (scen, ws, _t), per in sorted(step_rows.items()):
+        s0 = next(iter(per.values()))
+        cells = [
+            f"{_s(per[v]['settle_s'])} / {_s(per[v]['detect_s']) if per[v]['to'] != 'dry' else '–'}"
+            if v in per
+            else "–"
+            for v in variants
+        ]
+        lines.append(f"| {scen} | {ws} | {s0['mu_before']} → {s0['mu_after']} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines += [
+        "## False alarms and leaf patches",
+        "",
+        "| | " + " | ".join(f"`{v}`" for v in variants) + " |",
+        "|---|" + "---|" * len(variants),
+    ]
+    fa = [doc["variants"][v]["false_alarms"] for v in variants]
+    pa = [doc["variants"][v]["patches"] for v in variants]
+    lines.append(
+        "| dry runs: events (km run) | "
+        + " | ".join(f"{f['events']} ({_num(f['distance_km'])} km)" for f in fa)
+        + " |"
+    )
+    lines.append("| dry runs: events per 100 km | " + " | ".join(_num(f["per_100km"]) for f in fa) + " |")
+    lines.append("| leaf patches found | " + " | ".join(f"{p['found']} of {p['total']}" for p in pa) + " |")
+    lines.append(
+        "| leaf patches found, combine=any | "
+        + " | ".join(f"{p['found_any']} of {p['total']}" for p in pa)
+        + " |"
+    )
+    lines.append("| events between patches | " + " | ".join(str(p["false_events"]) for p in pa) + " |")
+    lines.append("")
+    if any(doc["variants"][v]["force_tracking"] for v in variants):
+        ft = doc["variants"][variants[0]]["force_tracking"]
+        lines += [
+            "## Contact yaw moment on smooth track with a 5 mm step (Figure 2 runs)",
+            "",
+            "| scenario | correlation | RMS error / RMS truth | peak truth N m | peak estimate N m |",
+            "|---|---|---|---|---|",
+        ]
+        for scen, f in sorted(ft.items()):
+            lines.append(
+                f"| {scen} | {_num(f['corr'])} | {_num(f['rms_error_rel'])} | {_num(f['peak_true'])} | "
+                f"{_num(f['peak_est'])} |"
+            )
+        lines.append("")
+    if figures:
+        lines += ["## Figures", ""]
+        for fig in figures:
+            lines += [f"![{Path(fig).stem}]({Path(fig).name})", ""]
+    lines += [
+        "## Runs",
+        "",
+        "| file | kind | μ base | speed km/h | track | seed | km | vehicle perturbed |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in doc["runs"]:
+        lines.append(
+            f"| {r['file']} | {r['kind']} | {r['base_mu']} | {_num(r['speed_kmh'])} | {r['irregularity']} "
+            f"| {r['seed']} | {_num(r['distance_km'])} | {'yes' if r['vehicle_overrides'] else 'no'} |"
+        )
+    lines += ["", "## Definitions", ""] + [f"- **{k}**: {v}" for k, v in doc["definitions"].items()]
+    if runtime_s is not None:
+        lines += ["", f"Run time of this verification: {runtime_s:.0f} s."]
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _num(v) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return str(v)
