@@ -1,0 +1,510 @@
+"""Nonlinear plan-view rail vehicle on irregular straight track: the simulator's truth generator.
+
+Bodies and degrees of freedom (all absolute: ground-fixed lateral y, yaw psi against the nominal track):
+
+* 4 wheelsets (y, psi), 2 bogie frames (y, psi), 1 car body (y, psi): 14 DOF, 28 states.
+  DOF order ``[y_w1..y_w4, psi_w1..psi_w4, y_b1, y_b2, psi_b1, psi_b2, y_c, psi_c]``.
+* Primary suspension per axlebox: lateral ``ky, cy`` at the wheelset centre; longitudinal ``kx, cx`` at
+  +-``semi_spacing``, giving the yaw stiffness ``2 kx d^2`` per wheelset.
+* Secondary per bogie side: lateral ``ky, cy`` between the bogie centre and the body; longitudinal ``kx`` at
+  +-``semi_spacing`` plus the bogie-body bending ``yaw_stiffness``; optional longitudinal yaw dampers.
+* Contact per wheel (left at +l0, right at -l0), with ``y_r = y_w - y_track`` under that wheelset:
+  - longitudinal creepage (left) ``-l0 psi_dot/V - lambda y_r/r0`` (right: opposite sign),
+  - lateral creepage ``y_dot/V - psi`` (absolute: the rails do not move),
+  - Polach 2005 forces with mu at the wheelset's own track position (:mod:`edge.sim.contact`),
+  - gravitational stiffness ``F_g = -(W lambda/l0) y_r`` and yaw ``M_g = +W l0 delta0 (psi - psi_track)``,
+  - flange contact: ``-k_fl (|y_r| - clearance)`` past the flangeway clearance.
+
+The wheelset equations contain nothing but contact and primary suspension, so by construction
+``m_w ay_w = F_FF + F_primary`` and ``I_w r_dot_w = M_FF + M_primary`` (the estimator's augmented states).
+
+Integration: fixed-step RK4. Speed is prescribed, so the distance x(t) and everything that depends only on
+it (track under each wheelset, mu, Polach parameters) is precomputed at all RK stage instants before the
+loop; the right-hand side is then a handful of numpy operations on the 28-vector. Outputs (accelerations,
+forces) are re-evaluated afterwards from the stored states with the same function, vectorised over time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from edge.config import ContactParams, VehicleParams
+from edge.sim.contact import ContactConstants, ContactModel
+from edge.sim.track import TrackProfile
+
+FloatArray = NDArray[np.float64]
+
+# Creepages are normalised by V; below this speed (m/s) V is held so the contact stays finite at standstill.
+MIN_CREEP_SPEED = 0.5
+# RK4's stability boundary is |h lambda| ~ 2.6-2.8; keep a margin.
+_RK4_LIMIT = 2.0
+
+
+# --------------------------------------------------------------------------------------------
+# Results (interfaces in contracts.md)
+
+
+@dataclass
+class BodyMotion:
+    """Motion of one body, (N,) arrays, absolute (ground-fixed lateral, yaw against the nominal track)."""
+
+    y: FloatArray
+    vy: FloatArray
+    ay: FloatArray
+    psi: FloatArray
+    r: FloatArray
+    r_dot: FloatArray
+    phi: FloatArray | None = None
+
+
+@dataclass
+class WheelsetTruth:
+    """Contact truth of one wheelset, (N,) arrays. F_FF = creep + gravity + flange; M_FF = creep + gravity."""
+
+    mu: FloatArray
+    lateral_force: FloatArray
+    yaw_moment: FloatArray
+    creep_force_y: FloatArray
+    creep_moment_z: FloatArray
+    gravitational_force: FloatArray
+    flange_force: FloatArray
+    track_y: FloatArray
+    # extras (not needed by the interface, useful for checks and plots)
+    gravitational_moment: FloatArray | None = None
+    suspension_force_y: FloatArray | None = None  # primary suspension force on the wheelset (incl. damping)
+    suspension_moment_z: FloatArray | None = None
+    creepage_x: FloatArray | None = None  # left wheel longitudinal creepage
+    creepage_y: FloatArray | None = None  # lateral creepage
+
+
+@dataclass
+class MotionResult:
+    t: FloatArray
+    x: FloatArray
+    speed: FloatArray
+    wheelsets: dict[int, BodyMotion]
+    bogies: dict[int, BodyMotion]
+    car_body: BodyMotion
+    truth: dict[int, WheelsetTruth]
+    dt: float = 0.0
+    substeps: int = 1
+    wheelset_offsets: FloatArray | None = None  # x of each wheelset from the body centre, m
+
+
+# --------------------------------------------------------------------------------------------
+# The mechanical system
+
+
+@dataclass
+class PlanarSystem:
+    """Linear suspension (M, K, C) plus ``n_ws`` wheelsets whose y/psi are DOFs ``0..n-1`` / ``n..2n-1``."""
+
+    mass: FloatArray  # (n,) diagonal mass / inertia
+    K: FloatArray  # (n, n)
+    C: FloatArray  # (n, n)
+    n_ws: int
+    ws_offset: FloatArray  # (n_ws,) x of each wheelset from the reference (car-body centre), m
+    r0: float
+    l0: float
+    conicity: float
+    grav_lateral: float  # W lambda / l0, N/m
+    grav_yaw: float  # W l0 delta0, N m/rad (destabilising)
+    flange_clearance: float
+    flange_stiffness: float
+    contact: ContactParams
+    normal_load: float  # Q per wheel, N
+    dof_names: list[str] = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        return int(self.mass.size)
+
+
+def _assemble(n: int, elements: list[tuple[dict[int, float], float, float]]) -> tuple[FloatArray, FloatArray]:
+    """K and C from elements (relative-displacement vector as {dof: coeff}, stiffness, damping)."""
+    K = np.zeros((n, n))
+    C = np.zeros((n, n))
+    for coeffs, k, c in elements:
+        d = np.zeros(n)
+        for i, v in coeffs.items():
+            d[i] += v
+        K += k * np.outer(d, d)
+        C += c * np.outer(d, d)
+    return K, C
+
+
+def vehicle_system(vehicle: VehicleParams) -> PlanarSystem:
+    """Full vehicle: 4 wheelsets, 2 bogies, car body (14 DOF) from :class:`VehicleParams`."""
+    ws, bg, cb, p, s = vehicle.wheelset, vehicle.bogie, vehicle.car_body, vehicle.primary, vehicle.secondary
+    n = 14
+    YW, PW, YB, PB, YC, PC = 0, 4, 8, 10, 12, 13
+    el: list[tuple[dict[int, float], float, float]] = []
+    offsets = np.zeros(4)
+    for i in range(4):  # wheelset i+1
+        j = i // 2  # bogie index 0/1
+        a = bg.semi_wheelbase if i % 2 == 0 else -bg.semi_wheelbase
+        xb = bg.semi_bogie_centres if j == 0 else -bg.semi_bogie_centres
+        offsets[i] = xb + a
+        # lateral primary: bogie point above the wheelset centre minus wheelset
+        el.append(({YB + j: 1.0, PB + j: a, YW + i: -1.0}, 2 * p.ky, 2 * p.cy))
+        # longitudinal primary at +-d: yaw stiffness 2 kx d^2 between bogie and wheelset
+        el.append(({PB + j: 1.0, PW + i: -1.0}, 2 * p.kx * p.semi_spacing**2, 2 * p.cx * p.semi_spacing**2))
+    for j in range(2):
+        xb = bg.semi_bogie_centres if j == 0 else -bg.semi_bogie_centres
+        el.append(({YC: 1.0, PC: xb, YB + j: -1.0}, 2 * s.ky, 2 * s.cy))
+        k_yaw = 2 * s.kx * s.semi_spacing**2 + s.yaw_stiffness
+        c_yaw = 2 * s.yaw_damper * s.yaw_damper_semi_spacing**2
+        el.append(({PC: 1.0, PB + j: -1.0}, k_yaw, c_yaw))
+    K, C = _assemble(n, el)
+    mass = np.array([ws.mass] * 4 + [ws.yaw_inertia] * 4 + [bg.mass] * 2 + [bg.yaw_inertia] * 2
+                    + [cb.mass, cb.yaw_inertia])
+    W = vehicle.axle_load
+    names = [f"y_w{i}" for i in range(1, 5)] + [f"psi_w{i}" for i in range(1, 5)] + [
+        "y_b1", "y_b2", "psi_b1", "psi_b2", "y_c", "psi_c"]
+    return PlanarSystem(
+        mass=mass, K=K, C=C, n_ws=4, ws_offset=offsets, r0=ws.rolling_radius, l0=ws.contact_semi_spacing,
+        conicity=ws.conicity, grav_lateral=W * ws.conicity / ws.contact_semi_spacing,
+        grav_yaw=W * ws.contact_semi_spacing * ws.contact_angle, flange_clearance=ws.flangeway_clearance,
+        flange_stiffness=ws.flange_stiffness, contact=vehicle.contact, normal_load=0.5 * W, dof_names=names)
+
+
+def single_wheelset_system(
+    vehicle: VehicleParams, *, ky: float = 0.0, kpsi: float = 0.0, cy: float = 0.0, cpsi: float = 0.0,
+    gravitational: bool = True,
+) -> PlanarSystem:
+    """One wheelset (the vehicle's wheelset and contact) with lateral/yaw springs to a fixed frame."""
+    ws = vehicle.wheelset
+    K = np.diag([ky, kpsi]).astype(float)
+    C = np.diag([cy, cpsi]).astype(float)
+    W = vehicle.axle_load
+    return PlanarSystem(
+        mass=np.array([ws.mass, ws.yaw_inertia]), K=K, C=C, n_ws=1, ws_offset=np.zeros(1),
+        r0=ws.rolling_radius, l0=ws.contact_semi_spacing, conicity=ws.conicity,
+        grav_lateral=W * ws.conicity / ws.contact_semi_spacing if gravitational else 0.0,
+        grav_yaw=W * ws.contact_semi_spacing * ws.contact_angle if gravitational else 0.0,
+        flange_clearance=ws.flangeway_clearance, flange_stiffness=ws.flange_stiffness,
+        contact=vehicle.contact, normal_load=0.5 * W, dof_names=["y_w1", "psi_w1"])
+
+
+# --------------------------------------------------------------------------------------------
+# Right-hand side
+
+
+@dataclass
+class _Inputs:
+    """Everything the RHS needs that depends only on time (arrays with a leading time axis)."""
+
+    speed: FloatArray  # (T,)
+    inv_v: FloatArray  # (T,)
+    track_y: FloatArray  # (T, nw)
+    track_psi: FloatArray  # (T, nw)
+    mu0: FloatArray  # (T, nw)
+    # Polach, per wheel (left wheels then right wheels): (T, 2 nw)
+    mu_dyn: FloatArray  # mu0 (1 - A)
+    mu_inf: FloatArray  # mu0 A
+    bv: FloatArray  # B V
+    ka: FloatArray
+    ks: FloatArray
+
+
+class _Rhs:
+    """The state derivative; works on one state (2n,) or on a time series (T, 2n) alike."""
+
+    def __init__(self, system: PlanarSystem, model: ContactModel):
+        self.sys = system
+        self.model = model
+        n, nw = system.n, system.n_ws
+        self.n, self.nw = n, nw
+        inv_m = 1.0 / system.mass
+        # accelerations from the suspension: -M^-1 [K C] @ state
+        self.L = -np.hstack([system.K, system.C]) * inv_m[:, None]
+        self.inv_mw = inv_m[:nw]
+        self.inv_iw = inv_m[nw:2 * nw]
+        self.const = ContactConstants.from_params(system.contact, system.normal_load)
+        self.lam_r0 = system.conicity / system.r0
+        self.linear = model.kind == "linear"
+
+    def contact(self, s: FloatArray, V, inv_v, yt, psit, mu_dyn, mu_inf, bv, ka, ks):
+        """Wheelset contact: (F_creep, M_creep, F_grav, M_grav, F_flange, sx_left, sy), each (..., nw)."""
+        sys, nw, n = self.sys, self.nw, self.n
+        yw = s[..., 0:nw]
+        pw = s[..., nw:2 * nw]
+        vyw = s[..., n:n + nw]
+        rw = s[..., n + nw:n + 2 * nw]
+        yr = yw - yt
+        sy = vyw * inv_v - pw
+        sxl = -(sys.l0 * inv_v) * rw - self.lam_r0 * yr
+        c = self.const
+        if self.linear:
+            fxl = -c.f11 * sxl
+            f_creep = -2.0 * c.f22 * sy
+            m_creep = -2.0 * sys.l0 * fxl
+        else:
+            # both wheels: creepages (sxl, sy) and (-sxl, sy)
+            sx = np.concatenate((sxl, -sxl), axis=-1)
+            sy2 = np.concatenate((sy, sy), axis=-1)
+            sabs = np.sqrt(sx * sx + sy2 * sy2)
+            cs = np.sqrt((c.c11 * sx) ** 2 + (c.c22 * sy2) ** 2)
+            mu = mu_dyn * np.exp(-bv * sabs) + mu_inf
+            qmu = c.normal_load * mu
+            eps = c.eps_gain * cs / qmu
+            kae = ka * eps
+            ratio = (2.0 / np.pi) * qmu * (kae / (1.0 + kae * kae) + np.arctan(ks * eps)) / (sabs + 1e-15)
+            fx = -ratio * sx
+            fy = -ratio * sy2
+            f_creep = fy[..., :nw] + fy[..., nw:]
+            # left wheel at +l0, right at -l0: Mz = -l0 Fx_L + l0 Fx_R
+            m_creep = sys.l0 * (fx[..., nw:] - fx[..., :nw])
+        f_grav = -sys.grav_lateral * yr
+        m_grav = sys.grav_yaw * (pw - psit)
+        over = yr - np.clip(yr, -sys.flange_clearance, sys.flange_clearance)
+        f_flange = -sys.flange_stiffness * over
+        return f_creep, m_creep, f_grav, m_grav, f_flange, sxl, sy
+
+    def __call__(self, s: FloatArray, V, inv_v, yt, psit, mu_dyn, mu_inf, bv, ka, ks) -> FloatArray:
+        n, nw = self.n, self.nw
+        f_c, m_c, f_g, m_g, f_f, _, _ = self.contact(s, V, inv_v, yt, psit, mu_dyn, mu_inf, bv, ka, ks)
+        acc = s @ self.L.T
+        acc[..., 0:nw] += (f_c + f_g + f_f) * self.inv_mw
+        acc[..., nw:2 * nw] += (m_c + m_g) * self.inv_iw
+        return np.concatenate((s[..., n:], acc), axis=-1)
+
+
+def _inputs(system: PlanarSystem, model: ContactModel, speed: FloatArray, xpos: FloatArray,
+            track: TrackProfile, mu_of_x: Callable[[FloatArray], FloatArray]) -> _Inputs:
+    """Precompute the time-only inputs at the given instants (speed (T,), body-centre distance (T,))."""
+    pos = xpos[:, None] + system.ws_offset[None, :]
+    yt = track.lateral(pos)
+    pt = track.slope(pos)
+    mu0 = np.asarray(mu_of_x(pos.ravel()), dtype=float)
+    if mu0.shape == ():
+        mu0 = np.full(pos.size, float(mu0))
+    mu0 = mu0.reshape(pos.shape)
+    if not np.all(np.isfinite(mu0)) or np.any(mu0 <= 0.0) or np.any(mu0 > 1.0):
+        raise ValueError("mu_of_x returned a friction coefficient outside (0, 1]")
+    v = np.maximum(speed, MIN_CREEP_SPEED)
+    mu2 = np.concatenate((mu0, mu0), axis=1)
+    ka, ks, a, b = model.parameters(mu2)
+    return _Inputs(speed=speed, inv_v=1.0 / v, track_y=yt, track_psi=pt, mu0=mu0,
+                   mu_dyn=mu2 * (1.0 - a), mu_inf=mu2 * a, bv=b * v[:, None], ka=ka, ks=ks)
+
+
+def _args(inp: _Inputs, k):
+    return (inp.speed[k], inp.inv_v[k], inp.track_y[k], inp.track_psi[k], inp.mu_dyn[k], inp.mu_inf[k],
+            inp.bv[k], inp.ka[k], inp.ks[k])
+
+
+
+# --------------------------------------------------------------------------------------------
+# Linear analysis
+
+
+def linear_matrix(system: PlanarSystem, speed: float, mu: float = 0.56, model: ContactModel | None = None,
+                  step: float = 1e-7) -> FloatArray:
+    """State matrix A (2n x 2n) of the system linearised about central running on straight track.
+
+    Obtained by central differences of the nonlinear right-hand side (exact for ``kind='linear'``).
+    """
+    model = model or ContactModel()
+    rhs = _Rhs(system, model)
+    inp = _inputs(system, model, np.array([speed]), np.zeros(1), TrackProfile.flat(),
+                  lambda x: np.full_like(x, mu))
+    args = _args(inp, 0)
+    m = 2 * system.n
+    A = np.empty((m, m))
+    for j in range(m):
+        e = np.zeros(m)
+        e[j] = step
+        A[:, j] = (rhs(e, *args) - rhs(-e, *args)) / (2 * step)
+    return A
+
+
+def max_real_eigenvalue(system: PlanarSystem, speed: float, mu: float = 0.56,
+                        model: ContactModel | None = None) -> float:
+    """Largest real part (1/s) of the linearised system's eigenvalues at ``speed``."""
+    return float(np.max(np.linalg.eigvals(linear_matrix(system, speed, mu, model)).real))
+
+
+def critical_speed(system: PlanarSystem, mu: float = 0.56, model: ContactModel | None = None,
+                   v_min: float = 5.0, v_max: float = 150.0, n_scan: int = 60) -> float:
+    """Lowest speed (m/s) in ``[v_min, v_max]`` at which the linearised system becomes unstable (inf if none).
+
+    Modes whose real part is within 1e-9 of zero (the free wheelset's neutral lateral mode) are not counted.
+    """
+    from scipy.optimize import brentq
+
+    def g(v: float) -> float:
+        return max_real_eigenvalue(system, v, mu, model) - 1e-9
+
+    vs = np.linspace(v_min, v_max, n_scan)
+    vals = [g(v) for v in vs]
+    for k in range(1, len(vs)):
+        if vals[k - 1] < 0.0 <= vals[k]:
+            return float(brentq(g, vs[k - 1], vs[k], xtol=1e-4))
+    return float("inf") if vals[0] < 0 else float(v_min)
+
+
+def _spectral_radius(system: PlanarSystem, speed: float) -> float:
+    """Largest |eigenvalue| with Kalker-linear contact and the flange engaged (bounds Polach's slope)."""
+    stiff = PlanarSystem(**{**system.__dict__, "grav_lateral": system.grav_lateral + system.flange_stiffness})
+    A = linear_matrix(stiff, max(speed, MIN_CREEP_SPEED), 1.0, ContactModel(kind="linear"))
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
+# --------------------------------------------------------------------------------------------
+# Integration
+
+
+def integrate(
+    system: PlanarSystem,
+    *,
+    duration: float,
+    speed: float | Callable[[FloatArray], FloatArray],
+    mu_of_x: Callable[[FloatArray], FloatArray],
+    track: TrackProfile,
+    dt: float = 0.002,
+    contact: ContactModel | None = None,
+    x0: float = 0.0,
+    state0: FloatArray | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, _Rhs, _Inputs, int]:
+    """RK4 of ``system``; returns (t, x, speed, states (N, 2n), rhs, inputs at output instants, substeps)."""
+    model = contact or ContactModel()
+    if not (np.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be > 0, got {duration}")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be > 0, got {dt}")
+    n_out = int(round(duration / dt)) + 1
+    speed_fn = speed if callable(speed) else (lambda t, v=float(speed): np.full_like(t, v))
+    # substeps: from the spectral radius at the slowest speed of the run
+    t_probe = np.linspace(0.0, duration, 201)
+    v_probe = np.asarray(speed_fn(t_probe), dtype=float)
+    if not np.all(np.isfinite(v_probe)) or np.any(v_probe < 0):
+        raise ValueError("speed must be finite and >= 0")
+    rho = _spectral_radius(system, float(np.min(v_probe)))
+    nsub = max(1, int(np.ceil(dt * rho / _RK4_LIMIT)))
+    h = dt / nsub
+    n_sub_total = (n_out - 1) * nsub
+    t_half = 0.5 * h * np.arange(2 * n_sub_total + 1)
+    v_half = np.asarray(speed_fn(t_half), dtype=float)
+    if v_half.shape != t_half.shape or not np.all(np.isfinite(v_half)) or np.any(v_half < 0):
+        raise ValueError("speed(t) must return finite values >= 0 of the same shape as t")
+    # distance by the trapezoidal rule on the half-step grid (exact for piecewise-linear speed)
+    x_half = x0 + np.concatenate(([0.0], np.cumsum(0.5 * (v_half[1:] + v_half[:-1]) * (0.5 * h))))
+    inp = _inputs(system, model, v_half, x_half, track, mu_of_x)
+    rhs = _Rhs(system, model)
+    m = 2 * system.n
+    s = np.zeros(m) if state0 is None else np.asarray(state0, dtype=float).copy()
+    if s.shape != (m,):
+        raise ValueError(f"state0 must have shape ({m},)")
+    out = np.empty((n_out, m))
+    out[0] = s
+    # per-stage argument tuples, pre-sliced so the loop does no attribute look-ups
+    cols = (inp.speed, inp.inv_v, inp.track_y, inp.track_psi, inp.mu_dyn, inp.mu_inf, inp.bv, inp.ka, inp.ks)
+    h2, h6 = 0.5 * h, h / 6.0
+    for k in range(1, n_out):
+        for sub in range(nsub):
+            j = 2 * ((k - 1) * nsub + sub)
+            a0 = [c[j] for c in cols]
+            a1 = [c[j + 1] for c in cols]
+            a2 = [c[j + 2] for c in cols]
+            k1 = rhs(s, *a0)
+            k2 = rhs(s + h2 * k1, *a1)
+            k3 = rhs(s + h2 * k2, *a1)
+            k4 = rhs(s + h * k3, *a2)
+            s = s + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+        out[k] = s
+        if not np.all(np.isfinite(s)):
+            raise FloatingPointError(f"simulation diverged at t = {k * dt:.3f} s")
+    idx = np.arange(n_out) * 2 * nsub
+    inp_out = _Inputs(**{name: getattr(inp, name)[idx] for name in inp.__dataclass_fields__})
+    t = dt * np.arange(n_out)
+    return t, x_half[idx], v_half[idx], out, rhs, inp_out, nsub
+
+
+def _body(states: FloatArray, deriv: FloatArray, n: int, iy: int, ip: int) -> BodyMotion:
+    return BodyMotion(y=states[:, iy].copy(), vy=states[:, n + iy].copy(), ay=deriv[:, n + iy].copy(),
+                      psi=states[:, ip].copy(), r=states[:, n + ip].copy(), r_dot=deriv[:, n + ip].copy())
+
+
+def simulate_motion(
+    vehicle: VehicleParams,
+    *,
+    duration: float,
+    speed: float | Callable[[FloatArray], FloatArray],
+    mu_of_x: Callable[[FloatArray], FloatArray],
+    track: TrackProfile,
+    dt: float = 0.002,
+    contact: ContactModel | None = None,
+    x0: float = 0.0,
+) -> MotionResult:
+    """Simulate the full vehicle for ``duration`` s; outputs every ``dt`` (RK4 substeps at low speed).
+
+    ``speed`` m/s (constant or a function of t), ``mu_of_x`` maps track distance (m) to mu in (0, 1],
+    ``track.lateral`` gives the alignment; wheelset i sees both at ``x + offset_i``. The vehicle starts
+    centred on the track under it (no start-up transient from the alignment offset).
+    """
+    system = vehicle_system(vehicle)
+    n, nw = system.n, system.n_ws
+    # start with every body on the local track centre line, at rest relative to it
+    pos0 = x0 + system.ws_offset
+    yt0 = track.lateral(pos0)
+    s0 = np.zeros(2 * n)
+    s0[0:nw] = yt0
+    s0[8] = yt0[:2].mean()
+    s0[9] = yt0[2:].mean()
+    s0[12] = yt0.mean()
+    t, x, v, states, rhs, inp, nsub = integrate(
+        system, duration=duration, speed=speed, mu_of_x=mu_of_x, track=track, dt=dt, contact=contact,
+        x0=x0, state0=s0)
+    return _result(system, t, x, v, states, rhs, inp, nsub, dt)
+
+
+def _result(system: PlanarSystem, t, x, v, states, rhs: _Rhs, inp: _Inputs, nsub: int, dt: float
+            ) -> MotionResult:
+    n, nw = system.n, system.n_ws
+    args = (inp.speed[:, None], inp.inv_v[:, None], inp.track_y, inp.track_psi, inp.mu_dyn, inp.mu_inf,
+            inp.bv, inp.ka, inp.ks)
+    deriv = rhs(states, *args)
+    f_c, m_c, f_g, m_g, f_f, sxl, sy = rhs.contact(states, *args)
+    # suspension generalised forces on the wheelset DOFs = everything but contact
+    susp = -(states @ np.hstack([system.K, system.C]).T)
+    wheelsets = {i + 1: _body(states, deriv, n, i, nw + i) for i in range(nw)}
+    truth = {}
+    for i in range(nw):
+        truth[i + 1] = WheelsetTruth(
+            mu=inp.mu0[:, i].copy(), lateral_force=f_c[:, i] + f_g[:, i] + f_f[:, i],
+            yaw_moment=m_c[:, i] + m_g[:, i], creep_force_y=f_c[:, i].copy(), creep_moment_z=m_c[:, i].copy(),
+            gravitational_force=f_g[:, i].copy(), flange_force=f_f[:, i].copy(),
+            track_y=inp.track_y[:, i].copy(), gravitational_moment=m_g[:, i].copy(),
+            suspension_force_y=susp[:, i].copy(), suspension_moment_z=susp[:, nw + i].copy(),
+            creepage_x=sxl[:, i].copy(), creepage_y=sy[:, i].copy())
+    if n == 14:
+        bogies = {j + 1: _body(states, deriv, n, 8 + j, 10 + j) for j in range(2)}
+        car = _body(states, deriv, n, 12, 13)
+    else:
+        bogies, car = {}, _body(np.zeros_like(states), np.zeros_like(deriv), n, 0, 0)
+    return MotionResult(t=t, x=x, speed=v, wheelsets=wheelsets, bogies=bogies, car_body=car, truth=truth,
+                        dt=dt, substeps=nsub, wheelset_offsets=system.ws_offset.copy())
+
+
+def simulate_system(
+    system: PlanarSystem,
+    *,
+    duration: float,
+    speed: float | Callable[[FloatArray], FloatArray],
+    mu_of_x: Callable[[FloatArray], FloatArray],
+    track: TrackProfile,
+    dt: float = 0.002,
+    contact: ContactModel | None = None,
+    x0: float = 0.0,
+    state0: FloatArray | None = None,
+) -> MotionResult:
+    """Like :func:`simulate_motion` for any :class:`PlanarSystem` (e.g. a single wheelset in tests)."""
+    t, x, v, states, rhs, inp, nsub = integrate(
+        system, duration=duration, speed=speed, mu_of_x=mu_of_x, track=track, dt=dt, contact=contact,
+        x0=x0, state0=state0)
+    return _result(system, t, x, v, states, rhs, inp, nsub, dt)
