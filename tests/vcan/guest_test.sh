@@ -1,0 +1,53 @@
+#!/bin/sh
+# guest_test.sh REPO OUT MODE VENV - runs INSIDE the QEMU guest (chrooted into the host root, read-only,
+# with OUT writable and shared back to the host). Started by tests/vcan/init; exit status is
+# written to OUT/guest.rc. Any failed step exits non-zero: a guest that boots but has no working
+# vcan / python-can socketcan must FAIL the test, never skip it.
+set -u
+REPO=$1
+OUT=$2
+MODE=${3:-full}
+VENV=${4:-$REPO/.venv}
+export PATH="$VENV/bin:/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin"
+export HOME=/tmp PYTHONDONTWRITEBYTECODE=1 PYTHONUNBUFFERED=1 LC_ALL=C.UTF-8
+cd /tmp || exit 10
+up() { cut -d' ' -f1 /proc/uptime; }
+step() { echo "guest: [$(up) s] $*"; }
+die() { echo "guest: FAIL $*"; exit 1; }
+
+# No iproute2 on the host? busybox's ip does what vcan-setup.sh needs.
+if ! command -v ip >/dev/null 2>&1; then
+  mkdir -p /tmp/bb && ln -sf /bin/busybox /tmp/bb/ip && export PATH="$PATH:/tmp/bb"
+fi
+# Big socket receive buffers: under TCG a Python reader falls behind canplayer in bursts, and the
+# default (~200 frames per socket) would drop frames the comparisons then miss.
+echo 16777216 >/proc/sys/net/core/rmem_max
+echo 8388608 >/proc/sys/net/core/rmem_default
+
+step "deploy/vcan-setup.sh vcan0 (twice: idempotent)"
+sh "$REPO/deploy/vcan-setup.sh" vcan0; rc1=$?
+sh "$REPO/deploy/vcan-setup.sh" vcan0; rc2=$?
+echo "$rc1 $rc2" >"$OUT/vcan-setup.rc"
+[ "$rc1" = 0 ] && [ "$rc2" = 0 ] || die "vcan-setup.sh exit codes $rc1 $rc2"
+ip -d link show vcan0 >"$OUT/vcan0.link" 2>&1 || die "vcan0 not there"
+
+step "python-can socketcan checks"
+python "$REPO/tests/vcan/guest_checks.py" socketcan --out "$OUT" || die "python-can socketcan checks"
+
+step "can-utils: canplayer -> vcan0, candump -L"
+candump -L vcan0 >"$OUT/smoke-candump.log" 2>"$OUT/smoke-candump.err" &
+dump=$!
+sleep 1  # candump must have its socket bound before the first frame
+# the log was recorded on "can0": map it onto vcan0; the log's own timestamps pace the replay
+canplayer -I "$OUT/smoke.log" vcan0=can0 || die "canplayer exit $?"
+cansend vcan0 7FF#DEADBEEF || die "cansend"
+sleep 1
+kill -INT "$dump"; wait "$dump"
+[ -s "$OUT/smoke-candump.log" ] || die "candump recorded nothing"
+step "smoke part done"
+
+if [ "$MODE" = full ] && [ -x "$REPO/tests/vcan/guest_service.sh" ]; then
+  sh "$REPO/tests/vcan/guest_service.sh" "$REPO" "$OUT" || die "service part (guest_service.sh exit $?)"
+fi
+step "all guest steps done"
+exit 0

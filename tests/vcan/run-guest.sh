@@ -1,0 +1,191 @@
+#!/usr/bin/env bash
+# run-guest.sh - boot a throw-away QEMU guest with real SocketCAN (Debian's stock kernel + vcan)
+# and run tests/vcan/guest_test.sh inside it against this checkout.
+#
+#   tests/vcan/run-guest.sh [WORKDIR]        (default WORKDIR: tests/vcan/work)
+#
+# What it does, every run:
+#   1. makes sure qemu-system-x86_64, a static busybox and can-utils are there (apt-get installs
+#      them when run as root and they are missing);
+#   2. gets Debian's linux-image-<abi>-amd64 .deb (the stock kernel: the cloud kernel has no CAN)
+#      with `apt-get download` into WORKDIR/cache (kept between runs) and extracts only vmlinuz
+#      and the 16 modules the guest needs;
+#   3. builds a small initrd (busybox + those modules + tests/vcan/init) with `busybox cpio`;
+#   4. boots the guest with software emulation (TCG: /dev/kvm hangs this guest), no NIC, the host
+#      root shared read-only over 9p and WORKDIR/out shared writable (the guest's results);
+#   5. the guest's /init loads the modules, mounts both shares, brings lo up and chroots into the
+#      host root to run guest_test.sh, which writes WORKDIR/out/guest.rc when it is done.
+# The host-side assertions are in tests/vcan/test_vcan_guest.py (pytest), which calls this script.
+#
+# Exit codes: 0 guest ran and guest_test.sh passed; 77 SKIP (something not installable: the
+# reason is printed and written to WORKDIR/out/skip-reason); anything else FAILS: the guest did
+# not boot or finish (see WORKDIR/out/console.log), or a check inside it failed.
+# Environment: VCAN_GUEST_TIMEOUT (s, default 280), VCAN_GUEST_MODE (smoke|full, default full),
+# VCAN_OMIT_MODULES (e.g. "vcan": self-test of the FAIL path), VCAN_KERNEL_DEB (use this .deb instead of downloading), VCAN_VENV (venv with the package;
+# default REPO/.venv; the guest runs this same venv through the read-only host root).
+set -euo pipefail
+
+HERE=$(cd "$(dirname "$0")" && pwd)
+REPO=$(cd "$HERE/../.." && pwd)
+WORK=$(mkdir -p "${1:-$HERE/work}" && cd "${1:-$HERE/work}" && pwd)
+OUT=$WORK/out
+CACHE=$WORK/cache
+TIMEOUT=${VCAN_GUEST_TIMEOUT:-280}
+MODE=${VCAN_GUEST_MODE:-full}
+T0=$(date +%s.%N)
+
+say() { echo "vcan-harness: $*"; }
+skip() {
+  say "SKIP: $*"
+  mkdir -p "$OUT" && echo "$*" >"$OUT/skip-reason"
+  exit 77
+}
+fail() {
+  say "FAIL: $*" >&2
+  exit 1
+}
+elapsed() { echo "$(date +%s.%N) $T0" | awk '{printf "%.1f", $1 - $2}'; }
+
+# Fresh output dir each run, but keep the kernel cache.
+rm -rf "$OUT" "$WORK/initrd" "$WORK/initrd.cpio.gz"
+mkdir -p "$OUT" "$CACHE"
+
+# --- 1. host tools ------------------------------------------------------------------------------
+need_pkgs=()
+command -v qemu-system-x86_64 >/dev/null 2>&1 || need_pkgs+=(qemu-system-x86)
+BUSYBOX=""
+for b in /bin/busybox /usr/bin/busybox; do
+  # must be static: it runs in the initrd, where there is no libc
+  if [ -x "$b" ] && ! ldd "$b" >/dev/null 2>&1; then BUSYBOX=$b; break; fi
+done
+[ -n "$BUSYBOX" ] || need_pkgs+=(busybox-static)
+for t in candump cansend canplayer; do
+  command -v "$t" >/dev/null 2>&1 || { need_pkgs+=(can-utils); break; }
+done
+if [ ${#need_pkgs[@]} -gt 0 ]; then
+  if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then
+    say "installing ${need_pkgs[*]} with apt-get"
+    export DEBIAN_FRONTEND=noninteractive
+    if ! apt-get install -y -qq --no-install-recommends "${need_pkgs[@]}" >"$OUT/apt.log" 2>&1; then
+      apt-get update -qq >>"$OUT/apt.log" 2>&1 || true
+      apt-get install -y -qq --no-install-recommends "${need_pkgs[@]}" >>"$OUT/apt.log" 2>&1 \
+        || skip "could not apt-get install ${need_pkgs[*]} (see $OUT/apt.log)"
+    fi
+  else
+    skip "missing ${need_pkgs[*]} and cannot install (need root and apt-get)"
+  fi
+  for b in /bin/busybox /usr/bin/busybox; do
+    if [ -x "$b" ] && ! ldd "$b" >/dev/null 2>&1; then BUSYBOX=$b; break; fi
+  done
+fi
+command -v qemu-system-x86_64 >/dev/null 2>&1 || skip "qemu-system-x86_64 not available"
+[ -n "$BUSYBOX" ] || skip "no static busybox (Debian package busybox-static)"
+command -v canplayer >/dev/null 2>&1 || skip "can-utils not available"
+VENV=${VCAN_VENV:-$REPO/.venv}
+PY=$VENV/bin/python
+[ -x "$PY" ] || fail "no venv at $VENV (run the README's install first)"
+
+# --- 2. kernel ----------------------------------------------------------------------------------
+DEB=${VCAN_KERNEL_DEB:-}
+if [ -z "$DEB" ]; then
+  DEB=$(ls -1t "$CACHE"/linux-image-*-amd64_*.deb 2>/dev/null | grep -v cloud | head -n1 || true)
+fi
+if [ -z "$DEB" ]; then
+  command -v apt-get >/dev/null 2>&1 || skip "no apt-get to download Debian's kernel package"
+  # linux-image-amd64 is the metapackage; its dependency names the current ABI's package.
+  pkg=$(apt-cache depends linux-image-amd64 2>/dev/null \
+        | awk '/Depends: linux-image-[0-9].*-amd64$/ {print $2; exit}')
+  if [ -z "$pkg" ] && [ "$(id -u)" = 0 ]; then
+    apt-get update -qq >"$OUT/apt-update.log" 2>&1 || true
+    pkg=$(apt-cache depends linux-image-amd64 2>/dev/null \
+          | awk '/Depends: linux-image-[0-9].*-amd64$/ {print $2; exit}')
+  fi
+  [ -n "$pkg" ] || skip "apt does not know linux-image-amd64 (not Debian, or no package lists)"
+  case "$pkg" in *cloud*) skip "resolved to a cloud kernel ($pkg), which has no CAN modules" ;; esac
+  say "downloading $pkg"
+  (cd "$CACHE" && apt-get download "$pkg" >"$OUT/apt-download.log" 2>&1) \
+    || skip "apt-get download $pkg failed (see $OUT/apt-download.log)"
+  DEB=$(ls -1t "$CACHE"/"$pkg"_*.deb | head -n1)
+fi
+[ -f "$DEB" ] || skip "kernel package $DEB not found"
+KPKG=$(dpkg-deb -f "$DEB" Package)
+KVER=${KPKG#linux-image-}
+KDIR=$WORK/kernel/$KVER
+MODS="virtio_ring virtio virtio_pci_legacy_dev virtio_pci_modern_dev virtio_pci netfs fscache
+      9pnet 9pnet_virtio 9p can can-raw can-bcm can-gw can-dev vcan"
+if [ ! -f "$KDIR/vmlinuz" ]; then
+  say "extracting vmlinuz and modules from $(basename "$DEB")"
+  rm -rf "$KDIR.tmp" && mkdir -p "$KDIR.tmp"
+  pats=("./boot/vmlinuz-$KVER")
+  for m in $MODS; do pats+=("*/$m.ko" "*/$m.ko.xz"); done
+  # --wildcards with patterns that match nothing makes tar complain; the check below is what counts
+  dpkg-deb --fsys-tarfile "$DEB" | tar -x -C "$KDIR.tmp" --wildcards "${pats[@]}" 2>/dev/null || true
+  [ -f "$KDIR.tmp/boot/vmlinuz-$KVER" ] || fail "no vmlinuz-$KVER in $DEB"
+  mkdir -p "$KDIR/modules"
+  mv "$KDIR.tmp/boot/vmlinuz-$KVER" "$KDIR/vmlinuz"
+  find "$KDIR.tmp" -name '*.ko*' -exec mv {} "$KDIR/modules/" \;
+  rm -rf "$KDIR.tmp"
+fi
+for m in vcan can can-raw 9p 9pnet_virtio; do
+  [ -e "$KDIR/modules/$m.ko" ] || [ -e "$KDIR/modules/$m.ko.xz" ] \
+    || fail "module $m not in $KPKG (is this the cloud kernel?)"
+done
+
+# --- 3. initrd ----------------------------------------------------------------------------------
+IR=$WORK/initrd
+mkdir -p "$IR"/{bin,dev,proc,sys,host,lib/modules}
+cp "$BUSYBOX" "$IR/bin/busybox"
+ln -s busybox "$IR/bin/sh"
+cp "$HERE/init" "$IR/init" && chmod +x "$IR/init"
+: >"$IR/lib/modules/order"
+for m in $MODS; do
+  # VCAN_OMIT_MODULES: leave modules out on purpose (self-test: a guest without vcan must FAIL)
+  case " ${VCAN_OMIT_MODULES:-} " in *" $m "*) continue ;; esac
+  for f in "$KDIR/modules/$m.ko" "$KDIR/modules/$m.ko.xz"; do
+    if [ -e "$f" ]; then
+      case "$f" in
+        *.xz) xz -dc "$f" >"$IR/lib/modules/$m.ko" ;;  # busybox insmod cannot read .xz
+        *) cp "$f" "$IR/lib/modules/$m.ko" ;;
+      esac
+      echo "$m" >>"$IR/lib/modules/order"
+    fi
+  done
+done
+(cd "$IR" && find . | "$BUSYBOX" cpio -o -H newc 2>/dev/null | gzip -1 >"$WORK/initrd.cpio.gz")
+say "initrd $(du -k "$WORK/initrd.cpio.gz" | cut -f1) KiB, kernel $KVER ($(elapsed) s)"
+
+# --- inputs the guest needs, made on the host (fast here, slow under TCG) ------------------------
+"$PY" "$HERE/guest_checks.py" prepare --out "$OUT" --mode "$MODE" >"$OUT/prepare.log" 2>&1 \
+  || { cat "$OUT/prepare.log" >&2; fail "preparing the guest inputs failed"; }
+say "inputs prepared ($(elapsed) s)"
+
+# --- 4. boot ------------------------------------------------------------------------------------
+# The guest reads these from /proc/cmdline; paths are the same inside (the chroot is the host root).
+APPEND="console=ttyS0 loglevel=3 panic=-1 edge.repo=$REPO edge.out=$OUT edge.mode=$MODE edge.venv=$VENV"
+say "booting the guest (TCG, timeout ${TIMEOUT}s); console: $OUT/console.log"
+set +e
+timeout --kill-after=10 "$TIMEOUT" qemu-system-x86_64 \
+  -accel tcg -cpu max -m 1536 -smp 2 -nographic -no-reboot -nic none -monitor none \
+  -kernel "$KDIR/vmlinuz" -initrd "$WORK/initrd.cpio.gz" -append "$APPEND" \
+  -virtfs "local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap" \
+  -virtfs "local,path=$OUT,mount_tag=outshare,security_model=none,multidevs=remap" \
+  </dev/null >"$OUT/console.log" 2>&1
+qrc=$?
+set -e
+say "guest finished after $(elapsed) s (qemu exit $qrc)"
+echo "$(elapsed)" >"$OUT/harness-seconds"
+if [ $qrc = 124 ] || [ $qrc = 137 ]; then
+  tail -n 40 "$OUT/console.log" >&2
+  fail "guest timed out after ${TIMEOUT}s"
+fi
+if [ ! -f "$OUT/guest.rc" ]; then
+  tail -n 40 "$OUT/console.log" >&2
+  fail "the guest did not finish its tests (no $OUT/guest.rc; qemu exit $qrc)"
+fi
+grc=$(cat "$OUT/guest.rc")
+if [ "$grc" != 0 ]; then
+  grep -E 'guest:|FAIL|Error|Traceback' "$OUT/console.log" | tail -n 40 >&2 || true
+  fail "guest checks failed (guest_test.sh exit $grc); see $OUT/console.log"
+fi
+say "guest checks passed"
+exit 0
