@@ -1,0 +1,291 @@
+"""Six-axis MEMS sensor boxes: from the simulated body motion to what a box would put on CAN.
+
+One box per node of the service config (``cfg.nodes``). A wheelset node is mounted on that
+wheelset's (non-rotating) axlebox, a bogie node on that bogie frame. ``node.position`` is the
+box's offset from the centre of the body it is mounted on, in that body's axes (x forward, y left,
+z up); ``node.orientation_deg`` = (roll, pitch, yaw) of R = Rz(yaw)·Ry(pitch)·Rx(roll), which takes
+box axes to body axes (v_body = R @ v_box, so the box reads R^T @ v_body).
+
+Kinematics (rigid body, planar motion of the body centre along a straight track plus yaw ψ and,
+if modelled, roll φ; body-to-ground rotation Rb = Rz(ψ)·Rx(φ)):
+
+* specific force at the centre, body axes: f0 = Rb^T (a_ground - g_vec) with a_ground = (dV/dt, ÿ, 0)
+  and g_vec = (0, 0, -9.81), so a level box at rest reads +9.81 on its up axis;
+* body angular rate ω = (φ̇, r·sinφ, r·cosφ) and its derivative α (body axes);
+* at the box offset p: f = f0 + α × p + ω × (ω × p). For pure yaw this is the familiar
+  a_x -= p_y·ṙ + p_x·r², a_y += p_x·ṙ - p_y·r².
+
+Sensor model (per axis, applied in this order): the signal's bandwidth low-pass (Butterworth of
+``filter_order``, run at the fine simulation step so it also acts as the anti-alias filter, as the
+on-chip digital filter does) → linear interpolation to the sample instants → + bias (an initial
+offset plus a random walk) → + white noise of the datasheet noise density over the filter's noise
+bandwidth → saturation at the smaller of the sensor range and the DBC range → quantisation to the
+DBC resolution. Frame time = sample instant + latency + uniform jitter, forced monotonic.
+
+Defaults (:class:`SensorParams`) are a **Bosch BMI088** class part (accelerometer and gyroscope in one
+package, as used in low-cost industrial IMUs), datasheet BST-BMI088-DS001 typical values:
+accelerometer noise ≈ 175 µg/√Hz (1.7e-3 m/s²/√Hz), range ±6 g, 3 dB bandwidth 80 Hz at ODR 200 Hz
+(normal filter mode); gyroscope noise 0.014 °/s/√Hz (2.4e-4 rad/s/√Hz), range ±125 °/s, 64 Hz
+bandwidth setting at ODR 200 Hz, bias stability ≈ 2 °/h. Assumed (not datasheet): residual bias after
+installation calibration 0.05 m/s² and 0.1 °/s (1σ; the datasheet's untrimmed offsets are ±20 mg and
+±1 °/s), bias random walks, CAN latency 0.5 ms and jitter up to 0.2 ms.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import signal as sps
+
+G = 9.81  # m/s^2, the same value the vehicle model uses for axle loads
+
+
+def _pos(**extra: Any) -> dict[str, Any]:
+    return {"metadata": {"min": 0.0, "exclusive_min": True, **extra}}
+
+
+def _nonneg(**extra: Any) -> dict[str, Any]:
+    return {"metadata": {"min": 0.0, **extra}}
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """Sensor model of one box (every box uses the same part); the scenario's ``sensor:`` overrides."""
+
+    model: str = "Bosch BMI088 class (6-axis MEMS)"
+    accel_noise_density: float = field(default=1.7e-3, **_nonneg())  # m/s^2/sqrt(Hz) (175 ug/rtHz)
+    gyro_noise_density: float = field(default=2.4e-4, **_nonneg())  # rad/s/sqrt(Hz) (0.014 deg/s/rtHz)
+    accel_bias: float = field(default=0.05, **_nonneg())  # m/s^2, 1 sigma initial offset per axis
+    gyro_bias: float = field(default=1.7e-3, **_nonneg())  # rad/s, 1 sigma (0.1 deg/s)
+    accel_bias_walk: float = field(default=1.0e-4, **_nonneg())  # m/s^2/sqrt(s)
+    gyro_bias_walk: float = field(default=1.0e-5, **_nonneg())  # rad/s/sqrt(s) (~2 deg/h instability)
+    accel_bandwidth: float = field(default=80.0, **_pos())  # Hz, -3 dB
+    gyro_bandwidth: float = field(default=64.0, **_pos())  # Hz, -3 dB
+    filter_order: int = field(default=2, metadata={"min": 1, "max": 2})
+    accel_range: float = field(default=6 * G, **_pos())  # m/s^2 full scale (+-6 g)
+    gyro_range: float = field(default=math.radians(125.0), **_pos())  # rad/s full scale
+    quantise: bool = True  # round to the DBC resolution (the frames carry it anyway)
+    latency: float = field(default=5.0e-4, **_nonneg())  # s, sample instant -> accel frame on the bus
+    jitter: float = field(default=2.0e-4, **_nonneg())  # s, extra delay drawn uniform in [0, jitter)
+    gyro_frame_gap: float = field(default=1.3e-4, **_nonneg())  # s, gyro frame after accel (1 frame)
+    temperature: float = 35.0  # degC, reported in the heartbeat
+
+    def noise_sd(self, sample_rate: float) -> tuple[float, float]:
+        """White-noise standard deviation per sample (accel, gyro) over the noise bandwidth.
+
+        The equivalent noise bandwidth of a Butterworth low-pass is pi/2 * fc (1st order) or
+        pi/(2*sqrt(2)) * fc ~= 1.11 fc (2nd order), capped at the Nyquist frequency.
+        """
+        k = math.pi / 2 if self.filter_order == 1 else math.pi / (2 * math.sqrt(2))
+        nyq = sample_rate / 2
+        enbw_a = min(k * self.accel_bandwidth, nyq)
+        enbw_g = min(k * self.gyro_bandwidth, nyq)
+        return self.accel_noise_density * math.sqrt(enbw_a), self.gyro_noise_density * math.sqrt(enbw_g)
+
+
+@dataclass
+class SensorStream:
+    """One box's output: sample instants, frame times and the six values in box axes (SI)."""
+
+    node: str
+    t_sample: np.ndarray  # (M,) true sample instants, s (epoch)
+    t_frame: np.ndarray  # (M,) accel frame timestamps on the bus, s, monotonic
+    values: np.ndarray  # (M, 6) [ax ay az gx gy gz] box axes, after the sensor model
+    dropped: np.ndarray  # (M,) bool: a frame of this sample was not sent
+    dropped_frames: np.ndarray | None = None  # (M, 2) bool: [accel, gyro] frame not sent
+    status: np.ndarray | None = None  # (M,) uint8 status nibble (bit0 accel sat, bit1 gyro sat)
+    t_frame_gyro: np.ndarray | None = None  # (M,) gyro frame timestamps
+    truth: np.ndarray | None = None  # (M, 6) noise-free values at the sample instants (box axes)
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry
+
+
+def rotation_matrix(orientation_deg: tuple[float, float, float] | np.ndarray) -> np.ndarray:
+    """R = Rz(yaw) @ Ry(pitch) @ Rx(roll) from (roll, pitch, yaw) in degrees (box -> body axes)."""
+    roll, pitch, yaw = np.radians(np.asarray(orientation_deg, dtype=float))
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    out = rz @ ry @ rx
+    # cos(90 deg) is 6e-17, not 0: snap so that a 90/180 deg box maps axes exactly
+    out[np.abs(out) < 1e-12] = 0.0
+    return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.stack(
+        (
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ),
+        axis=1,
+    )
+
+
+def body_point_kinematics(
+    t: np.ndarray,
+    body: Any,
+    speed: np.ndarray,
+    position: tuple[float, float, float] | np.ndarray,
+    *,
+    accel_long: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Specific force (N, 3) and angular rate (N, 3) at ``position`` on ``body``, body axes.
+
+    ``body`` needs ``ay, psi, r, r_dot`` (and optionally ``phi``), as :class:`BodyMotion` has;
+    ``speed`` is the forward speed (its derivative is the longitudinal acceleration unless
+    ``accel_long`` is given).
+    """
+    t = np.asarray(t, dtype=float)
+    n = t.shape[0]
+    p = np.broadcast_to(np.asarray(position, dtype=float), (n, 3))
+    if accel_long is None:
+        accel_long = np.gradient(np.asarray(speed, dtype=float), t) if n > 1 else np.zeros(n)
+    psi = np.asarray(body.psi, dtype=float)
+    r = np.asarray(body.r, dtype=float)
+    r_dot = np.asarray(body.r_dot, dtype=float)
+    phi = getattr(body, "phi", None)
+    if phi is None:
+        phi = np.zeros(n)
+        phi_d = np.zeros(n)
+        phi_dd = np.zeros(n)
+    else:
+        # roll rate/acceleration are not in BodyMotion; differentiate the (smooth) roll angle
+        phi = np.asarray(phi, dtype=float)
+        phi_d = np.gradient(phi, t)
+        phi_dd = np.gradient(phi_d, t)
+
+    # f0 = Rx(phi)^T Rz(psi)^T (a_ground - g_vec), a_ground - g_vec = (dV/dt, ay, +g)
+    ax_g, ay_g, az_g = accel_long, np.asarray(body.ay, dtype=float), np.full(n, G)
+    cpsi, spsi = np.cos(psi), np.sin(psi)
+    ux = cpsi * ax_g + spsi * ay_g
+    uy = -spsi * ax_g + cpsi * ay_g
+    cphi, sphi = np.cos(phi), np.sin(phi)
+    f0 = np.stack((ux, cphi * uy + sphi * az_g, -sphi * uy + cphi * az_g), axis=1)
+
+    omega = np.stack((phi_d, r * sphi, r * cphi), axis=1)
+    alpha = np.stack((phi_dd, r_dot * sphi + r * phi_d * cphi, r_dot * cphi - r * phi_d * sphi), axis=1)
+    f = f0 + _cross(alpha, p) + _cross(omega, _cross(omega, p))
+    return f, omega
+
+
+# --------------------------------------------------------------------------------------------
+# Sensor model
+
+
+def _lowpass(x: np.ndarray, fc: float, fs: float, order: int) -> np.ndarray:
+    """Butterworth low-pass along axis 0, started in steady state at x[0] (no gravity transient)."""
+    if fc >= 0.45 * fs or x.shape[0] < 2:
+        return x  # the simulation step is too coarse to resolve the sensor filter: pass through
+    sos = sps.butter(order, fc, fs=fs, output="sos")
+    zi = sps.sosfilt_zi(sos)[:, :, None] * x[0][None, None, :]
+    y, _ = sps.sosfilt(sos, x, axis=0, zi=zi)
+    return y
+
+
+def sample_times(duration: float, sample_rate: float, t_end: float) -> np.ndarray:
+    """Relative sample instants k/rate, k = 0, 1, ... while k/rate <= min(duration, t_end)."""
+    last = min(duration, t_end)
+    count = int(math.floor(last * sample_rate + 1e-9)) + 1
+    k = np.arange(count, dtype=float)
+    return k / sample_rate
+
+
+def sense_box(
+    node: Any,
+    motion: Any,
+    params: SensorParams,
+    *,
+    sample_rate: float = 200.0,
+    start_time: float = 0.0,
+    duration: float | None = None,
+    rng: np.random.Generator,
+    accel_resolution: float = 0.0025,
+    gyro_resolution: float = 5.0e-5,
+    accel_limit: float = 81.9175,
+    gyro_limit: float = 1.63835,
+    drop_fraction: float = 0.0,
+) -> SensorStream:
+    """Sample one box on ``node`` (a :class:`~edge.config.NodeConfig`) from ``motion``.
+
+    ``motion`` is a :class:`~edge.sim.dynamics.MotionResult` (``t`` relative to the run start,
+    ``speed``, ``wheelsets`` / ``bogies`` of body motions). ``*_resolution`` and ``*_limit`` are the
+    DBC's scale and physical range; ``drop_fraction`` drops each sample frame independently.
+    The random draws are made in a fixed order, so one ``rng`` seed gives one stream.
+    """
+    bodies = motion.wheelsets if node.role == "wheelset" else motion.bogies
+    try:
+        body = bodies[node.index]
+    except KeyError:
+        raise KeyError(f"node {node.name}: the motion has no {node.role} {node.index}") from None
+    t_sim = np.asarray(motion.t, dtype=float)
+    f_body, w_body = body_point_kinematics(t_sim, body, motion.speed, node.position)
+    rot = rotation_matrix(node.orientation_deg)
+    # box reading = R^T v_body, row-wise: v_box = v_body @ R
+    f_box = f_body @ rot
+    w_box = w_body @ rot
+
+    fs_sim = 1.0 / float(np.median(np.diff(t_sim))) if t_sim.shape[0] > 1 else sample_rate
+    f_box = _lowpass(f_box, params.accel_bandwidth, fs_sim, params.filter_order)
+    w_box = _lowpass(w_box, params.gyro_bandwidth, fs_sim, params.filter_order)
+
+    t_rel = sample_times(duration if duration is not None else t_sim[-1], sample_rate, t_sim[-1])
+    m = t_rel.shape[0]
+    clean = np.empty((m, 6))
+    for j in range(3):
+        clean[:, j] = np.interp(t_rel, t_sim, f_box[:, j])
+        clean[:, 3 + j] = np.interp(t_rel, t_sim, w_box[:, j])
+
+    # Random draws in a fixed order: biases, walks, noise, jitter, drops.
+    sd_a, sd_g = params.noise_sd(sample_rate)
+    scale_bias = np.array([params.accel_bias] * 3 + [params.gyro_bias] * 3)
+    scale_walk = np.array([params.accel_bias_walk] * 3 + [params.gyro_bias_walk] * 3)
+    scale_noise = np.array([sd_a] * 3 + [sd_g] * 3)
+    bias0 = rng.standard_normal(6) * scale_bias
+    walk = np.cumsum(rng.standard_normal((m, 6)), axis=0) * (scale_walk * math.sqrt(1.0 / sample_rate))
+    noise = rng.standard_normal((m, 6)) * scale_noise
+    jitter = rng.random(m) * params.jitter
+    drops = rng.random((m, 2)) < drop_fraction if drop_fraction > 0 else np.zeros((m, 2), dtype=bool)
+
+    values = clean + bias0 + walk + noise
+    lim_a = min(params.accel_range, accel_limit)
+    lim_g = min(params.gyro_range, gyro_limit)
+    sat_a = np.any(np.abs(values[:, :3]) > lim_a, axis=1)
+    sat_g = np.any(np.abs(values[:, 3:]) > lim_g, axis=1)
+    values[:, :3] = np.clip(values[:, :3], -lim_a, lim_a)
+    values[:, 3:] = np.clip(values[:, 3:], -lim_g, lim_g)
+    if params.quantise:
+        values[:, :3] = np.round(values[:, :3] / accel_resolution) * accel_resolution
+        values[:, 3:] = np.round(values[:, 3:] / gyro_resolution) * gyro_resolution
+    status = (sat_a.astype(np.uint8) | (sat_g.astype(np.uint8) << 1)).astype(np.uint8)
+
+    t_sample = start_time + t_rel
+    t_frame = t_sample + params.latency + jitter
+    # Frames of one node leave in sample order, strictly increasing at the 1 us resolution of a
+    # candump log (so logs round-trip exactly); at 200 Hz and sub-ms jitter this only guards edge cases.
+    t_us = np.round(t_frame * 1e6).astype(np.int64)
+    ramp = np.arange(m, dtype=np.int64)
+    t_us = np.maximum.accumulate(t_us - ramp) + ramp
+    gap_us = max(int(round(params.gyro_frame_gap * 1e6)), 1)
+    t_frame = t_us / 1e6
+    t_gyro = (t_us + gap_us) / 1e6
+    return SensorStream(
+        node=node.name,
+        t_sample=t_sample,
+        t_frame=t_frame,
+        values=values,
+        dropped=drops.any(axis=1),
+        dropped_frames=drops,
+        status=status,
+        t_frame_gyro=t_gyro,
+        truth=clean,
+    )
