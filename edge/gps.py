@@ -591,8 +591,8 @@ class PositionTracker:
         good = self.source.last_good()
         if good is not None and id(good) != self._good_id:
             self._good_id = id(good)
-            self.distance_since_fix = 0.0
-        if self._t_last is not None and speed is not None and math.isfinite(speed) and t > self._t_last:
+            self.distance_since_fix = 0.0  # a fresh fix: nothing travelled since it yet
+        elif self._t_last is not None and speed is not None and math.isfinite(speed) and t > self._t_last:
             self.distance_since_fix += speed * min(t - self._t_last, 5.0)  # clamp gaps: no invention
         self._t_last = t
 

@@ -1,0 +1,71 @@
+"""``adhesion-edge run --config CFG [--set k=v] [--estimates-out F.jsonl]``: the live service.
+
+SIGINT/SIGTERM stop the loop and shut down in order (frames, store, Zenoh entities, session,
+STOPPING=1); a second signal exits at once (a hung shutdown must not need SIGKILL by hand).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import signal
+import threading
+
+from edge.config import load_config
+
+log = logging.getLogger("edge.run")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", help="service YAML (default: the embedded config/default.yaml)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a config value, e.g. --set can.channel=vcan0 (repeatable)")
+    parser.add_argument("--estimates-out", metavar="FILE.jsonl",
+                        help="also write every estimate as one JSON line (same fields as replay)")
+    parser.add_argument("--store", metavar="FILE.sqlite", help="event store path (default: store.path)")
+    parser.add_argument("--zenoh", action="append", default=[], metavar="KEY=JSON5",
+                        help="Zenoh setting on top of the JSON5 file, e.g. "
+                             "--zenoh 'listen/endpoints=[\"tcp/127.0.0.1:7447\"]'")
+    parser.add_argument("--duration", type=float, help="stop after this many seconds (tests)")
+
+
+def install_signal_handlers(stop: threading.Event) -> None:
+    def handler(signum, _frame):
+        if stop.is_set():
+            # second signal: the orderly shutdown is stuck or unwanted; exit now
+            os._exit(128 + signum)
+        log.info("signal %d: shutting down", signum)
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+
+
+def parse_zenoh_overrides(items: list[str]) -> dict[str, str]:
+    from edge.errors import ConfigError
+
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ConfigError(f"--zenoh expects KEY=JSON5, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = v
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from edge.service import EdgeService
+
+    cfg = load_config(args.config, args.set)
+    stop = threading.Event()
+    install_signal_handlers(stop)
+    service = EdgeService(cfg, zenoh_overrides=parse_zenoh_overrides(args.zenoh), store_path=args.store,
+                          estimates_out=args.estimates_out)
+    try:
+        service.start()
+        service.run(stop, duration=args.duration)
+    finally:
+        service.close()
+    log.info("stopped after %d frames, %d estimates", service.frames, service.estimates)
+    return 0

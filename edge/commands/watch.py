@@ -1,0 +1,78 @@
+"""``adhesion-edge watch --connect tcp/HOST:PORT``: the control-centre view of the fleet.
+
+Subscribes to ``rail/**`` (or ``--key``), prints each event as it arrives and a table of vehicles,
+wheelsets and open events every ``--refresh`` seconds, fetches the event history it missed on
+connect, records everything to ``--db``, and on exit writes the requested exports.
+``--export-only`` skips the network and only exports what ``--db`` already holds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import threading
+
+log = logging.getLogger("edge.watch")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                        help="Zenoh endpoint of a vehicle or router, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    parser.add_argument("--key", default="rail/**", help="key expression to watch (default rail/**)")
+    parser.add_argument("--db", default="watch.sqlite", help="the watcher's SQLite file")
+    parser.add_argument("--duration", type=float, help="stop after this many seconds")
+    parser.add_argument("--refresh", type=float, default=5.0, help="table refresh period, s (0 = never)")
+    parser.add_argument("--export-csv", metavar="F.csv")
+    parser.add_argument("--export-geojson", metavar="F.geojson")
+    parser.add_argument("--map", metavar="F.png", help="route map with the events drawn (PNG)")
+    parser.add_argument("--export-only", action="store_true", help="no network: export --db and exit")
+
+
+def run(args: argparse.Namespace) -> int:
+    from edge.errors import ConfigError
+    from edge.watch import Watcher, WatchDB, export_csv, export_geojson, export_map
+
+    if args.export_only:
+        db = WatchDB(args.db)
+    else:
+        if not args.connect:
+            raise ConfigError("watch needs --connect tcp/HOST:PORT (or --export-only)")
+        watcher = Watcher(args.connect, args.db, key=args.key, refresh=args.refresh)
+        stop = threading.Event()
+
+        def handler(signum, _frame):
+            stop.set()
+
+        signal.signal(signal.SIGINT, handler)
+        signal.signal(signal.SIGTERM, handler)
+        try:
+            watcher.open()
+        except Exception as exc:
+            raise ConfigError(f"cannot open a Zenoh session to {args.connect}: {exc}") from None
+        try:
+            watcher.run(args.duration, stop)
+            print(watcher.table(), flush=True)
+            c = watcher.counters
+            print(f"watch: {c['events_new']} new event(s), {c['events_updated']} update(s), "
+                  f"{c['duplicates']} duplicate(s) ignored, {c['history_replies']} history repl(ies)",
+                  flush=True)
+        finally:
+            for ent in watcher._ents:
+                ent.undeclare()
+            watcher._ents.clear()
+            if watcher.session is not None:
+                watcher.session.close()
+                watcher.session = None
+        db = watcher.db
+    try:
+        if args.export_csv:
+            print(f"wrote {export_csv(db, args.export_csv)} event(s) to {args.export_csv}")
+        if args.export_geojson:
+            print(f"wrote {export_geojson(db, args.export_geojson)} feature(s) to {args.export_geojson}")
+        if args.map:
+            export_map(db, args.map)
+            print(f"wrote the route map to {args.map}")
+    finally:
+        db.close()
+    return 0

@@ -1,0 +1,336 @@
+"""The live edge service: CAN frames -> pipeline -> estimates/events -> store -> Zenoh.
+
+One loop thread does everything in frame order (no locks in the data path)::
+
+    frame = source.get()            # helper B's LiveFrameSource (bounded queue, counted drops)
+    recorder.record(frame)          # helper E's black-box recorder, when enabled
+    estimates = pipeline.feed(frame)   # decode -> align -> estimator (helpers B, C)
+    position  = tracker.tag()       # GNSS from CAN / gpsd / NMEA, with fix quality and age
+    publisher.publish_estimates(...)   # rate-limited, DROP
+    for state in detector.push(estimates, position):
+        store.put(state)            # committed before it is published
+        publisher.publish_event(state)
+
+Housekeeping (status message, Zenoh reconnect and re-offer, store retention, systemd watchdog)
+runs from the same loop, so a hung estimator stops feeding the watchdog and systemd restarts it.
+Zenoh being unavailable never stops estimation or storage (see :mod:`edge.publish`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import os
+import socket
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from edge.events import EventDetector
+from edge.gps import CanPositionSource, PositionTracker, make_position_source
+from edge.publish import ZenohPublisher, jsonable
+from edge.records import AdhesionEstimate
+from edge.store import EventStore
+
+log = logging.getLogger(__name__)
+
+
+def sd_notify(message: str) -> bool:
+    """Send one sd_notify datagram to $NOTIFY_SOCKET (no-op without systemd). Never raises."""
+    addr = os.environ.get("NOTIFY_SOCKET")
+    if not addr:
+        return False
+    if addr.startswith("@"):
+        addr = "\0" + addr[1:]  # abstract namespace
+    try:
+        with socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM | socket.SOCK_CLOEXEC) as sock:
+            sock.connect(addr)
+            sock.sendall(message.encode("utf-8"))
+        return True
+    except OSError as exc:
+        log.debug("sd_notify(%s) failed: %s", message, exc)
+        return False
+
+
+def watchdog_interval() -> float | None:
+    """Half of systemd's WatchdogSec for this process, or None when no watchdog is armed."""
+    usec = os.environ.get("WATCHDOG_USEC")
+    pid = os.environ.get("WATCHDOG_PID")
+    if not usec or (pid and pid.isdigit() and int(pid) != os.getpid()):
+        return None
+    try:
+        return max(0.05, int(usec) / 1e6 / 2.0)
+    except ValueError:
+        return None
+
+
+class DirectBusSource:
+    """Minimal frame source straight on a python-can bus (used only if ``edge.bus`` is absent)."""
+
+    def __init__(self, cfg, bus=None) -> None:
+        import can
+
+        c = cfg.can
+        self.bus = bus or can.Bus(interface=c.interface, channel=c.channel, bitrate=c.bitrate,
+                                  ignore_config=c.ignore_config, **c.extra)
+        self._own = bus is None
+        self.errors = 0
+
+    def get(self, timeout: float):
+        try:
+            return self.bus.recv(timeout)
+        except Exception as exc:  # a bus error is counted; the loop carries on
+            self.errors += 1
+            log.warning("CAN receive error: %s", exc)
+            time.sleep(min(timeout, 0.1))
+            return None
+
+    def stats(self) -> dict:
+        return {"errors": self.errors}
+
+    def close(self) -> None:
+        if self._own:
+            self.bus.shutdown()
+
+
+def _open_frame_source(cfg, bus=None):
+    """Helper B's LiveFrameSource (reader thread, bounded queue, survives bus errors)."""
+    try:
+        from edge.bus import LiveFrameSource
+    except ImportError:
+        return DirectBusSource(cfg, bus)
+    return LiveFrameSource(cfg.can, None, bus=bus)
+
+
+class EdgeService:
+    """Build with a config, :meth:`start`, then :meth:`run` until ``stop_event`` is set; :meth:`close`.
+
+    ``pipeline`` defaults to helper B's ``edge.pipeline.Pipeline(cfg)``; ``frame_source`` to
+    ``LiveFrameSource`` on ``cfg.can`` (or on ``bus`` if given). ``zenoh_overrides`` are
+    ``insert_json5`` pairs on top of the JSON5 session file. ``store_path`` overrides ``cfg.store.path``.
+    """
+
+    def __init__(
+        self,
+        cfg,
+        *,
+        pipeline: Any = None,
+        frame_source: Any = None,
+        bus: Any = None,
+        zenoh_overrides: dict[str, str] | None = None,
+        store_path: str | Path | None = None,
+        estimates_out: str | Path | None = None,
+    ) -> None:
+        self.cfg = cfg
+        self._pipeline = pipeline
+        self._frame_source = frame_source
+        self._bus = bus
+        self._zenoh_overrides = zenoh_overrides
+        self._store_path = Path(store_path if store_path is not None else cfg.store.path)
+        self._estimates_path = Path(estimates_out) if estimates_out else None
+        self._estimates_fh = None
+        self.pipeline: Any = None
+        self.source: Any = None
+        self.store: EventStore | None = None
+        self.publisher: ZenohPublisher | None = None
+        self.recorder: Any = None
+        self.detector = EventDetector(cfg)
+        self.position = None
+        self.tracker: PositionTracker | None = None
+        self.frames = 0
+        self.estimates = 0
+        self.frame_time: float | None = None
+        self.last_estimates: dict[int, AdhesionEstimate] = {}
+        self.events_emitted: list[dict] = []  # kept short; for the demo summary and tests
+        self._t_status = 0.0
+        self._t_prune = 0.0
+        self._t_watchdog = 0.0
+        self._wd = watchdog_interval() if cfg.service.watchdog else None
+        self._started = time.monotonic()
+        self._closed = False
+
+    # ------------------------------------------------------------------ life cycle
+    def start(self) -> None:
+        cfg = self.cfg
+        self.store = EventStore(self._store_path, retention_days=cfg.store.retention_days,
+                                max_events=cfg.store.max_events)
+        if self._pipeline is None:
+            from edge.pipeline import Pipeline  # loads and checks the DBC
+
+            self._pipeline = Pipeline(cfg)
+        self.pipeline = self._pipeline
+        self.position = make_position_source(cfg, lambda: getattr(self.pipeline, "latest_fix", None))
+        self.tracker = PositionTracker(self.position, stale_after=cfg.gps.stale_after)
+        self.publisher = ZenohPublisher(cfg, self.store, overrides=self._zenoh_overrides)
+        self.publisher.start()  # failure is not fatal: it retries from the loop
+        self._recover_open_events()
+        if cfg.recorder.enabled:
+            from edge.recorder import FrameRecorder
+
+            self.recorder = FrameRecorder(cfg.recorder, channel=str(cfg.can.channel))
+        if self._estimates_path is not None:
+            self._estimates_path.parent.mkdir(parents=True, exist_ok=True)
+            self._estimates_fh = open(self._estimates_path, "w", encoding="utf-8")  # noqa: SIM115
+        self.source = self._frame_source or _open_frame_source(cfg, self._bus)
+        sd_notify("READY=1\nSTATUS=estimating")
+        log.info("service ready: vehicle %s, store %s", cfg.zenoh.vehicle, self._store_path)
+
+    def _recover_open_events(self) -> None:
+        """Open events left by a previous run (crash, kill -9): adopt the newest, re-offer all."""
+        assert self.store is not None and self.publisher is not None
+        open_docs = self.store.open_events()
+        for doc in open_docs[:-1]:
+            # only one vehicle-level event can be open; older leftovers are closed as interrupted
+            doc = dict(doc, state="closed", seq=doc["seq"] + 1, end_time=doc.get("last_time"),
+                       end_position=doc.get("last_position"), close_reason="interrupted", recovered=True)
+            self._emit_event(doc)
+        if open_docs:
+            restored = self.detector.restore(open_docs[-1])
+            log.warning("recovered open event %s from the store", restored["event_id"])
+            self._emit_event(restored)
+
+    def run(self, stop_event: threading.Event, *, duration: float | None = None,
+            idle_exit: float | None = None) -> None:
+        """Process frames until ``stop_event`` (or ``duration`` s of wall time, or ``idle_exit`` s
+        without frames after at least one frame)."""
+        t_end = None if duration is None else time.monotonic() + duration
+        last_frame = time.monotonic()
+        while not stop_event.is_set():
+            msg = self.source.get(0.05)
+            now = time.monotonic()
+            if msg is not None:
+                last_frame = now
+                self.handle_frame(msg)
+            elif idle_exit is not None and self.frames and now - last_frame > idle_exit:
+                break
+            self.housekeeping(now)
+            if t_end is not None and now >= t_end:
+                break
+
+    def handle_frame(self, msg) -> list[AdhesionEstimate]:
+        self.frames += 1
+        self.frame_time = msg.timestamp
+        if self.recorder is not None:
+            self.recorder.record(msg)
+        try:
+            estimates = self.pipeline.feed(msg)
+        except Exception:
+            # a pipeline bug must be visible but must not stop the service; the frame is counted
+            log.exception("pipeline failed on frame 0x%X", msg.arbitration_id)
+            return []
+        if isinstance(self.position, CanPositionSource):
+            self.position.observe(msg.timestamp)
+        if estimates:
+            self.handle_estimates(estimates)
+        return estimates
+
+    def handle_estimates(self, estimates: list[AdhesionEstimate]) -> None:
+        assert self.tracker is not None and self.publisher is not None
+        last = estimates[-1]
+        self.tracker.advance(last.t, last.speed)
+        pos = self.tracker.tag()
+        self.estimates += len(estimates)
+        for e in estimates:
+            self.last_estimates[e.wheelset] = e
+        if self._estimates_fh is not None:
+            for e in estimates:
+                self._estimates_fh.write(json.dumps(jsonable(e.as_dict())) + "\n")
+        self.publisher.publish_estimates(estimates, pos)
+        for doc in self.detector.push(estimates, pos):
+            self._emit_event(doc)
+
+    def _emit_event(self, doc: dict) -> None:
+        assert self.store is not None and self.publisher is not None
+        self.store.put(doc)  # committed first: a crash after this line loses nothing
+        self.publisher.publish_event(doc)
+        self.events_emitted.append(doc)
+        del self.events_emitted[:-200]
+        pos = doc.get("start_position") or {}
+        log.info("event %s %s (class %s, worst mu %s) at %s, %s [%s]", doc["event_id"], doc["state"],
+                 doc["adhesion_class"], _fmt(doc.get("worst_mu")), _fmt(pos.get("lat"), 6),
+                 _fmt(pos.get("lon"), 6), pos.get("fix"))
+
+    def housekeeping(self, now: float | None = None) -> None:
+        now = time.monotonic() if now is None else now
+        if self._wd is not None and now - self._t_watchdog >= self._wd:
+            self._t_watchdog = now
+            sd_notify("WATCHDOG=1")
+        if now - self._t_status >= self.cfg.zenoh.status_interval:
+            self._t_status = now
+            assert self.publisher is not None
+            self.publisher.tick()
+            self.publisher.publish_status(self.status())
+        if now - self._t_prune >= 3600.0:
+            self._t_prune = now
+            assert self.store is not None
+            n = self.store.prune()
+            if n:
+                log.info("store retention: removed %d old event(s)", n)
+
+    def status(self) -> dict:
+        def safe(fn):
+            try:
+                return fn()
+            except Exception as exc:  # status must never take the service down
+                return {"error": str(exc)}
+
+        tag = self.tracker.tag() if self.tracker is not None else None
+        return {
+            "time": time.time(),
+            "frame_time": self.frame_time,
+            "uptime": time.monotonic() - self._started,
+            "frames": self.frames,
+            "estimates": self.estimates,
+            "bus": safe(self.source.stats) if hasattr(self.source, "stats") else {},
+            "decoder": safe(self.pipeline.stats) if hasattr(self.pipeline, "stats") else {},
+            "gps": {**(self.position.state() if self.position is not None else {}), "position": tag},
+            "estimator": {
+                str(ws): {"t": e.t, "class": e.adhesion_class.value, "mu": e.mu, "quality": int(e.quality),
+                          "confidence": e.confidence, "speed": e.speed}
+                for ws, e in sorted(self.last_estimates.items())
+            },
+            "events": {**self.detector.counters,
+                       "open": (self.detector.open_event or {}).get("event_id"),
+                       "stored": self.store.count() if self.store is not None else 0},
+            "recorder": safe(self.recorder.stats) if self.recorder is not None else {"enabled": False},
+        }
+
+    def finish(self) -> list[dict]:
+        """End of a finite input (demo, tests): flush the pipeline and close the open event."""
+        if self.pipeline is not None and hasattr(self.pipeline, "finish"):
+            rest = self.pipeline.finish()
+            if rest:
+                self.handle_estimates(rest)
+        docs = self.detector.finish()
+        for doc in docs:
+            self._emit_event(doc)
+        return docs
+
+    def close(self) -> None:
+        """Orderly shutdown: frames stop, pending states are stored, Zenoh closes, STOPPING=1."""
+        if self._closed:
+            return
+        self._closed = True
+        sd_notify("STOPPING=1")
+        for name, obj in (("frame source", self.source), ("recorder", self.recorder)):
+            if obj is not None:
+                try:
+                    obj.close()
+                except Exception as exc:
+                    log.warning("closing the %s: %s", name, exc)
+        if self.publisher is not None:
+            with contextlib.suppress(Exception):  # a last status is nice to have, not required
+                self.publisher.publish_status({**self.status(), "state": "stopping"})
+            self.publisher.close()
+        if self.position is not None:
+            self.position.close()
+        if self._estimates_fh is not None:
+            self._estimates_fh.close()
+        if self.store is not None:
+            self.store.close()
+
+
+def _fmt(x, nd: int = 3) -> str:
+    return "-" if x is None else f"{x:.{nd}f}"
