@@ -118,10 +118,46 @@ class PlanarSystem:
     contact: ContactParams
     normal_load: float  # Q per wheel, N
     dof_names: list[str] = field(default_factory=list)
+    # Maxwell elements (spring k in series with damper c, internal damper displacement z as a first-order
+    # state): generalised force k d (z - d.q); z_dot = (k/c)(d.q - z). G: (n, na) = k d, H: (na, n) = k/c d.
+    aux_G: FloatArray | None = None
+    aux_H: FloatArray | None = None
+    aux_rate: FloatArray | None = None  # (na,) k/c
 
     @property
     def n(self) -> int:
         return int(self.mass.size)
+
+    @property
+    def n_aux(self) -> int:
+        return 0 if self.aux_rate is None else int(self.aux_rate.size)
+
+    @property
+    def n_states(self) -> int:
+        return 2 * self.n + self.n_aux
+
+    def linear_part(self) -> FloatArray:
+        """Matrix of the suspension part of the state derivative (contact excluded)."""
+        n, na = self.n, self.n_aux
+        m = 2 * n + na
+        A = np.zeros((m, m))
+        inv_m = 1.0 / self.mass
+        A[:n, n:2 * n] = np.eye(n)
+        A[n:2 * n, :n] = -self.K * inv_m[:, None]
+        A[n:2 * n, n:2 * n] = -self.C * inv_m[:, None]
+        if na:
+            A[n:2 * n, 2 * n:] = self.aux_G * inv_m[:, None]
+            A[2 * n:, :n] = self.aux_H
+            A[2 * n:, 2 * n:] = -np.diag(self.aux_rate)
+        return A
+
+    def suspension_forces(self, states: FloatArray) -> FloatArray:
+        """Generalised suspension forces (..., n) on every DOF for states (..., n_states)."""
+        n = self.n
+        f = -(states[..., :n] @ self.K.T) - (states[..., n:2 * n] @ self.C.T)
+        if self.n_aux:
+            f = f + states[..., 2 * n:] @ self.aux_G.T
+        return f
 
 
 def _assemble(n: int, elements: list[tuple[dict[int, float], float, float]]) -> tuple[FloatArray, FloatArray]:
@@ -153,12 +189,23 @@ def vehicle_system(vehicle: VehicleParams) -> PlanarSystem:
         el.append(({YB + j: 1.0, PB + j: a, YW + i: -1.0}, 2 * p.ky, 2 * p.cy))
         # longitudinal primary at +-d: yaw stiffness 2 kx d^2 between bogie and wheelset
         el.append(({PB + j: 1.0, PW + i: -1.0}, 2 * p.kx * p.semi_spacing**2, 2 * p.cx * p.semi_spacing**2))
+    k_series = float(getattr(s, "yaw_damper_series_stiffness", 0.0))
+    maxwell = k_series > 0 and s.yaw_damper > 0
+    aux_G = np.zeros((n, 2))
+    aux_H = np.zeros((2, n))
     for j in range(2):
         xb = bg.semi_bogie_centres if j == 0 else -bg.semi_bogie_centres
         el.append(({YC: 1.0, PC: xb, YB + j: -1.0}, 2 * s.ky, 2 * s.cy))
         k_yaw = 2 * s.kx * s.semi_spacing**2 + s.yaw_stiffness
         c_yaw = 2 * s.yaw_damper * s.yaw_damper_semi_spacing**2
-        el.append(({PC: 1.0, PB + j: -1.0}, k_yaw, c_yaw))
+        if maxwell:
+            # yaw dampers with their series (rubber bush + oil) stiffness, in yaw-angle units
+            kd = 2 * k_series * s.yaw_damper_semi_spacing**2
+            el.append(({PC: 1.0, PB + j: -1.0}, k_yaw + kd, 0.0))
+            aux_G[PC, j], aux_G[PB + j, j] = kd, -kd
+            aux_H[j, PC], aux_H[j, PB + j] = kd / c_yaw, -kd / c_yaw
+        else:
+            el.append(({PC: 1.0, PB + j: -1.0}, k_yaw, c_yaw))
     K, C = _assemble(n, el)
     mass = np.array([ws.mass] * 4 + [ws.yaw_inertia] * 4 + [bg.mass] * 2 + [bg.yaw_inertia] * 2
                     + [cb.mass, cb.yaw_inertia])
@@ -169,7 +216,9 @@ def vehicle_system(vehicle: VehicleParams) -> PlanarSystem:
         mass=mass, K=K, C=C, n_ws=4, ws_offset=offsets, r0=ws.rolling_radius, l0=ws.contact_semi_spacing,
         conicity=ws.conicity, grav_lateral=W * ws.conicity / ws.contact_semi_spacing,
         grav_yaw=W * ws.contact_semi_spacing * ws.contact_angle, flange_clearance=ws.flangeway_clearance,
-        flange_stiffness=ws.flange_stiffness, contact=vehicle.contact, normal_load=0.5 * W, dof_names=names)
+        flange_stiffness=ws.flange_stiffness, contact=vehicle.contact, normal_load=0.5 * W, dof_names=names,
+        aux_G=aux_G if maxwell else None, aux_H=aux_H if maxwell else None,
+        aux_rate=np.full(2, k_series / s.yaw_damper) if maxwell else None)
 
 
 def single_wheelset_system(
@@ -220,8 +269,7 @@ class _Rhs:
         n, nw = system.n, system.n_ws
         self.n, self.nw = n, nw
         inv_m = 1.0 / system.mass
-        # accelerations from the suspension: -M^-1 [K C] @ state
-        self.L = -np.hstack([system.K, system.C]) * inv_m[:, None]
+        self.AT = np.ascontiguousarray(system.linear_part().T)
         self.inv_mw = inv_m[:nw]
         self.inv_iw = inv_m[nw:2 * nw]
         self.const = ContactConstants.from_params(system.contact, system.normal_load)
@@ -268,10 +316,10 @@ class _Rhs:
     def __call__(self, s: FloatArray, V, inv_v, yt, psit, mu_dyn, mu_inf, bv, ka, ks) -> FloatArray:
         n, nw = self.n, self.nw
         f_c, m_c, f_g, m_g, f_f, _, _ = self.contact(s, V, inv_v, yt, psit, mu_dyn, mu_inf, bv, ka, ks)
-        acc = s @ self.L.T
-        acc[..., 0:nw] += (f_c + f_g + f_f) * self.inv_mw
-        acc[..., nw:2 * nw] += (m_c + m_g) * self.inv_iw
-        return np.concatenate((s[..., n:], acc), axis=-1)
+        d = s @ self.AT
+        d[..., n:n + nw] += (f_c + f_g + f_f) * self.inv_mw
+        d[..., n + nw:n + 2 * nw] += (m_c + m_g) * self.inv_iw
+        return d
 
 
 def _inputs(system: PlanarSystem, model: ContactModel, speed: FloatArray, xpos: FloatArray,
@@ -314,7 +362,7 @@ def linear_matrix(system: PlanarSystem, speed: float, mu: float = 0.56, model: C
     inp = _inputs(system, model, np.array([speed]), np.zeros(1), TrackProfile.flat(),
                   lambda x: np.full_like(x, mu))
     args = _args(inp, 0)
-    m = 2 * system.n
+    m = system.n_states
     A = np.empty((m, m))
     for j in range(m):
         e = np.zeros(m)
@@ -396,7 +444,7 @@ def integrate(
     x_half = x0 + np.concatenate(([0.0], np.cumsum(0.5 * (v_half[1:] + v_half[:-1]) * (0.5 * h))))
     inp = _inputs(system, model, v_half, x_half, track, mu_of_x)
     rhs = _Rhs(system, model)
-    m = 2 * system.n
+    m = system.n_states
     s = np.zeros(m) if state0 is None else np.asarray(state0, dtype=float).copy()
     if s.shape != (m,):
         raise ValueError(f"state0 must have shape ({m},)")
@@ -452,7 +500,7 @@ def simulate_motion(
     # start with every body on the local track centre line, at rest relative to it
     pos0 = x0 + system.ws_offset
     yt0 = track.lateral(pos0)
-    s0 = np.zeros(2 * n)
+    s0 = np.zeros(system.n_states)
     s0[0:nw] = yt0
     s0[8] = yt0[:2].mean()
     s0[9] = yt0[2:].mean()
@@ -471,7 +519,7 @@ def _result(system: PlanarSystem, t, x, v, states, rhs: _Rhs, inp: _Inputs, nsub
     deriv = rhs(states, *args)
     f_c, m_c, f_g, m_g, f_f, sxl, sy = rhs.contact(states, *args)
     # suspension generalised forces on the wheelset DOFs = everything but contact
-    susp = -(states @ np.hstack([system.K, system.C]).T)
+    susp = system.suspension_forces(states)
     wheelsets = {i + 1: _body(states, deriv, n, i, nw + i) for i in range(nw)}
     truth = {}
     for i in range(nw):
