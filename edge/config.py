@@ -280,6 +280,8 @@ class SecondarySuspension:
     yaw_stiffness: float = field(**_nonneg())  # bogie-body bending (yaw) stiffness, N m/rad, per bogie
     yaw_damper: float = field(**_nonneg())  # yaw damper per side, N s/m (0 = none)
     yaw_damper_semi_spacing: float = field(**_positive())  # m
+    # series (end-bush) stiffness of each yaw damper, N/m; 0 = an ideal damper (no series spring)
+    yaw_damper_series_stiffness: float = field(default=0.0, **_nonneg())
 
 
 @dataclass(frozen=True)
