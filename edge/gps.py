@@ -228,7 +228,7 @@ class NmeaParser:
             mode = self._gsa_mode
         else:
             mode = 3 if alt is not None else 2
-        if tod is not None and self._tod is not None and abs(tod - self._tod) > 1.5:
+        if tod is None or self._tod is None or abs(tod - self._tod) > 1e-3:
             self._speed = self._heading = None  # the RMC we hold is from another epoch
         self._tod = tod
         ts = self._epoch(tod)

@@ -41,7 +41,7 @@ def free_port(lo: int = 17400, hi: int = 17499) -> int:
     raise RuntimeError("no free port in 17400-17499")
 
 
-def test_config(tmp: Path, port: int, *, extra: list[str] | None = None, channel: str = "wayside"):
+def make_config(tmp: Path, port: int, *, extra: list[str] | None = None, channel: str = "wayside"):
     over = [
         f"zenoh.config_file={REPO / 'config' / 'zenoh-peer.json5'}",
         "events.open_after=0.3", "events.close_after=0.3", "events.update_interval=1.0",
