@@ -1,0 +1,407 @@
+"""Fixed-step alignment of node samples onto one timeline of frame time.
+
+Ticks are ``t_k = k * dt`` (``dt = cfg.align.step``, ``k`` an integer), so the grid depends on
+nothing but the step. Everything below depends only on the items' timestamps and their arrival
+order -- never on the wall clock -- so a live bus and a replayed log with the same frames give the
+same ticks, and the vectorised :func:`align_arrays` gives the same ticks as the streaming
+:class:`Aligner` (tested).
+
+Rules (both paths):
+
+* ``now`` is the newest item timestamp of the current *segment*. Tick ``k`` is emitted once
+  ``k <= floor((now - latency) / dt)``; at the end (``flush``) up to ``floor(now / dt)``.
+* A channel's value at ``t_k`` is interpolated linearly between the last sample at or before
+  ``t_k`` and the first one after it, if that one is at most ``latency`` after ``t_k`` (so a tick
+  never uses data it could not have had) and the two are at most ``hold_limit`` apart. Otherwise
+  the nearer-side sample within ``hold_limit`` is held (``Quality.HELD``), else the channel is
+  ``Quality.MISSING`` (its value is then the last one seen, or 0: finite, never NaN, so a
+  consumer that ignores the flag is not poisoned; the flag says it is not to be trusted).
+* An item at or before ``t_K + latency`` of the last emitted tick ``K`` is *late*: it could have
+  changed a tick already emitted, so it is dropped and counted (keeps the paths identical).
+* A silence of every source longer than ``reset_gap``, or time going backwards by more than
+  ``reset_gap``, ends the segment: the remaining ticks are flushed and a new timeline starts at the
+  new time with ``reset`` set on its first tick.
+* ``reset`` is also set on the first tick at which a node is back after being MISSING for longer
+  than ``reset_gap``.
+* Speed per tick: the last GNSS speed at or before ``t_k``, NaN when none or older than
+  ``cfg.gps.stale_after``.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_right
+from typing import Any
+
+import numpy as np
+
+from edge.config import EdgeConfig
+from edge.records import CHANNELS, AlignedBlock, DecodedFrame, GnssFix, Quality
+
+HELD = int(Quality.HELD)
+MISSING = int(Quality.MISSING)
+PRUNE_AT = 64  # samples per channel before old ones are pruned
+
+
+def _value_at(s: list[float], v: list[float], t: float, lat: float, hold: float) -> tuple[float, int]:
+    j = bisect_right(s, t)
+    has_prev = j > 0
+    has_next = j < len(s) and s[j] <= t + lat
+    if has_prev and has_next and s[j] - s[j - 1] <= hold:
+        w = (t - s[j - 1]) / (s[j] - s[j - 1])
+        return v[j - 1] + w * (v[j] - v[j - 1]), 0
+    if has_prev and t - s[j - 1] <= hold:
+        return v[j - 1], HELD
+    if has_next and s[j] - t <= hold:
+        return v[j], HELD
+    return (v[j - 1] if has_prev else 0.0), MISSING
+
+
+class _Params:
+    def __init__(self, cfg: EdgeConfig) -> None:
+        a = cfg.align
+        self.dt = a.step
+        self.latency = a.latency
+        self.hold = a.hold_limit
+        self.reset_gap = a.reset_gap
+        self.stale_after = cfg.gps.stale_after
+        self.nodes = [n.name for n in cfg.nodes]
+        self.cols = {n.name: sorted(CHANNELS.index(ch) for ch in n.signals) for n in cfg.nodes}
+
+
+class Aligner:
+    """Streaming aligner: ``push`` decoded items, ``pop_ready`` the ticks that are due."""
+
+    def __init__(self, cfg: EdgeConfig) -> None:
+        self.p = _Params(cfg)
+        self.counters = {
+            "ticks": 0,
+            "segments": 0,
+            "late": 0,
+            "late_channel": 0,
+            "time_backwards": 0,
+            "gaps": 0,
+            "resets": 0,
+        }
+        self.active = False
+        self._rows: list[tuple[float, dict[str, tuple[list[float], int]], float, bool]] = []
+
+    def _start(self, ts: float) -> None:
+        p = self.p
+        self.k_first = self.k_next = math.ceil(ts / p.dt)
+        self.now = ts
+        self.samples: dict[str, dict[int, tuple[list[float], list[float]]]] = {
+            n: {c: ([], []) for c in p.cols[n]} for n in p.nodes
+        }
+        self.speed_s: list[float] = []
+        self.speed_v: list[float] = []
+        self.miss_run = dict.fromkeys(p.nodes, 0)
+        self.first_tick = True
+        self.active = True
+        self.counters["segments"] += 1
+
+    def push(self, item: DecodedFrame | GnssFix) -> None:
+        p = self.p
+        ts = float(item.timestamp)
+        if not self.active:
+            self._start(ts)
+        elif ts > self.now + p.reset_gap or ts < self.now - p.reset_gap:
+            self._emit_until(math.floor(self.now / p.dt))
+            self.counters["time_backwards" if ts < self.now else "gaps"] += 1
+            self._start(ts)
+        else:
+            k_last = self.k_next - 1
+            if k_last >= self.k_first and ts <= k_last * p.dt + p.latency:
+                self.counters["late"] += 1
+                return
+        if isinstance(item, GnssFix):
+            sp = item.speed
+            if sp is not None and math.isfinite(sp) and (not self.speed_s or ts >= self.speed_s[-1]):
+                self.speed_s.append(ts)
+                self.speed_v.append(float(sp))
+        else:
+            chans = self.samples.get(item.node)
+            if chans is not None:
+                for ch, val in item.values.items():
+                    sv = chans.get(CHANNELS.index(ch))
+                    if sv is None:
+                        continue
+                    s, v = sv
+                    if s and ts < s[-1]:
+                        self.counters["late_channel"] += 1
+                        continue
+                    s.append(ts)
+                    v.append(val)
+        if ts > self.now:
+            self.now = ts
+        self._emit_until(math.floor((self.now - p.latency) / p.dt))
+
+    def _emit_until(self, k_end: int) -> None:
+        p = self.p
+        if k_end < self.k_next:
+            return
+        for k in range(self.k_next, k_end + 1):
+            t = k * p.dt
+            per_node: dict[str, tuple[list[float], int]] = {}
+            reset = self.first_tick
+            self.first_tick = False
+            for n in p.nodes:
+                row = [0.0] * 6
+                q = 0
+                for c, (s, v) in self.samples[n].items():
+                    row[c], f = _value_at(s, v, t, p.latency, p.hold)
+                    q |= f
+                if q & MISSING:
+                    self.miss_run[n] += 1
+                else:
+                    if self.miss_run[n] * p.dt > p.reset_gap:
+                        reset = True
+                    self.miss_run[n] = 0
+                per_node[n] = (row, q)
+            j = bisect_right(self.speed_s, t)
+            speed = self.speed_v[j - 1] if j > 0 and t - self.speed_s[j - 1] <= p.stale_after else math.nan
+            if reset:
+                self.counters["resets"] += 1
+            self._rows.append((t, per_node, speed, reset))
+        self.counters["ticks"] += k_end + 1 - self.k_next
+        self.k_next = k_end + 1
+        self._prune(self.k_next * p.dt)
+
+    def _prune(self, t_next: float) -> None:
+        for chans in self.samples.values():
+            for s, v in chans.values():
+                if len(s) > PRUNE_AT:
+                    cut = max(0, bisect_right(s, t_next) - 1)
+                    if cut:
+                        del s[:cut]
+                        del v[:cut]
+        if len(self.speed_s) > PRUNE_AT:
+            cut = max(0, bisect_right(self.speed_s, t_next) - 1)
+            del self.speed_s[:cut]
+            del self.speed_v[:cut]
+
+    def pop_ready(self) -> AlignedBlock | None:
+        """All ticks emitted since the last call, as one block (None if there are none)."""
+        if not self._rows:
+            return None
+        rows, self._rows = self._rows, []
+        return _rows_to_block(rows, self.p.nodes)
+
+    def flush(self) -> AlignedBlock | None:
+        """End of input: emit the remaining ticks of the segment (up to the newest frame time)."""
+        if self.active:
+            self._emit_until(math.floor(self.now / self.p.dt))
+            self.active = False
+        return self.pop_ready()
+
+    def stats(self) -> dict[str, int]:
+        return dict(self.counters)
+
+
+def _rows_to_block(rows: list, nodes: list[str]) -> AlignedBlock:
+    t = np.array([r[0] for r in rows], dtype=float)
+    data = {n: np.array([r[1][n][0] for r in rows], dtype=float).reshape(len(rows), 6) for n in nodes}
+    quality = {n: np.array([r[1][n][1] for r in rows], dtype=np.uint8) for n in nodes}
+    speed = np.array([r[2] for r in rows], dtype=float)
+    reset = np.array([r[3] for r in rows], dtype=bool)
+    return AlignedBlock(t=t, data=data, quality=quality, speed=speed, reset=reset)
+
+
+def concat_blocks(blocks: list[AlignedBlock]) -> AlignedBlock | None:
+    """Join consecutive blocks into one (None for an empty list)."""
+    blocks = [b for b in blocks if b is not None and len(b)]
+    if not blocks:
+        return None
+    nodes = list(blocks[0].data)
+    return AlignedBlock(
+        t=np.concatenate([b.t for b in blocks]),
+        data={n: np.concatenate([b.data[n] for b in blocks]) for n in nodes},
+        quality={n: np.concatenate([b.quality[n] for b in blocks]) for n in nodes},
+        speed=np.concatenate([b.speed for b in blocks]),
+        reset=np.concatenate([b.reset for b in blocks]),
+    )
+
+
+# ------------------------------------------------------------------------------------------------
+# Vectorised path
+
+
+def _segments(ts: np.ndarray, gap: float) -> tuple[np.ndarray, np.ndarray]:
+    """Segment start flags and the in-segment running max before each item (``now`` at arrival)."""
+    m = ts.shape[0]
+    starts = np.zeros(m, dtype=bool)
+    prev_max = np.empty(m)
+    if m == 0:
+        return starts, prev_max
+    cm = np.maximum.accumulate(ts)
+    prev_max[0] = ts[0]
+    prev_max[1:] = cm[:-1]
+    starts[0] = True
+    backwards = ts < prev_max - gap
+    if not backwards.any():
+        # forward gaps start at a new maximum, so the global running max is the in-segment one
+        starts |= ts > prev_max + gap
+        return starts, prev_max
+    now = ts[0]
+    for i in range(1, m):  # rare: a clock went backwards; the running max restarts per segment
+        x = ts[i]
+        prev_max[i] = now
+        if x > now + gap or x < now - gap:
+            starts[i] = True
+            now = x
+        elif x > now:
+            now = x
+    return starts, prev_max
+
+
+def _values_at(
+    s: np.ndarray, v: np.ndarray, t: np.ndarray, lat: float, hold: float
+) -> tuple[np.ndarray, np.ndarray]:
+    n = s.shape[0]
+    out = np.zeros(t.shape[0])
+    flag = np.full(t.shape[0], MISSING, dtype=np.uint8)
+    if n == 0:
+        return out, flag
+    j = np.searchsorted(s, t, side="right")
+    has_prev = j > 0
+    jp = np.maximum(j - 1, 0)
+    jn = np.minimum(j, n - 1)
+    has_next = (j < n) & (s[jn] <= t + lat)
+    s0, s1, v0, v1 = s[jp], s[jn], v[jp], v[jn]
+    interp = has_prev & has_next & (s1 - s0 <= hold)
+    hold_prev = ~interp & has_prev & (t - s0 <= hold)
+    hold_next = ~interp & ~hold_prev & has_next & (s1 - t <= hold)
+    missing = ~(interp | hold_prev | hold_next)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = (t - s0) / (s1 - s0)
+        lin = v0 + w * (v1 - v0)
+    out[interp] = lin[interp]
+    out[hold_prev] = v0[hold_prev]
+    out[hold_next] = v1[hold_next]
+    out[missing & has_prev] = v0[missing & has_prev]
+    flag[interp] = 0
+    flag[hold_prev | hold_next] = HELD
+    return out, flag
+
+
+def align_arrays(
+    cfg: EdgeConfig, ts: np.ndarray, node_idx: np.ndarray, values: np.ndarray, speed: np.ndarray
+) -> tuple[list[AlignedBlock], dict[str, int]]:
+    """Vectorised equivalent of pushing every item into an :class:`Aligner` and flushing.
+
+    ``ts`` (M,) item timestamps in arrival order; ``node_idx`` (M,) index into ``cfg.nodes``
+    (-1 for a GNSS fix); ``values`` (M, 6) channel values, NaN where the item has no value;
+    ``speed`` (M,) GNSS speed, NaN where none. Returns one block per segment and the counters.
+    """
+    p = _Params(cfg)
+    dt, lat = p.dt, p.latency
+    counters = {
+        "ticks": 0,
+        "segments": 0,
+        "late": 0,
+        "late_channel": 0,
+        "time_backwards": 0,
+        "gaps": 0,
+        "resets": 0,
+    }
+    ts = np.asarray(ts, dtype=float)
+    m = ts.shape[0]
+    if m == 0:
+        return [], counters
+    starts, prev_max = _segments(ts, p.reset_gap)
+    bounds = np.flatnonzero(starts).tolist() + [m]
+    blocks = []
+    for b, e in zip(bounds[:-1], bounds[1:], strict=True):
+        counters["segments"] += 1
+        if b > 0:
+            counters["time_backwards" if ts[b] < prev_max[b] else "gaps"] += 1
+        seg_ts = ts[b:e]
+        k_first = math.ceil(float(seg_ts[0]) / dt)
+        pm = prev_max[b:e]
+        k_prev = np.floor((pm - lat) / dt)
+        late = (k_prev >= k_first) & (seg_ts <= k_prev * dt + lat)
+        late[0] = False
+        counters["late"] += int(late.sum())
+        keep = ~late
+        now_end = float(np.max(seg_ts))
+        k_end = max(math.floor(now_end / dt), k_first - 1)
+        k = np.arange(k_first, k_end + 1, dtype=np.int64)
+        t = k * dt
+        nt = t.shape[0]
+        seg_nodes = node_idx[b:e]
+        seg_vals = values[b:e]
+        data, quality = {}, {}
+        reset = np.zeros(nt, dtype=bool)
+        if nt:
+            reset[0] = True
+        for ni, name in enumerate(p.nodes):
+            arr = np.zeros((nt, 6))
+            q = np.zeros(nt, dtype=np.uint8)
+            sel = keep & (seg_nodes == ni)
+            for c in p.cols[name]:
+                col = seg_vals[:, c]
+                ok = sel & ~np.isnan(col)
+                s = seg_ts[ok]
+                v = col[ok]
+                if s.shape[0] > 1:
+                    run_max = np.maximum.accumulate(s)
+                    mono = np.ones(s.shape[0], dtype=bool)
+                    mono[1:] = s[1:] >= run_max[:-1]
+                    if not mono.all():
+                        counters["late_channel"] += int((~mono).sum())
+                        s, v = s[mono], v[mono]
+                arr[:, c], f = _values_at(s, v, t, lat, p.hold)
+                q |= f
+            data[name] = arr
+            quality[name] = q
+            if nt and p.cols[name]:
+                _mark_returns(q & MISSING != 0, dt, p.reset_gap, reset)
+        sp_ok = keep & (seg_nodes < 0) & np.isfinite(speed[b:e])
+        ss, sv = seg_ts[sp_ok], speed[b:e][sp_ok]
+        if ss.shape[0] > 1:
+            mono = np.ones(ss.shape[0], dtype=bool)
+            mono[1:] = ss[1:] >= np.maximum.accumulate(ss)[:-1]
+            ss, sv = ss[mono], sv[mono]
+        spd = np.full(nt, np.nan)
+        if ss.shape[0] and nt:
+            j = np.searchsorted(ss, t, side="right")
+            okj = j > 0
+            jj = np.maximum(j - 1, 0)
+            fresh = okj & (t - ss[jj] <= p.stale_after)
+            spd[fresh] = sv[jj][fresh]
+        counters["ticks"] += nt
+        counters["resets"] += int(reset.sum())
+        if nt:
+            blocks.append(AlignedBlock(t=t, data=data, quality=quality, speed=spd, reset=reset))
+    return blocks, counters
+
+
+def _mark_returns(missing: np.ndarray, dt: float, reset_gap: float, reset: np.ndarray) -> None:
+    """Set ``reset`` where a node is back after a MISSING run longer than ``reset_gap``."""
+    if not missing.any():
+        return
+    d = np.diff(missing.astype(np.int8), prepend=0)
+    run_starts = np.flatnonzero(d == 1)
+    run_ends = np.flatnonzero(d == -1)  # first non-missing tick after a run
+    for s0 in run_starts:
+        after = run_ends[run_ends > s0]
+        if after.shape[0] == 0:
+            break
+        e0 = int(after[0])
+        if (e0 - int(s0)) * dt > reset_gap:
+            reset[e0] = True
+
+
+def block_equal(a: AlignedBlock | None, b: AlignedBlock | None) -> dict[str, Any]:
+    """Max abs differences between two blocks (for tests and the bench)."""
+    if a is None or b is None:
+        return {"same_len": a is b}
+    out: dict[str, Any] = {"same_len": len(a) == len(b)}
+    if len(a) != len(b):
+        return out
+    out["t"] = float(np.max(np.abs(a.t - b.t))) if len(a) else 0.0
+    out["data"] = max((float(np.max(np.abs(a.data[n] - b.data[n]))) for n in a.data), default=0.0)
+    out["quality"] = all(np.array_equal(a.quality[n], b.quality[n]) for n in a.quality)
+    out["reset"] = bool(np.array_equal(a.reset, b.reset))
+    out["speed"] = bool(np.array_equal(a.speed, b.speed, equal_nan=True))
+    return out

@@ -1,0 +1,414 @@
+"""Vectorised decoding of a whole log, per frame id, generated from the DBC.
+
+The per-frame :class:`~edge.decode.FrameDecoder` (cantools) costs ~10 us a frame; replaying a
+6-node 200 Hz log 200x faster than real time leaves ~2 us. So for every sample message whose
+signals are little-endian integers within 8 bytes (every message of the sensor DBC and the Bosch
+MM5.10 ones), the payloads of one id are joined into an (N, 8) uint8 array, viewed as one ``<u8``
+per frame, and each signal is extracted with a shift and a mask, scaled exactly as cantools does
+(``raw * scale + offset`` in float64). The checks are vectorised too and applied in the
+per-frame decoder's order (DLC, time order, CRC via ``frame_crc_batch``, counter via differences
+mod 16, NaN/range), so counts and values are identical; anything else (status and GNSS frames,
+big-endian, float or multiplexed signals) goes through the per-frame decoder itself, in arrival
+order. The per-frame path stays the reference: tests check batch == per-frame.
+
+:func:`read_frames` reads a log into :class:`FrameArrays`; for candump ``.log`` files written in
+the usual form it parses the text directly with one regular expression (python-can's LogReader
+reads ~100 k frames/s, too slow for the target); any line it does not recognise sends the whole
+file through :func:`edge.bus.read_log` instead.
+"""
+
+from __future__ import annotations
+
+import binascii
+import logging
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import can
+import numpy as np
+
+from edge.bus import read_log
+from edge.config import EdgeConfig
+from edge.decode import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec
+from edge.errors import SourceError
+from edge.integrity import COUNTER_MODULO, frame_crc_batch
+from edge.records import CHANNELS, DecodedFrame, GnssFix
+
+log = logging.getLogger(__name__)
+
+CAN_ERR_FLAG = 0x20000000
+
+
+@dataclass
+class FrameArrays:
+    """Frames of a log as columns, in arrival order."""
+
+    ts: np.ndarray  # (N,) float64 s
+    key: np.ndarray  # (N,) int64 arbitration id | EXTENDED_FLAG for 29-bit ids
+    length: np.ndarray  # (N,) int payload length
+    data: np.ndarray  # (N, W) uint8, zero-padded, W >= 8
+    error: np.ndarray  # (N,) bool error frame
+    remote: np.ndarray  # (N,) bool remote frame
+    read_stats: dict[str, Any]
+
+    def __len__(self) -> int:
+        return int(self.ts.shape[0])
+
+    def message(self, i: int) -> can.Message:
+        key = int(self.key[i])
+        ext = bool(key & EXTENDED_FLAG)
+        return can.Message(
+            timestamp=float(self.ts[i]),
+            arbitration_id=key & ~EXTENDED_FLAG,
+            is_extended_id=ext,
+            is_error_frame=bool(self.error[i]),
+            is_remote_frame=bool(self.remote[i]),
+            dlc=int(self.length[i]),
+            data=None if self.remote[i] else bytes(self.data[i, : int(self.length[i])]),
+        )
+
+
+def arrays_from_messages(msgs: list[can.Message], read_stats: dict[str, Any] | None = None) -> FrameArrays:
+    n = len(msgs)
+    width = max([8] + [len(m.data) for m in msgs])
+    data = np.zeros((n, width), dtype=np.uint8)
+    lengths = np.zeros(n, dtype=np.int64)
+    for i, m in enumerate(msgs):
+        b = bytes(m.data)
+        lengths[i] = len(b)
+        if b:
+            data[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
+    return FrameArrays(
+        ts=np.array([m.timestamp for m in msgs], dtype=float),
+        key=np.array(
+            [m.arbitration_id | (EXTENDED_FLAG if m.is_extended_id else 0) for m in msgs], dtype=np.int64
+        ),
+        length=lengths,
+        data=data,
+        error=np.array([m.is_error_frame for m in msgs], dtype=bool),
+        remote=np.array([m.is_remote_frame for m in msgs], dtype=bool),
+        read_stats=read_stats or {"frames": n, "read_errors": 0, "error": None},
+    )
+
+
+_CANDUMP = re.compile(rb"^\((\d+\.\d+)\) \S+ ([0-9A-Fa-f]{1,8})#([0-9A-Fa-f]*)(?: [RT])?\r?$", re.M)
+
+
+def _read_candump_fast(path: Path) -> FrameArrays | None:
+    """Parse a plain candump -L file with a regex; None if any line is unusual (fallback)."""
+    raw = path.read_bytes()
+    if not raw.endswith(b"\n"):
+        return None  # a truncated last line: let the careful reader count it
+    found = _CANDUMP.findall(raw)
+    if len(found) != raw.count(b"\n") or not found:
+        return None
+    ts_s, id_s, data_s = zip(*found, strict=True)
+    ts = np.array(ts_s).astype(np.float64)
+    ts = np.round(ts * 1e6) / 1e6  # the same normalisation as edge.bus.read_log
+    cache: dict[bytes, int] = {}
+    keys = np.empty(len(id_s), dtype=np.int64)
+    for i, s in enumerate(id_s):
+        k = cache.get(s)
+        if k is None:
+            v = int(s, 16)
+            k = cache[s] = v | EXTENDED_FLAG if len(s) > 3 else v
+        keys[i] = k
+    if np.any((keys & EXTENDED_FLAG != 0) & (keys & CAN_ERR_FLAG != 0)):
+        return None  # error frames: rare, leave them to python-can
+    hex_len = np.fromiter((len(d) for d in data_s), dtype=np.int64, count=len(data_s))
+    if np.any(hex_len % 2) or np.any(hex_len > 16):
+        return None
+    n = len(data_s)
+    data = np.zeros((n, 8), dtype=np.uint8)
+    lengths = hex_len // 2
+    for L in np.unique(lengths).tolist():
+        idx = np.flatnonzero(lengths == L)
+        if L == 0:
+            continue
+        blob = binascii.unhexlify(b"".join(data_s[i] for i in idx.tolist()))
+        data[idx, :L] = np.frombuffer(blob, dtype=np.uint8).reshape(idx.shape[0], L)
+    return FrameArrays(
+        ts=ts,
+        key=keys,
+        length=lengths,
+        data=data,
+        error=np.zeros(n, dtype=bool),
+        remote=np.zeros(n, dtype=bool),
+        read_stats={"frames": n, "read_errors": 0, "error": None, "fast_reader": True},
+    )
+
+
+def read_frames(path: str | Path) -> FrameArrays:
+    """Read a ``.log``/``.asc``/``.blf`` log into arrays (absolute, microsecond timestamps)."""
+    path = Path(path)
+    if path.suffix.lower() == ".log" and path.is_file():
+        try:
+            fast = _read_candump_fast(path)
+        except (OSError, ValueError) as exc:
+            raise SourceError(f"{path}: cannot read log: {exc}") from exc
+        if fast is not None:
+            return fast
+    frames = read_log(path)
+    msgs = list(frames)
+    return arrays_from_messages(msgs, frames.stats)
+
+
+# ------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Field:
+    start: int
+    mask: int
+    length: int
+    signed: bool
+    scale: float
+    offset: float
+
+
+def _field(sig: Any) -> _Field | None:
+    conv = sig.conversion
+    if (
+        sig.byte_order != "little_endian"
+        or sig.is_float
+        or sig.start + sig.length > 64
+        or not hasattr(conv, "scale")
+        or not hasattr(conv, "offset")
+    ):
+        return None
+    return _Field(sig.start, (1 << sig.length) - 1, sig.length, sig.is_signed, conv.scale, conv.offset)
+
+
+def _vectorisable(spec: MessageSpec) -> bool:
+    if spec.kind != "sample" or spec.message.length != 8 or spec.message.is_multiplexed():
+        return False
+    names = [c.signal for c in spec.channels]
+    if spec.counter is not None:
+        names.append(spec.message.get_signal_by_name(spec.counter))
+    return all(_field(s) is not None for s in names)
+
+
+def _raw(words: np.ndarray, f: _Field) -> np.ndarray:
+    raw = ((words >> np.uint64(f.start)) & np.uint64(f.mask)).astype(np.int64)
+    if f.signed:
+        raw = np.where(raw >= (1 << (f.length - 1)), raw - (1 << f.length), raw)
+    return raw
+
+
+def _time_mask(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The per-frame time-order rule over one id: (accepted, rebased)."""
+    ok = np.ones(t.shape[0], dtype=bool)
+    reb = np.zeros(t.shape[0], dtype=bool)
+    if t.shape[0] < 2 or np.all(t[1:] >= t[:-1]):
+        return ok, reb
+    last = None
+    back = 0
+    for i, x in enumerate(t.tolist()):
+        if last is not None and x < last:
+            back += 1
+            if back <= REBASE_AFTER:
+                ok[i] = False
+                continue
+            reb[i] = True
+        back = 0
+        last = x
+    return ok, reb
+
+
+@dataclass
+class DecodedArrays:
+    """Accepted items in arrival order, as the aligner's batch input."""
+
+    ts: np.ndarray  # (M,)
+    node_idx: np.ndarray  # (M,) index into cfg.nodes, -1 for a GNSS fix
+    values: np.ndarray  # (M, 6) SI, NaN where the item has no value for a channel
+    speed: np.ndarray  # (M,) GNSS speed, NaN where none
+
+
+class BatchDecoder:
+    """Decode :class:`FrameArrays` in bulk; counts land in ``self.ref`` (a :class:`FrameDecoder`)."""
+
+    def __init__(self, cfg: EdgeConfig, ref: FrameDecoder | None = None) -> None:
+        self.cfg = cfg
+        self.ref = ref or FrameDecoder(cfg)
+        self.node_index = {n.name: i for i, n in enumerate(cfg.nodes)}
+        self.vector_keys = {k for k, s in self.ref.specs.items() if _vectorisable(s)}
+
+    def stats(self) -> dict[str, Any]:
+        return self.ref.stats()
+
+    def decode(self, fa: FrameArrays) -> DecodedArrays:
+        ref = self.ref
+        n = len(fa)
+        ref.totals["frames"] += n
+        n_err = int(fa.error.sum())
+        n_rem = int((fa.remote & ~fa.error).sum())
+        if n_err:
+            ref.totals["error_frame"] += n_err
+            ref._log("-", "error_frame", f"{n_err} error frames")
+        if n_rem:
+            ref.totals["remote_frame"] += n_rem
+            ref._log("-", "remote_frame", f"{n_rem} remote frames")
+        usable = ~fa.error & ~fa.remote
+        keys = fa.key
+        uniq, first = np.unique(keys[usable], return_index=True)
+        pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        rare: list[np.ndarray] = []
+        unknown_order = []
+        usable_idx = np.flatnonzero(usable)
+        for key in uniq.tolist():
+            idx = usable_idx[keys[usable_idx] == key]
+            spec = ref.specs.get(key)
+            if spec is None:
+                unknown_order.append((int(idx[0]), key, idx.shape[0]))
+                continue
+            if key in self.vector_keys:
+                pieces.append(self._decode_id(spec, fa, idx))
+            else:
+                rare.append(idx)
+        del first
+        for _, key, cnt in sorted(unknown_order):
+            ref.totals["unknown_id"] += cnt
+            hid = f"0x{key & ~EXTENDED_FLAG:X}"
+            if hid in ref.unknown_ids or len(ref.unknown_ids) < 64:
+                ref.unknown_ids[hid] = ref.unknown_ids.get(hid, 0) + cnt
+            ref._log("-", "unknown_id", f"unknown frame id {hid}")
+        if rare:
+            pieces.append(self._decode_rare(fa, np.sort(np.concatenate(rare))))
+        if not pieces:
+            z = np.zeros(0)
+            return DecodedArrays(z, np.zeros(0, dtype=np.int64), np.zeros((0, 6)), z)
+        order_idx = np.concatenate([p[0] for p in pieces])
+        o = np.argsort(order_idx, kind="stable")
+        arrival = order_idx[o]
+        ts = np.concatenate([p[1] for p in pieces])[o]
+        node_idx = np.concatenate([p[2] for p in pieces])[o]
+        values = np.concatenate([p[3] for p in pieces])[o]
+        speed = np.concatenate([p[4] for p in pieces])[o]
+        self._staleness(arrival, ts, node_idx)
+        del arrival
+        return DecodedArrays(ts, node_idx, values, speed)
+
+    def _staleness(self, arrival: np.ndarray, ts: np.ndarray, node_idx: np.ndarray) -> None:
+        ref = self.ref
+        for name, ni in self.node_index.items():
+            t = ts[node_idx == ni]
+            if t.shape[0] == 0:
+                continue
+            last = ref.last_seen.get(name)
+            if last is not None:
+                t = np.concatenate([[last], t])
+            stale = int(np.count_nonzero(np.diff(t) > ref.timeouts[name]))
+            if stale:
+                ref.count(name, "stale", stale)
+            ref.last_seen[name] = float(t[-1])
+
+    def _decode_rare(self, fa: FrameArrays, idx: np.ndarray) -> tuple:
+        ref = self.ref
+        out_i, out_t, out_n, out_v, out_s = [], [], [], [], []
+        ref.totals["frames"] -= idx.shape[0]  # already counted in bulk; _decode counts them again
+        for i in idx.tolist():
+            item = ref._decode(fa.message(i), track_stale=False)
+            if item is None:
+                continue
+            row = [np.nan] * 6
+            if isinstance(item, GnssFix):
+                out_n.append(-1)
+                out_s.append(item.speed if item.speed is not None else np.nan)
+            elif isinstance(item, DecodedFrame):
+                out_n.append(self.node_index[item.node])
+                out_s.append(np.nan)
+                for ch, v in item.values.items():
+                    row[CHANNELS.index(ch)] = v
+            out_i.append(i)
+            out_t.append(item.timestamp)
+            out_v.append(row)
+        return (
+            np.array(out_i, dtype=np.int64),
+            np.array(out_t, dtype=float),
+            np.array(out_n, dtype=np.int64),
+            np.array(out_v, dtype=float).reshape(len(out_v), 6),
+            np.array(out_s, dtype=float),
+        )
+
+    def _decode_id(self, spec: MessageSpec, fa: FrameArrays, idx: np.ndarray) -> tuple:
+        ref = self.ref
+        node = spec.node
+        m = spec.message
+        ok = fa.length[idx] == m.length
+        if not ok.all():
+            ref.count(node, "dlc", int((~ok).sum()), detail=f"({m.name})")
+            idx = idx[ok]
+        t = fa.ts[idx]
+        tok, reb = _time_mask(t)
+        if not tok.all():
+            ref.count(node, "time_backwards", int((~tok).sum()), detail=f"({m.name})")
+        if reb.any():
+            ref.count(node, "time_rebase", int(reb.sum()), detail=f"({m.name})")
+        idx, t, reb = idx[tok], t[tok], reb[tok]
+        payload = np.ascontiguousarray(fa.data[idx, :8])
+        if spec.crc:
+            good = frame_crc_batch(spec.frame_id, payload) == payload[:, 7]
+            if not good.all():
+                ref.count(node, "crc", int((~good).sum()), detail=f"({m.name})")
+                # a rebase on a frame that then fails its CRC still clears the counter state
+                reb_cum = np.cumsum(reb)
+                idx, t, payload = idx[good], t[good], payload[good]
+                reb_pass = reb_cum[good]
+            else:
+                reb_pass = np.cumsum(reb)
+        else:
+            reb_pass = np.cumsum(reb)
+        words = payload.view("<u8")[:, 0] if payload.shape[0] else np.zeros(0, dtype=np.uint64)
+        if spec.counter is not None and t.shape[0]:
+            f = _field(m.get_signal_by_name(spec.counter))
+            c = _raw(words, f)
+            resync = np.ones(t.shape[0], dtype=bool)
+            resync[1:] = (np.diff(t) > spec.timeout) | (np.diff(reb_pass) > 0)
+            # the first frame re-synchronises unless it is not the first of the id (never, here)
+            step = np.zeros(t.shape[0], dtype=np.int64)
+            step[1:] = (c[1:] - c[:-1]) % COUNTER_MODULO
+            repeat = ~resync & (step == 0)
+            jump = ~resync & (step > 1)
+            if jump.any():
+                ref.count(node, "counter_jump", int(jump.sum()), detail=f"({m.name})")
+                ref.counts[node]["lost_frames"] += int((step[jump] - 1).sum())
+            if repeat.any():
+                ref.count(node, "counter_repeat", int(repeat.sum()), detail=f"({m.name})")
+                keep = ~repeat
+                idx, t, words = idx[keep], t[keep], words[keep]
+        if t.shape[0]:
+            tmax = float(t.max())
+            if ref.now is None or tmax > ref.now:
+                ref.now = tmax
+        vals = np.full((t.shape[0], 6), np.nan)
+        any_ok = np.zeros(t.shape[0], dtype=bool)
+        for ch in spec.channels:
+            f = _field(ch.signal)
+            phys = _raw(words, f) * f.scale + f.offset
+            bad_nan = np.isnan(phys)
+            if bad_nan.any():
+                ref.count(node, "nan", int(bad_nan.sum()), detail=f"({m.name}.{ch.signal.name})")
+            bad_rng = np.zeros(t.shape[0], dtype=bool)
+            if ch.minimum is not None:
+                bad_rng |= phys < ch.minimum
+            if ch.maximum is not None:
+                bad_rng |= phys > ch.maximum
+            bad_rng &= ~bad_nan
+            if bad_rng.any():
+                ref.count(node, "out_of_range", int(bad_rng.sum()), detail=f"({m.name}.{ch.signal.name})")
+            good = ~bad_nan & ~bad_rng
+            vals[good, CHANNELS.index(ch.channel)] = phys[good] * ch.scale
+            any_ok |= good
+        n_ok = int(any_ok.sum())
+        if n_ok:
+            ref.count(node, "accepted", n_ok)
+        return (
+            idx[any_ok],
+            t[any_ok],
+            np.full(n_ok, self.node_index[node], dtype=np.int64),
+            vals[any_ok],
+            np.full(n_ok, np.nan),
+        )

@@ -1,0 +1,301 @@
+"""CAN frame sources: a live python-can bus (bounded, self-healing reader) and recorded logs.
+
+* :func:`open_bus` builds any python-can interface from :class:`~edge.config.CanBusConfig`
+  (socketcan/vcan on a gateway, ``virtual`` in tests, socketcand, slcan ...), with exact-id
+  kernel filters when enabled, and turns every failure into a :class:`~edge.errors.SourceError`
+  that says what to do.
+* :class:`LiveFrameSource` reads the bus on a plain thread (not a ``can.Notifier``: its thread dies
+  on the first recv error unless a listener handles it, and then spins -- see the ecosystem notes)
+  into a bounded queue. Overflow is counted, bus errors are counted and logged and the bus is
+  re-opened with exponential back-off; the thread never dies silently.
+* :func:`read_log` iterates a ``.log`` (candump -L), ``.asc`` or ``.blf`` file with absolute
+  timestamps; a truncated or corrupt file yields the frames before the damage and a counted error.
+  Timestamps are normalised to whole microseconds, the resolution of the text formats, so the same
+  frames read from any of the three formats carry bit-identical timestamps.
+* :func:`paced` replays frames either as fast as possible (``fast``: frame time only) or at the
+  recorded pace (``recorded``: sleeps on the monotonic clock, like ``can.MessageSync``).
+"""
+
+from __future__ import annotations
+
+import errno
+import logging
+import queue
+import threading
+import time
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+import can
+
+from edge.config import CanBusConfig
+from edge.errors import SourceError
+
+log = logging.getLogger(__name__)
+
+LOG_SUFFIXES = (".log", ".asc", ".blf")
+MAX_IDLE_SKIP = 60.0  # s; recorded pacing collapses longer silences (as can.MessageSync's skip)
+
+
+def _filters(frame_ids: Iterable[Any]) -> list[dict[str, Any]]:
+    out = []
+    for fid in frame_ids:
+        if isinstance(fid, tuple):
+            arb, ext = int(fid[0]), bool(fid[1])
+        else:
+            arb, ext = int(fid), int(fid) > 0x7FF
+        out.append({"can_id": arb, "can_mask": 0x1FFFFFFF if ext else 0x7FF, "extended": ext})
+    return out
+
+
+def open_bus(can_cfg: CanBusConfig, frame_ids: list[int] | None = None) -> can.BusABC:
+    """Open the configured python-can bus; ``frame_ids`` become exact-id filters if enabled.
+
+    ``frame_ids`` items are ints (ids above 0x7FF are extended) or ``(id, is_extended)`` pairs.
+    """
+    kwargs: dict[str, Any] = dict(can_cfg.extra)
+    kwargs.update(
+        interface=can_cfg.interface,
+        channel=can_cfg.channel,
+        bitrate=can_cfg.bitrate,
+        fd=can_cfg.fd,
+        ignore_config=can_cfg.ignore_config,
+    )
+    if can_cfg.kernel_filters and frame_ids:
+        kwargs["can_filters"] = _filters(frame_ids)
+    where = f"interface {can_cfg.interface!r}, channel {can_cfg.channel!r}"
+    try:
+        return can.Bus(**kwargs)
+    except can.CanInterfaceNotImplementedError as exc:
+        raise SourceError(f"CAN {where}: interface not available here: {exc}") from exc
+    except OSError as exc:
+        if exc.errno == errno.EAFNOSUPPORT:
+            raise SourceError(
+                f"CAN {where}: this kernel has no SocketCAN (address family not supported); load the can "
+                "and can_raw modules (and vcan for a virtual bus, see deploy/vcan-setup.sh) or use interface "
+                "'virtual' for tests"
+            ) from exc
+        if exc.errno == errno.ENODEV:
+            raise SourceError(
+                f"CAN {where}: no such network device; create and bring it up first "
+                "(e.g. deploy/vcan-setup.sh for vcan, or 'ip link set can0 up type can bitrate ...')"
+            ) from exc
+        raise SourceError(f"CAN {where}: cannot open: {exc}") from exc
+    except (can.CanError, ValueError, TypeError, ImportError) as exc:
+        raise SourceError(f"CAN {where}: cannot open: {exc}") from exc
+
+
+class LiveFrameSource:
+    """Reader thread: bus -> bounded queue, with counters; survives bus errors."""
+
+    def __init__(
+        self,
+        can_cfg: CanBusConfig,
+        frame_ids: list[int] | None = None,
+        bus: can.BusABC | None = None,
+        *,
+        recv_timeout: float = 0.1,
+        backoff: tuple[float, float] = (0.1, 5.0),
+    ) -> None:
+        self.can_cfg = can_cfg
+        self.frame_ids = frame_ids
+        self.recv_timeout = recv_timeout
+        self.backoff = backoff
+        self._own_bus = bus is None
+        self._bus: can.BusABC | None = bus if bus is not None else open_bus(can_cfg, frame_ids)
+        self._queue: queue.Queue[can.Message] = queue.Queue(maxsize=can_cfg.receive_queue)
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self.counters = {"received": 0, "dropped": 0, "bus_errors": 0, "reopens": 0, "reopen_failures": 0}
+        self.last_error: str | None = None
+        self._last_drop_log = 0.0
+        self._thread = threading.Thread(target=self._run, name="adhesion-can-rx", daemon=True)
+        self._thread.start()
+
+    # -- reader thread --------------------------------------------------------------------------
+
+    def _run(self) -> None:
+        delay = self.backoff[0]
+        while not self._stop.is_set():
+            bus = self._bus
+            if bus is None:
+                try:
+                    self._bus = open_bus(self.can_cfg, self.frame_ids)
+                    self.counters["reopens"] += 1
+                    log.warning("CAN bus re-opened after an error")
+                except SourceError as exc:
+                    self.counters["reopen_failures"] += 1
+                    self.last_error = str(exc)
+                    log.error("CAN bus re-open failed (retry in %.1f s): %s", delay, exc)
+                    self._stop.wait(delay)
+                    delay = min(2 * delay, self.backoff[1])
+                continue
+            try:
+                msg = bus.recv(self.recv_timeout)
+            except Exception as exc:  # any recv failure: count, log, recover; never end the thread
+                if self._stop.is_set():
+                    break
+                self.counters["bus_errors"] += 1
+                self.last_error = f"{type(exc).__name__}: {exc}"
+                log.error("CAN receive error (%s); recovering in %.1f s", self.last_error, delay)
+                if self._own_bus:
+                    self._shutdown_bus()
+                self._stop.wait(delay)
+                delay = min(2 * delay, self.backoff[1])
+                continue
+            if msg is None:
+                continue
+            delay = self.backoff[0]
+            try:
+                self._queue.put_nowait(msg)
+                self.counters["received"] += 1
+            except queue.Full:
+                self.counters["dropped"] += 1
+                now = time.monotonic()
+                if now - self._last_drop_log > 10.0:
+                    self._last_drop_log = now
+                    log.warning("receive queue full: %d frames dropped so far", self.counters["dropped"])
+
+    def _shutdown_bus(self) -> None:
+        with self._lock:
+            bus, self._bus = self._bus, None
+        if bus is not None:
+            try:
+                bus.shutdown()
+            except Exception as exc:  # a broken bus may fail to close; it is being replaced anyway
+                log.debug("bus shutdown failed: %s", exc)
+
+    # -- consumer side --------------------------------------------------------------------------
+
+    def get(self, timeout: float) -> can.Message | None:
+        """Next frame, or None after ``timeout`` seconds without one."""
+        try:
+            return self._queue.get(timeout=timeout) if timeout > 0 else self._queue.get_nowait()
+        except queue.Empty:
+            return None
+
+    @property
+    def alive(self) -> bool:
+        return self._thread.is_alive()
+
+    def stats(self) -> dict[str, Any]:
+        return {
+            **self.counters,
+            "queued": self._queue.qsize(),
+            "alive": self.alive,
+            "last_error": self.last_error,
+        }
+
+    def close(self) -> None:
+        """Stop the reader first (join), then shut the bus down (the safe order)."""
+        self._stop.set()
+        self._thread.join(timeout=max(2.0, 5 * self.recv_timeout))
+        if self._own_bus:
+            self._shutdown_bus()
+
+    def __enter__(self) -> LiveFrameSource:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class LogFrames:
+    """Iterator over a recorded log's frames; ``stats`` counts frames and read errors."""
+
+    def __init__(self, path: str | Path, *, absolute_timestamps: bool = True) -> None:
+        self.path = Path(path)
+        suffix = self.path.suffix.lower()
+        if suffix not in LOG_SUFFIXES:
+            raise SourceError(
+                f"{self.path}: unsupported log format {suffix!r} (use {', '.join(LOG_SUFFIXES)})"
+            )
+        if not self.path.is_file():
+            raise SourceError(f"{self.path}: log file not found")
+        self.absolute = absolute_timestamps
+        self.stats: dict[str, Any] = {"frames": 0, "read_errors": 0, "error": None}
+        try:
+            if suffix == ".asc":
+                # python-can's ASCReader makes timestamps relative to the first one by default.
+                self._reader: Any = can.ASCReader(str(self.path), relative_timestamp=not absolute_timestamps)
+            else:
+                self._reader = can.LogReader(str(self.path))
+        except Exception as exc:  # unreadable header etc.
+            raise SourceError(f"{self.path}: cannot read log: {exc}") from exc
+        self._it: Iterator[can.Message] | None = iter(self._reader)
+        self._t0: float | None = None
+
+    def __iter__(self) -> LogFrames:
+        return self
+
+    def __next__(self) -> can.Message:
+        if self._it is None:
+            raise StopIteration
+        try:
+            msg = next(self._it)
+        except StopIteration:
+            self._finish()
+            raise
+        except Exception as exc:  # truncated/corrupt file: keep what we have, count the damage
+            self.stats["read_errors"] += 1
+            self.stats["error"] = f"{type(exc).__name__}: {exc}"
+            log.error(
+                "%s: log damaged after %d frames (%s); stopping there",
+                self.path,
+                self.stats["frames"],
+                self.stats["error"],
+            )
+            self._finish()
+            raise StopIteration from None
+        if not self.absolute and self._t0 is None and self.path.suffix.lower() != ".asc":
+            self._t0 = msg.timestamp
+        if self._t0 is not None:
+            msg.timestamp -= self._t0
+        # Whole microseconds: the resolution of candump/ASC text, so all formats agree exactly.
+        msg.timestamp = round(msg.timestamp * 1e6) / 1e6
+        self.stats["frames"] += 1
+        return msg
+
+    def _finish(self) -> None:
+        self._it = None
+        try:
+            self._reader.stop()
+        except Exception as exc:  # closing a damaged file must not mask the frames read
+            log.debug("closing %s: %s", self.path, exc)
+
+
+def read_log(path: str | Path, *, absolute_timestamps: bool = True) -> LogFrames:
+    """Frames of a ``.log``/``.asc``/``.blf`` file (see :class:`LogFrames`); SourceError if unreadable."""
+    return LogFrames(path, absolute_timestamps=absolute_timestamps)
+
+
+def paced(
+    frames: Iterable[can.Message], pace: str = "fast", *, stop: threading.Event | None = None
+) -> Iterator[can.Message]:
+    """Yield frames as fast as possible, or at the recorded pace (monotonic clock)."""
+    if pace not in ("fast", "recorded"):
+        raise ValueError(f"pace must be 'fast' or 'recorded', got {pace!r}")
+    if pace == "fast":
+        yield from frames
+        return
+    t_start = time.monotonic()
+    ts0: float | None = None
+    shift = 0.0
+    last_ts = None
+    for msg in frames:
+        if stop is not None and stop.is_set():
+            return
+        if ts0 is None:
+            ts0 = last_ts = msg.timestamp
+        if msg.timestamp - last_ts > MAX_IDLE_SKIP:
+            shift += msg.timestamp - last_ts
+        last_ts = max(last_ts, msg.timestamp)
+        wait = (msg.timestamp - ts0 - shift) - (time.monotonic() - t_start)
+        if wait > 0:
+            if stop is not None:
+                if stop.wait(wait):
+                    return
+            else:
+                time.sleep(wait)
+        yield msg
