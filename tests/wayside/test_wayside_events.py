@@ -163,7 +163,8 @@ def test_fix_loss_is_flagged_on_the_event(cfg):
         t = k * DT
         lost = 100 <= k < 250
         pos = {"fix": "no_fix" if lost else "3d", "lat": 50.0 + min(k, 100) * 1e-5, "lon": 1.0,
-               "fix_age": (k - 100) * DT if lost else 0.0, "distance_since_fix": (k - 100) * DT * 50 if lost else 0}
+               "fix_age": (k - 100) * DT if lost else 0.0,
+               "distance_since_fix": (k - 100) * DT * 50 if lost else 0}
         out += det.push([est(t, 1, 0.08 if 120 <= k < 200 else 0.3)], pos)
     ev = out[-1]
     assert ev["state"] == "closed"

@@ -3,6 +3,7 @@ socket, silence, garbage), real gpsd fed by a log when installed, the position t
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import socket
@@ -31,7 +32,8 @@ DATA = Path(__file__).resolve().parents[1] / "data" / "nmea"
 
 
 def log_lines(name: str) -> list[str]:
-    return [ln for ln in (DATA / name).read_text(errors="replace").splitlines() if ln and not ln.startswith("#")]
+    text = (DATA / name).read_text(errors="replace")
+    return [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
 
 
 def wait_for(cond, timeout=10.0, step=0.02):
@@ -72,7 +74,8 @@ def test_nmea_no_fix_then_fix_and_fuzzy_precision():
 
 def test_garbage_nmea_is_counted_not_fatal(tmp_path):
     bad = ["$GPGGA,030719.000,3747.0873,S,17518.8938,E,1,08,1.1,59.9,M,23.7,M,,0000*00",  # checksum
-           "GPGGA no dollar", "\x00\xff\x13binary", "$GPRMC,1,2*", "$GPGGA,99,xx,N,yy,E,1,08,1.1,1,M,1,M,,*5A",
+           "GPGGA no dollar", "\x00\xff\x13binary", "$GPRMC,1,2*",
+           "$GPGGA,99,xx,N,yy,E,1,08,1.1,1,M,1,M,,*5A",
            "$" + "A" * 300]
     for line in bad:
         with pytest.raises(NmeaError):
@@ -114,10 +117,8 @@ class FakeGpsd:
                 lines, then = self.scripts.pop(0) if self.scripts else ([], "close")
                 conn.sendall(b'{"class":"VERSION","release":"3.22","proto_major":3,"proto_minor":14}\n')
                 conn.settimeout(1.0)
-                try:
+                with contextlib.suppress(OSError):
                     self.watch_requests.append(conn.recv(200))
-                except OSError:
-                    pass
                 for ln in lines:
                     conn.sendall(ln.encode() + b"\n")
                 if then == "silent":
