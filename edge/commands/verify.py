@@ -43,6 +43,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="an extra assessment variant, e.g. 'w3:assessment.method=creep_slope,"
         "assessment.window=3' (repeatable)",
     )
+    parser.add_argument(
+        "--calibration",
+        action="append",
+        default=[],
+        metavar="METHOD=PATH",
+        help="look-up file for a method (repeatable); default: the config's "
+        "calibration_file, and calibration-paper.yaml beside the config for 'paper'",
+    )
     parser.add_argument("--jobs", type=int, default=1, help="scenarios simulated in parallel (processes)")
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -55,14 +63,18 @@ def run(args: argparse.Namespace) -> int:
     from edge.verify.suite import Variant, run_suite, scenario_files
 
     started = time.perf_counter()
-    variants = [Variant.parse(m) for m in (args.method or DEFAULT_VARIANTS)]
+    cfg = load_config(args.config, args.set)
+    calib = method_calibrations(cfg, args.calibration)
+    variants = []
+    for method in args.method or DEFAULT_VARIANTS:
+        extra = (f"assessment.calibration_file={calib[method]}",) if method in calib else ()
+        variants.append(Variant(method, (f"assessment.method={method}", *extra)))
     variants += [Variant.parse(v) for v in args.variant]
     labels = [v.label for v in variants]
     if len(set(labels)) != len(labels):
         from edge.errors import ConfigError
 
         raise ConfigError(f"variant labels must be unique, got {labels}", key="--variant")
-    cfg = load_config(args.config, args.set)
     n = len(scenario_files(args.suite))
     out_dir = Path(args.report)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -91,6 +103,25 @@ def run(args: argparse.Namespace) -> int:
         )
     print(f"verify: {n} scenarios x {len(labels)} variants in {elapsed:.1f} s -> {out_dir}")
     return 0
+
+
+def method_calibrations(cfg, specs: list[str]) -> dict[str, str]:
+    """Look-up file per method: ``--calibration METHOD=PATH`` wins; a look-up is fitted for one method,
+    so the paper baseline needs its own (``calibration-paper.yaml`` beside the config by default)."""
+    from edge.errors import ConfigError
+
+    out: dict[str, str] = {}
+    paper = cfg.resolve("calibration-paper.yaml")
+    if paper.is_file():
+        out["paper"] = str(paper)
+    for spec in specs:
+        if "=" not in spec:
+            raise ConfigError(f"expected METHOD=PATH, got {spec!r}", key="--calibration")
+        method, path = spec.split("=", 1)
+        if not Path(path).is_file():
+            raise ConfigError("calibration file not found", file=path, key="--calibration")
+        out[method.strip()] = str(Path(path).resolve())
+    return out
 
 
 def _pct(v) -> str:

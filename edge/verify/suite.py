@@ -169,13 +169,12 @@ class Truth:
 
 
 def truth_of(result) -> Truth:
-    """Truth arrays from a :class:`edge.sim.run.SimulationResult`, on the frame-time clock."""
-    motion = result.motion
-    t0 = float(getattr(result.scenario, "start_time", 0.0) or 0.0)
-    t = np.asarray(motion.t, dtype=float) + t0
-    mu = {ws: np.asarray(tr.mu, dtype=float) for ws, tr in motion.truth.items()}
-    mom = {ws: np.asarray(tr.yaw_moment, dtype=float) for ws, tr in motion.truth.items()}
-    x = np.asarray(motion.x, dtype=float)
+    """Truth arrays from a :class:`edge.sim.run.SimulationResult` (its truth table: epoch sample times)."""
+    table = result.truth
+    t = np.asarray(table.t, dtype=float)
+    mu = {ws: np.asarray(cols["mu"], dtype=float) for ws, cols in table.wheelsets.items()}
+    mom = {ws: np.asarray(cols["yaw_moment"], dtype=float) for ws, cols in table.wheelsets.items()}
+    x = np.asarray(result.motion.x, dtype=float)
     return Truth(t=t, mu=mu, yaw_moment=mom, distance=float(x[-1] - x[0]) if x.size else 0.0)
 
 
@@ -254,10 +253,17 @@ def run_scenario(
     base_config: EdgeConfig,
     workdir: str | Path | None = None,
     keep_log: str | Path | None = None,
+    replay_fn: Callable | None = None,
 ) -> list[RunOutcome]:
-    """Simulate one scenario, write its log, replay it once per variant; one outcome per variant."""
-    from edge.pipeline import replay
+    """Simulate one scenario, write its log, replay it once per variant; one outcome per variant.
+
+    ``replay_fn(log_path, cfg, batch=True, keep_series=True)`` defaults to :func:`edge.pipeline.replay`
+    (a test substitutes an oracle to check the harness's own plumbing).
+    """
     from edge.sim.run import simulate, write_log
+
+    if replay_fn is None:
+        from edge.pipeline import replay as replay_fn
     from edge.sim.scenario import load_scenario
 
     path = Path(path)
@@ -274,7 +280,7 @@ def run_scenario(
         outcomes = []
         for v in variants:
             cfg = variant_config(base_config, v)
-            rr = replay(log_path, cfg, batch=True, keep_series=True)
+            rr = replay_fn(log_path, cfg, batch=True, keep_series=True)
             outcomes.append(_outcome(path, scenario, kind, v, cfg, truth, rr, result))
     return outcomes
 

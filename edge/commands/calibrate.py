@@ -1,0 +1,123 @@
+"""``adhesion-edge calibrate``: fit the measure -> μ look-up from simulated runs at known adhesion.
+
+Every scenario of ``--runs`` must hold one constant μ (``adhesion.base``, no steps or patches). Each is
+simulated, written as a CAN log and replayed through the full pipeline (the service's own code) with
+the chosen assessment method; the normalised measure of every wheelset after the RMS warm-up is
+collected per μ and handed to :func:`edge.calibration.fit_lookup`. The class thresholds are μ values
+(``assessment.classes``), not fitted: they stay as configured.
+
+The output YAML records its provenance (suite, files, seeds, method, window, statistic) and no date,
+so the same suite and code give the same file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from edge.config import load_config
+from edge.errors import ConfigError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--runs", required=True, help="folder of constant-adhesion scenario YAML files")
+    parser.add_argument(
+        "--out", required=True, help="calibration YAML to write (e.g. config/calibration.yaml)"
+    )
+    parser.add_argument(
+        "--method",
+        choices=["creep_slope", "paper"],
+        default=None,
+        help="assessment method to calibrate (default: the config's)",
+    )
+    parser.add_argument("--config", default=None, help="service config (default: the embedded one)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override")
+    parser.add_argument(
+        "--statistic",
+        choices=["median", "mean"],
+        default=None,
+        help="per-level statistic (default: mean for 'paper', as the paper does; else median)",
+    )
+    parser.add_argument("--jobs", type=int, default=1, help="scenarios simulated in parallel (processes)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def collect_measures(outcomes) -> tuple[dict[float, np.ndarray], dict[float, list[str]]]:
+    """Per true μ: every steady (post-warm-up) finite measure of every wheelset; and the runs used."""
+    from edge.verify.suite import steady_mask
+
+    by_mu: dict[float, list[np.ndarray]] = {}
+    runs: dict[float, list[str]] = {}
+    for out in outcomes:
+        if out.kind != "constant":
+            raise ConfigError(
+                f"calibration runs must have one constant mu on irregular track (this one is '{out.kind}')",
+                file=out.file,
+            )
+        mu = round(float(out.base_mu), 6)
+        runs.setdefault(mu, []).append(out.scenario)
+        for tr in out.traces.values():
+            sel = steady_mask(tr) & np.isfinite(tr.measure)
+            by_mu.setdefault(mu, []).append(tr.measure[sel])
+    return {mu: np.concatenate(v) for mu, v in by_mu.items()}, runs
+
+
+def run(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from edge.calibration import fit_lookup
+    from edge.verify.suite import Variant, run_suite, scenario_files
+
+    started = time.perf_counter()
+    cfg = load_config(args.config, args.set)
+    method = args.method or cfg.assessment.method
+    statistic = args.statistic or ("mean" if method == "paper" else "median")
+    files = scenario_files(args.runs)
+    variant = Variant(method, (f"assessment.method={method}",))
+
+    def progress(it):
+        return tqdm(it, total=len(files), desc="calibrate", unit="scenario", disable=args.no_progress)
+
+    outcomes = run_suite(
+        args.runs, [variant], config_path=args.config, overrides=args.set, jobs=args.jobs, progress=progress
+    )
+    measures, runs = collect_measures(outcomes)
+    try:
+        lookup = fit_lookup(
+            measures,
+            method=method,
+            statistic=statistic,
+            provenance={
+                "command": "adhesion-edge calibrate",
+                "suite": _rel(args.runs),
+                "method": method,
+                "window_s": cfg.assessment.window,
+                "band_hz": list(cfg.assessment.band_hz),
+                "selection": "all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)",
+                "runs": {str(mu): sorted(v) for mu, v in sorted(runs.items())},
+                "seeds": sorted({o.seed for o in outcomes}),
+            },
+        )
+    except ValueError as exc:
+        raise ConfigError(f"cannot fit the look-up: {exc}", file=str(args.runs)) from exc
+    lookup.save(args.out)
+    for m_, mu in lookup.points:
+        print(f"  mu {mu:<6g} <- measure {m_:.6g}  (n = {measures[round(mu, 6)].size})")
+    print(
+        f"calibrate: {len(files)} runs, method {method}, wrote {args.out} in "
+        f"{time.perf_counter() - started:.1f} s"
+    )
+    return 0
+
+
+def _rel(path: str) -> str:
+    from edge.paths import REPO_ROOT
+
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(REPO_ROOT))
+    except ValueError:
+        return p.name
