@@ -1,0 +1,121 @@
+"""``adhesion-edge replay LOG --config CFG --out estimates.csv``: run the pipeline over a log.
+
+CSV columns (one row per wheelset per output instant):
+
+``t`` frame time of the tick, s (epoch) | ``wheelset`` 1..4 | ``lateral_force`` F_FF, N |
+``yaw_moment`` M_FF, N m | ``lateral_force_rms``, ``yaw_moment_rms`` windowed RMS |
+``measure`` the normalised quantity fed to the look-up | ``mu`` estimated adhesion (empty = n/a) |
+``adhesion_class`` dry/low/very_low/unknown | ``confidence`` 0..1 | ``quality`` Quality bits
+(integer) | ``quality_flags`` the same bits by name, ``|``-separated | ``speed`` m/s used.
+
+``--jsonl`` writes the same records as JSON lines (``AdhesionEstimate.as_dict()``). At the end the
+decoder's counters (accepted and every rejection reason per node) are printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from edge.config import load_config
+from edge.errors import SourceError
+from edge.pipeline import replay
+
+COLUMNS = (
+    "t",
+    "wheelset",
+    "lateral_force",
+    "yaw_moment",
+    "lateral_force_rms",
+    "yaw_moment_rms",
+    "measure",
+    "mu",
+    "adhesion_class",
+    "confidence",
+    "quality",
+    "quality_flags",
+    "speed",
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("log", metavar="LOG", help="recorded CAN log (.log candump -L, .asc, .blf)")
+    parser.add_argument("--config", default=None, help="service config YAML (default: the embedded one)")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key"
+    )
+    parser.add_argument("--out", default="estimates.csv", help="CSV output (default: estimates.csv)")
+    parser.add_argument("--jsonl", default=None, help="also write JSON lines here")
+    parser.add_argument("--per-frame", action="store_true", help="use the per-frame reference path")
+    parser.add_argument("--pace", choices=("fast", "recorded"), default="fast", help="replay pace")
+
+
+def _fmt(v: Any) -> Any:
+    if isinstance(v, float):
+        return "" if math.isnan(v) else repr(v)
+    return v
+
+
+def write_csv(estimates: list, path: str | Path) -> None:
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(COLUMNS)
+        for e in estimates:
+            d = e.as_dict()
+            d["quality_flags"] = "|".join(d["quality_flags"])
+            w.writerow([_fmt(d[c]) for c in COLUMNS])
+
+
+def write_jsonl(estimates: list, path: str | Path) -> None:
+    with open(path, "w", encoding="utf-8") as fh:
+        for e in estimates:
+            d = e.as_dict()
+            fh.write(
+                json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()})
+            )
+            fh.write("\n")
+
+
+def summary(stats: dict[str, Any]) -> str:
+    dec = stats["decoder"]
+    lines = [
+        f"path {stats['path']}: {stats['frames']} frames, {stats['ticks']} ticks, "
+        f"{stats['estimates']} estimates",
+        f"read errors {stats['read'].get('read_errors', 0)}"
+        + (f" ({stats['read']['error']})" if stats["read"].get("error") else ""),
+        f"unknown id {dec['unknown_id']}, error frames {dec['error_frame']}, "
+        f"remote frames {dec['remote_frame']}",
+    ]
+    for name, c in dec["nodes"].items():
+        bad = {
+            k: v
+            for k, v in c.items()
+            if isinstance(v, int) and not isinstance(v, bool) and v and k != "accepted"
+        }
+        text = ", ".join(f"{k} {v}" for k, v in bad.items()) or "clean"
+        lines.append(f"  {name}: accepted {c['accepted']}; {text}" + ("; SILENT" if c.get("silent") else ""))
+    al = stats["aligner"]
+    lines.append("aligner: " + ", ".join(f"{k} {v}" for k, v in al.items()))
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg = load_config(args.config, args.set)
+    if not Path(args.log).is_file():
+        raise SourceError(f"{args.log}: log file not found")
+    result = replay(args.log, cfg, batch=not args.per_frame, pace=args.pace)
+    write_csv(result.estimates, args.out)
+    if args.jsonl:
+        write_jsonl(result.estimates, args.jsonl)
+    print(summary(result.stats))
+    print(
+        f"wrote {len(result.estimates)} estimates to {args.out}"
+        + (f" and {args.jsonl}" if args.jsonl else "")
+    )
+    sys.stdout.flush()
+    return 0
