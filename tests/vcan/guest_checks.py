@@ -2,6 +2,7 @@
 
     python tests/vcan/guest_checks.py prepare --out DIR [--mode smoke|full]   (host, before boot)
     python tests/vcan/guest_checks.py socketcan --out DIR                     (guest, needs vcan0)
+    python tests/vcan/guest_checks.py zenoh-sink --out DIR                    (guest, records Zenoh)
 
 Every check inside the guest raises (exit 1, message on the console) on failure: the harness must
 fail loudly when the guest boots but SocketCAN or python-can's socketcan interface does not work.
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -49,15 +51,126 @@ def smoke_frames(seconds: float = 1.0, rate: float = 100.0) -> list[can.Message]
     return out
 
 
+def write_log(frames: list[can.Message], path: Path) -> None:
+    """Plain candump -L (no python-can ' R' suffix), channel can0: what canplayer maps to vcan0."""
+    with open(path, "w", encoding="ascii") as f:
+        for m in frames:
+            f.write(format_candump(m, "can0"))
+
+
+# The service run in the guest. TCG moves only ~1.2-1.4k frames/s through Python, so the played
+# log is the paper's irregular-dry scenario cut to GUEST_DURATION s at 100 Hz per sensor instead
+# of 200 Hz (6 nodes x 2 frames x 100 Hz + GNSS + heartbeats, about 1230 frames/s).
+SCENARIO = "config/scenarios/irregular-dry.yaml"
+GUEST_DURATION = 10.0
+GUEST_RATE = 100
+PART1_END = 3.0  # s into the log: part 1 is played, then the malformed burst, then part 2
+SILENT_NODE = "WS3"
+SILENT_WINDOW = (5.0, 7.0)  # s into the log: the silent node's frames are removed here
+ZENOH_SINK = "tcp/127.0.0.1:17501"  # helper E's port range 17500-17599
+ZENOH_SERVICE = "tcp/127.0.0.1:17502"
+
+
+def prepare_service(out: Path) -> dict:
+    """Simulated log -> play1.log + play2.log (with a 2 s gap of one node) + the cansend burst."""
+    venv_bin = Path(sys.executable).parent
+    sim = out / "sim.log"
+    cmd = [str(venv_bin / "adhesion-edge"), "simulate", "--scenario", str(REPO / SCENARIO), "--out", str(sim),
+           "--truth", str(out / "truth.csv"), "--set", f"duration={GUEST_DURATION}",
+           "--set", f"output.sample_rate={GUEST_RATE}"]
+    print("prepare:", " ".join(cmd), flush=True)
+    subprocess.run(cmd, check=True)
+    with can.LogReader(str(sim)) as reader:
+        frames = list(reader)
+    db = cantools.database.load_file(str(DBC))
+    silent_ids = sorted(m.frame_id for m in db.messages if SILENT_NODE in m.senders)
+    t0 = frames[0].timestamp
+    a, b = t0 + SILENT_WINDOW[0], t0 + SILENT_WINDOW[1]
+    kept = [m for m in frames if not (m.arbitration_id in silent_ids and a <= m.timestamp < b)]
+    part1 = [m for m in kept if m.timestamp < t0 + PART1_END]
+    part2 = kept[len(part1):]
+    write_log(part1, out / "play1.log")
+    write_log(part2, out / "play2.log")
+    write_log(kept, out / "played.log")  # what reaches the bus from canplayer, in order
+
+    # The malformed burst, sent with cansend between the two parts. A bad-CRC frame: a genuine
+    # WS4_Accel payload (counter continuing) with its CRC byte inverted.
+    ws4 = db.get_message_by_name("WS4_Accel")
+    last = next(m for m in reversed(part1) if m.arbitration_id == ws4.frame_id)
+    bad = bytearray(last.data)
+    bad[6] = (bad[6] & 0xF0) | ((bad[6] + 1) & 0x0F)  # Counter (bits 48..51) + 1
+    bad[7] = frame_crc(ws4.frame_id, bad) ^ 0xFF
+    inject = [
+        {"frame": "101#01020304", "kind": "dlc", "node": "WS1"},  # WS1_Accel with 4 bytes, DBC says 8
+        {"frame": "112#AA", "kind": "dlc", "node": "WS2"},  # WS2_Gyro with 1 byte
+        {"frame": f"{ws4.frame_id:03X}#{bytes(bad).hex().upper()}", "kind": "crc", "node": "WS4"},
+        {"frame": "7AB#0011223344556677", "kind": "unknown_id", "node": None},  # not in the DBC
+        {"frame": "18DA00F1#0102", "kind": "unknown_id", "node": None},  # extended, not in the DBC
+    ]
+    (out / "inject.txt").write_text("".join(f"{x['frame']}\n" for x in inject))
+    dbc_ids = {m.frame_id for m in db.messages}
+    plan = {
+        "scenario": SCENARIO, "duration": GUEST_DURATION, "sample_rate": GUEST_RATE,
+        "frames_simulated": len(frames), "frames_played": len(kept),
+        "part1": len(part1), "part2": len(part2),
+        "silent_node": SILENT_NODE, "silent_ids": silent_ids, "silent_removed": len(frames) - len(kept),
+        "silent_window_log": [a, b], "inject": inject,
+        # frames that pass the service's kernel filters (DBC ids): what its recorder must hold
+        "expected_recorded": len(kept) + sum(1 for x in inject
+                                             if int(x["frame"].split("#")[0], 16) in dbc_ids
+                                             and len(x["frame"].split("#")[0]) == 3),
+        "zenoh_sink": ZENOH_SINK, "zenoh_service": ZENOH_SERVICE,
+    }
+    (out / "service-plan.json").write_text(json.dumps(plan, indent=1))
+    (out / "service-plan.env").write_text(  # for guest_service.sh (no Python start-up under TCG)
+        f"EXPECTED={plan['expected_recorded']}\nSINK={ZENOH_SINK}\nLISTEN={ZENOH_SERVICE}\n"
+        f"SILENT_NODE={SILENT_NODE}\n")
+    print(f"prepare: {len(kept)} frames to play ({len(part1)} + {len(part2)}), "
+          f"{plan['silent_removed']} of {SILENT_NODE} removed, {len(inject)} to inject")
+    return plan
+
+
 def prepare(out: Path, mode: str) -> None:
     out.mkdir(parents=True, exist_ok=True)
     frames = smoke_frames()
-    with open(out / SMOKE_LOG, "w", encoding="ascii") as f:
-        for m in frames:
-            f.write(format_candump(m, "can0"))
-    info = {"smoke_frames": len(frames), "mode": mode}
+    write_log(frames, out / SMOKE_LOG)
+    info: dict = {"smoke_frames": len(frames), "mode": mode}
+    if mode == "full":
+        info["service"] = prepare_service(out)
     (out / "prepare.json").write_text(json.dumps(info, indent=1))
     print(f"prepare: {len(frames)} smoke frames -> {out / SMOKE_LOG}")
+
+
+def zenoh_sink(out: Path, endpoint: str = ZENOH_SINK, key: str = "rail/**") -> None:
+    """A Zenoh peer on the guest's loopback that writes every sample it gets to zenoh.jsonl."""
+    import signal
+    import threading
+
+    import zenoh
+
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    conf = zenoh.Config()
+    conf.insert_json5("mode", '"peer"')
+    conf.insert_json5("listen/endpoints", json.dumps([endpoint]))
+    conf.insert_json5("connect/endpoints", "[]")
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    conf.insert_json5("scouting/gossip/enabled", "false")
+    lock = threading.Lock()
+    with open(out / "zenoh.jsonl", "w", encoding="utf-8", buffering=1) as fh, zenoh.open(conf) as session:
+        def on_sample(sample: zenoh.Sample) -> None:
+            line = json.dumps({"key": str(sample.key_expr), "payload": sample.payload.to_string()})
+            with lock:
+                fh.write(line + "\n")
+
+        sub = session.declare_subscriber(key, on_sample)
+        (out / "zenoh-sink.ready").write_text(endpoint)
+        print(f"guest: zenoh sink listening on {endpoint}", flush=True)
+        while not stop.wait(0.2):
+            pass
+        sub.undeclare()
+    print("guest: zenoh sink stopped", flush=True)
 
 
 def _check(cond: bool, what: str) -> None:
@@ -128,13 +241,15 @@ def socketcan_checks(out: Path, channel: str = "vcan0") -> None:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("what", choices=["prepare", "socketcan"])
+    p.add_argument("what", choices=["prepare", "socketcan", "zenoh-sink"])
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--mode", default="full", choices=["smoke", "full"])
     p.add_argument("--channel", default="vcan0")
     args = p.parse_args(argv)
     if args.what == "prepare":
         prepare(args.out, args.mode)
+    elif args.what == "zenoh-sink":
+        zenoh_sink(args.out)
     else:
         socketcan_checks(args.out, args.channel)
     return 0

@@ -46,8 +46,13 @@ kill -INT "$dump"; wait "$dump"
 [ -s "$OUT/smoke-candump.log" ] || die "candump recorded nothing"
 step "smoke part done"
 
-if [ "$MODE" = full ] && [ -x "$REPO/tests/vcan/guest_service.sh" ]; then
-  sh "$REPO/tests/vcan/guest_service.sh" "$REPO" "$OUT" || die "service part (guest_service.sh exit $?)"
+# The service part's outcome goes to service-part.rc, so a broken service shows up as failing
+# service tests while the SocketCAN checks above still report on their own.
+if [ "$MODE" = full ]; then
+  sh "$REPO/tests/vcan/guest_service.sh" "$REPO" "$OUT"
+  src=$?
+  echo "$src" >"$OUT/service-part.rc"
+  [ "$src" = 0 ] || echo "guest: FAIL service part (guest_service.sh exit $src)"
 fi
 step "all guest steps done"
 exit 0

@@ -17,7 +17,8 @@
 #      host root to run guest_test.sh, which writes WORKDIR/out/guest.rc when it is done.
 # The host-side assertions are in tests/vcan/test_vcan_guest.py (pytest), which calls this script.
 #
-# Exit codes: 0 guest ran and guest_test.sh passed; 77 SKIP (something not installable: the
+# Exit codes: 0 guest ran and its SocketCAN checks passed (the service part's status is in
+# WORKDIR/out/service-part.rc, asserted by the pytest file); 77 SKIP (something not installable: the
 # reason is printed and written to WORKDIR/out/skip-reason); anything else FAILS: the guest did
 # not boot or finish (see WORKDIR/out/console.log), or a check inside it failed.
 # Environment: VCAN_GUEST_TIMEOUT (s, default 280), VCAN_GUEST_MODE (smoke|full, default full),
@@ -187,5 +188,13 @@ if [ "$grc" != 0 ]; then
   grep -E 'guest:|FAIL|Error|Traceback' "$OUT/console.log" | tail -n 40 >&2 || true
   fail "guest checks failed (guest_test.sh exit $grc); see $OUT/console.log"
 fi
-say "guest checks passed"
+say "guest SocketCAN checks passed"
+if [ -f "$OUT/service-part.rc" ]; then
+  if [ "$(cat "$OUT/service-part.rc")" = 0 ]; then
+    say "guest service part ran (assertions: tests/vcan/test_vcan_guest.py)"
+  else
+    grep -E 'guest: FAIL' "$OUT/console.log" | tail -n 5 >&2 || true
+    say "guest service part FAILED (exit $(cat "$OUT/service-part.rc")); see $OUT/service.log"
+  fi
+fi
 exit 0

@@ -90,3 +90,178 @@ def test_canplayer_candump_reproduce_the_log(guest: Path) -> None:
     span_log = played[-1].timestamp - played[0].timestamp
     span_bus = dumped[len(played) - 1].timestamp - dumped[0].timestamp
     assert span_bus >= span_log - 0.005
+
+
+# ---------------------------------------------------------------------------------------------
+# The live service in the guest (tests/vcan/guest_service.sh):
+#   canplayer play1.log -> cansend burst -> canplayer play2.log  onto vcan0, while
+#   adhesion-edge run reads vcan0 via python-can socketcan (kernel filters on), records every
+#   received frame (black box), writes --estimates-out and publishes to a Zenoh peer (the sink).
+#
+# Equality of estimates: the kernel restamps every frame when vcan delivers it, so the service
+# computes on receive timestamps, not on the log's. The comparison is therefore (a) the black box
+# recording vs the played log: same ids and data, in the same order (+ the burst); and (b)
+# `adhesion-edge replay` of the service's OWN recording (same frames, same timestamps) vs the
+# estimates the service produced live: they must be identical.
+
+
+def _plan(out: Path) -> dict:
+    return json.loads((out / "service-plan.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def service(guest: Path) -> Path:
+    rc_file = guest / "service-part.rc"
+    if not rc_file.exists():
+        pytest.fail("the guest did not run the service part (no service-part.rc)", pytrace=False)
+    if rc_file.read_text().strip() != "0":
+        log = guest / "service.log"
+        tail = log.read_text(errors="replace").splitlines()[-40:] if log.exists() else ["(no service.log)"]
+        console = [ln for ln in (guest / "console.log").read_text(errors="replace").splitlines()
+                   if "guest:" in ln][-15:]
+        pytest.fail("service part failed in the guest:\n" + "\n".join(console)
+                    + "\n--- service.log tail ---\n" + "\n".join(tail), pytrace=False)
+    return guest
+
+
+def _injected(plan: dict) -> list[tuple[int, bytes]]:
+    out = []
+    for x in plan["inject"]:
+        ident, data = x["frame"].split("#")
+        out.append((int(ident, 16), bytes.fromhex(data)))
+    return out
+
+
+def _statuses(out: Path) -> list[dict]:
+    docs = []
+    for line in (out / "zenoh.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        if rec["key"].endswith("/status"):
+            docs.append(json.loads(rec["payload"]))
+    return docs
+
+
+def _final_status(out: Path) -> dict:
+    docs = _statuses(out)
+    assert docs, "no status message reached the Zenoh sink"
+    stopping = [d for d in docs if d.get("state") == "stopping"]
+    return stopping[-1] if stopping else docs[-1]
+
+
+def _node_stats(status: dict) -> dict:
+    dec = status["decoder"]
+    dec = dec.get("decoder", dec)  # Pipeline.stats() nests the FrameDecoder's stats
+    return dec["nodes"]
+
+
+def _live_estimates(out: Path) -> list[dict]:
+    return [json.loads(ln) for ln in (out / "live-estimates.jsonl").read_text().splitlines() if ln.strip()]
+
+
+def test_service_exits_0_on_sigterm(service: Path) -> None:
+    assert (service / "service.rc").read_text().strip() == "0"
+    log = (service / "service.log").read_text(errors="replace")
+    assert "Traceback" not in log
+    assert "signal 15" in log  # it shut down because of the SIGTERM, not on its own
+
+
+def test_recorder_file_closed_and_valid(service: Path) -> None:
+    plan = _plan(service)
+    path = service / "blackbox" / "frames.log"
+    text = path.read_text()
+    assert text.endswith("\n")
+    frames = _frames(path)  # can.LogReader reads it fully
+    assert len(frames) == text.count("\n") == plan["expected_recorded"]
+    assert all(m.channel == "vcan0" for m in frames)
+    status = _final_status(service)
+    assert status["recorder"]["frames"] == len(frames)
+    assert status["recorder"]["write_errors"] == 0
+
+
+def test_candump_and_recording_match_the_played_log(service: Path) -> None:
+    plan = _plan(service)
+    played = _seq(_frames(service / "played.log"))
+    inject = _injected(plan)
+    bus = _frames(service / "svc-candump.log")
+    # candump saw exactly: part 1, the burst, part 2 (ids and data, in order)
+    assert _seq(bus) == played[: plan["part1"]] + inject + played[plan["part1"]:]
+    # the recorder saw the same minus what the kernel filter (DBC ids only) kept from the socket
+    rec = _frames(service / "blackbox" / "frames.log")
+    unknown = {0x7AB, 0x18DA00F1}
+    assert _seq(rec) == [f for f in _seq(bus) if f[0] not in unknown]
+    assert not any(m.arbitration_id in unknown for m in rec)
+    # one skb per frame on vcan: candump's and the service's kernel timestamps are the same
+    bus_known = [m for m in bus if m.arbitration_id not in unknown]
+    assert [round(m.timestamp * 1e6) for m in rec] == [round(m.timestamp * 1e6) for m in bus_known]
+
+
+def test_live_estimates_equal_replay_of_the_recording(service: Path) -> None:
+    from edge.config import load_config
+    from edge.pipeline import replay
+    from edge.publish import jsonable
+
+    live = _live_estimates(service)
+    assert len(live) > 100
+    cfg = load_config(None, [])
+    result = replay(service / "blackbox" / "frames.log", cfg)
+    ref = [json.loads(json.dumps(jsonable(e.as_dict()))) for e in result.estimates]
+    # the live service stops on SIGTERM without flushing the aligner's last ticks; replay flushes
+    # at the end of the file, so it may have a few more estimates at the very end, nothing else
+    assert len(ref) >= len(live)
+    assert ref[: len(live)] == live
+    t_last = max(e["t"] for e in live)
+    assert all(e["t"] >= t_last - 0.5 for e in ref[len(live):])
+
+
+def test_malformed_burst_counted_and_service_kept_running(service: Path) -> None:
+    plan = _plan(service)
+    nodes = _node_stats(_final_status(service))
+    expected: dict[tuple[str, str], int] = {}
+    for x in plan["inject"]:
+        if x["node"]:
+            expected[(x["node"], x["kind"])] = expected.get((x["node"], x["kind"]), 0) + 1
+    for (node, kind), n in expected.items():
+        assert nodes[node][kind] == n, (node, kind, nodes[node])
+    # the simulated frames themselves are clean: no other CRC or DLC rejections
+    for kind in ("crc", "dlc"):
+        sent = sum(1 for x in plan["inject"] if x["kind"] == kind)
+        assert sum(v.get(kind, 0) for v in nodes.values()) == sent, kind
+    # still running after the burst: estimates continue well past it
+    rec = _frames(service / "blackbox" / "frames.log")
+    t_burst = rec[plan["part1"]].timestamp
+    live = _live_estimates(service)
+    assert max(e["t"] for e in live) > t_burst + 3.0
+
+
+def test_silent_node_flagged(service: Path) -> None:
+    plan = _plan(service)
+    node = plan["silent_node"]
+    nodes = _node_stats(_final_status(service))
+    assert nodes[node]["stale"] >= 1
+    # where the node went silent on the bus (receive time): the recording's largest gap of its ids
+    rec = [m for m in _frames(service / "blackbox" / "frames.log") if m.arbitration_id in plan["silent_ids"]]
+    gaps = [(b.timestamp - a.timestamp, a.timestamp, b.timestamp) for a, b in zip(rec, rec[1:], strict=False)]
+    gap, a, b = max(gaps)
+    assert gap > 1.5
+    from edge.config import load_config
+    from edge.records import Quality
+
+    ws = load_config(None, []).node(node).index
+    inside = [e for e in _live_estimates(service) if e["wheelset"] == ws and a + 0.3 < e["t"] < b]
+    assert inside, "no estimates for the silent node's wheelset during its silence"
+    assert all(int(e["quality"]) & (Quality.MISSING | Quality.RESET) for e in inside)
+
+
+def test_zenoh_peer_on_guest_loopback_got_estimates(service: Path) -> None:
+    keys: dict[str, list[dict]] = {}
+    for line in (service / "zenoh.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        keys.setdefault(rec["key"], []).append(json.loads(rec["payload"]))
+    for ws in (1, 2, 3, 4):
+        assert keys.get(f"rail/demo-fleet/unit-001/adhesion/{ws}"), sorted(keys)
+    assert keys.get("rail/demo-fleet/unit-001/status")
+    live = {(e["wheelset"], e["t"]): e for e in _live_estimates(service)}
+    for ws in (1, 2, 3, 4):
+        for doc in keys[f"rail/demo-fleet/unit-001/adhesion/{ws}"]:
+            e = live[(ws, doc["t"])]  # every published estimate is one the service computed
+            assert doc["mu"] == e["mu"] or (doc["mu"] is None and e["mu"] is None)

@@ -1,0 +1,89 @@
+#!/bin/sh
+# guest_service.sh REPO OUT - the live-service part of the vcan guest run (called by guest_test.sh,
+# inside the guest, vcan0 already up). Files it reads were made on the host by
+# `guest_checks.py prepare --mode full`; everything it writes goes to OUT for test_vcan_guest.py:
+#
+#   zenoh sink (Zenoh peer, guest loopback)      -> OUT/zenoh.jsonl
+#   candump -L vcan0 for the whole run           -> OUT/svc-candump.log
+#   adhesion-edge run (socketcan vcan0, kernel filters, recorder on, Zenoh to the sink)
+#        estimates -> OUT/live-estimates.jsonl, black box -> OUT/blackbox/frames.log,
+#        log -> OUT/service.log, exit status -> OUT/service.rc
+#   canplayer play1.log; cansend burst (inject.txt); canplayer play2.log (one node silent 2 s)
+#   SIGTERM to the service once its recorder holds every frame the kernel filter lets through.
+set -u
+REPO=$1
+OUT=$2
+up() { cut -d' ' -f1 /proc/uptime; }
+step() { echo "guest: [$(up) s] $*"; }
+die() { echo "guest: FAIL $*"; exit 1; }
+lines() { if [ -f "$1" ]; then wc -l <"$1"; else echo 0; fi; }
+# kill -0 is true for a zombie (dash reaps only in `wait`): look at the process state instead
+alive() { st=$(sed 's/.*) //' "/proc/$1/stat" 2>/dev/null | cut -c1); [ -n "$st" ] && [ "$st" != Z ]; }
+
+[ -f "$OUT/service-plan.env" ] || die "no service-plan.env (prepare --mode full did not run)"
+. "$OUT/service-plan.env"  # EXPECTED SINK LISTEN SILENT_NODE
+
+step "zenoh sink on $SINK"
+python "$REPO/tests/vcan/guest_checks.py" zenoh-sink --out "$OUT" >"$OUT/zenoh-sink.log" 2>&1 &
+sink=$!
+
+candump -L vcan0 >"$OUT/svc-candump.log" 2>"$OUT/svc-candump.err" &
+dump=$!
+
+step "adhesion-edge run on socketcan vcan0"
+adhesion-edge run \
+  --set can.interface=socketcan --set can.channel=vcan0 --set can.kernel_filters=true \
+  --set recorder.enabled=true --set "recorder.path=$OUT/blackbox/frames.log" \
+  --set zenoh.status_interval=0.5 --set service.watchdog=false \
+  --store /tmp/events.sqlite --estimates-out "$OUT/live-estimates.jsonl" \
+  --zenoh "connect/endpoints=[\"$SINK\"]" --zenoh "listen/endpoints=[\"$LISTEN\"]" \
+  >"$OUT/service.log" 2>&1 &
+svc=$!
+echo "$svc" >"$OUT/service.pid"
+
+# Ready = the service logged "service ready" (its socket is bound with the kernel filters) and
+# the sink is listening. Python imports under TCG take tens of seconds: wait up to 150 s.
+i=0
+until grep -q "service ready" "$OUT/service.log" 2>/dev/null && [ -f "$OUT/zenoh-sink.ready" ]; do
+  alive "$svc" || { cat "$OUT/service.log"; die "adhesion-edge run exited during start-up"; }
+  i=$((i + 1)); [ $i -le 300 ] || { cat "$OUT/service.log"; die "service not ready after 150 s"; }
+  sleep 0.5
+done
+sleep 1  # the Zenoh session to the sink is established right after start()
+step "service ready; playing part 1"
+canplayer -I "$OUT/play1.log" vcan0=can0 || die "canplayer play1 exit $?"
+step "malformed burst with cansend"
+while read -r frame; do
+  cansend vcan0 "$frame" || die "cansend $frame"
+done <"$OUT/inject.txt"
+step "playing part 2 (node $SILENT_NODE silent for 2 s)"
+canplayer -I "$OUT/play2.log" vcan0=can0 || die "canplayer play2 exit $?"
+alive "$svc" || die "service died during the replay"
+
+# Wait (bounded) for the service to drain its socket: the recorder holds every filtered frame.
+step "waiting for the recorder to hold $EXPECTED frames"
+i=0
+while [ "$(lines "$OUT/blackbox/frames.log")" -lt "$EXPECTED" ]; do
+  i=$((i + 1)); [ $i -le 240 ] || break
+  sleep 0.5
+done
+step "recorder has $(lines "$OUT/blackbox/frames.log") lines; status settles"
+sleep 1.5  # one more status message (interval 0.5 s) after the last frame
+alive "$svc" || die "service died before SIGTERM"
+
+step "SIGTERM to the service"
+kill -TERM "$svc"
+i=0
+while alive "$svc"; do
+  i=$((i + 1)); [ $i -le 60 ] || { kill -KILL "$svc"; echo "timeout" >"$OUT/service.rc"; die "no exit 30 s after SIGTERM"; }
+  sleep 0.5
+done
+wait "$svc"; rc=$?
+echo "$rc" >"$OUT/service.rc"
+step "service exit status $rc"
+
+sleep 0.5
+kill -INT "$dump"; wait "$dump"
+kill -TERM "$sink"; wait "$sink"
+step "service part done"
+exit 0
