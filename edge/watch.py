@@ -317,7 +317,8 @@ def export_geojson(db: WatchDB, path: str | Path) -> int:
     for veh, pts in db.route().items():
         if len(pts) >= 2:
             feats.append({"type": "Feature", "properties": {"kind": "route", "vehicle": veh},
-                          "geometry": {"type": "LineString", "coordinates": [[lon, lat] for lat, lon, _ in pts]}})
+                          "geometry": {"type": "LineString",
+                                       "coordinates": [[lon, lat] for lat, lon, _ in pts]}})
     for e in db.events():
         props = {k: e.get(k) for k in ("event_id", "vehicle", "state", "adhesion_class", "worst_mu",
                                        "mean_mu", "distance", "start_time", "end_time", "wheelsets")}

@@ -19,14 +19,27 @@ log = logging.getLogger("edge.run")
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", help="service YAML (default: the embedded config/default.yaml)")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a config value, e.g. --set can.channel=vcan0 (repeatable)")
-    parser.add_argument("--estimates-out", metavar="FILE.jsonl",
-                        help="also write every estimate as one JSON line (same fields as replay)")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config value, e.g. --set can.channel=vcan0 (repeatable)",
+    )
+    parser.add_argument(
+        "--estimates-out",
+        metavar="FILE.jsonl",
+        help="also write every estimate as one JSON line (same fields as replay)",
+    )
     parser.add_argument("--store", metavar="FILE.sqlite", help="event store path (default: store.path)")
-    parser.add_argument("--zenoh", action="append", default=[], metavar="KEY=JSON5",
-                        help="Zenoh setting on top of the JSON5 file, e.g. "
-                             "--zenoh 'listen/endpoints=[\"tcp/127.0.0.1:7447\"]'")
+    parser.add_argument(
+        "--zenoh",
+        action="append",
+        default=[],
+        metavar="KEY=JSON5",
+        help="Zenoh setting on top of the JSON5 file, e.g. "
+        "--zenoh 'listen/endpoints=[\"tcp/127.0.0.1:7447\"]'",
+    )
     parser.add_argument("--duration", type=float, help="stop after this many seconds (tests)")
 
 
@@ -60,8 +73,12 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.set)
     stop = threading.Event()
     install_signal_handlers(stop)
-    service = EdgeService(cfg, zenoh_overrides=parse_zenoh_overrides(args.zenoh), store_path=args.store,
-                          estimates_out=args.estimates_out)
+    service = EdgeService(
+        cfg,
+        zenoh_overrides=parse_zenoh_overrides(args.zenoh),
+        store_path=args.store,
+        estimates_out=args.estimates_out,
+    )
     try:
         service.start()
         service.run(stop, duration=args.duration)

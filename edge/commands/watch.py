@@ -17,8 +17,13 @@ log = logging.getLogger("edge.watch")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
-                        help="Zenoh endpoint of a vehicle or router, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    parser.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="Zenoh endpoint of a vehicle or router, e.g. tcp/127.0.0.1:7447 (repeatable)",
+    )
     parser.add_argument("--key", default="rail/**", help="key expression to watch (default rail/**)")
     parser.add_argument("--db", default="watch.sqlite", help="the watcher's SQLite file")
     parser.add_argument("--duration", type=float, help="stop after this many seconds")
@@ -31,7 +36,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from edge.errors import ConfigError
-    from edge.watch import Watcher, WatchDB, export_csv, export_geojson, export_map
+    from edge.watch import WatchDB, Watcher, export_csv, export_geojson, export_map
 
     if args.export_only:
         db = WatchDB(args.db)
@@ -54,9 +59,11 @@ def run(args: argparse.Namespace) -> int:
             watcher.run(args.duration, stop)
             print(watcher.table(), flush=True)
             c = watcher.counters
-            print(f"watch: {c['events_new']} new event(s), {c['events_updated']} update(s), "
-                  f"{c['duplicates']} duplicate(s) ignored, {c['history_replies']} history repl(ies)",
-                  flush=True)
+            print(
+                f"watch: {c['events_new']} new event(s), {c['events_updated']} update(s), "
+                f"{c['duplicates']} duplicate(s) ignored, {c['history_replies']} history repl(ies)",
+                flush=True,
+            )
         finally:
             for ent in watcher._ents:
                 ent.undeclare()

@@ -195,3 +195,63 @@ def _is(d, t: str) -> bool:
 
 def load_schema(name: str) -> dict:
     return json.loads((SCHEMAS / f"{name}.schema.json").read_text())
+
+
+class QueueSource:
+    """Frame source the test pushes into (thread-safe)."""
+
+    def __init__(self) -> None:
+        import queue
+
+        self.q = queue.Queue()
+
+    def push(self, frames) -> None:
+        for f in frames:
+            self.q.put(f)
+
+    def get(self, timeout: float):
+        import queue
+
+        try:
+            return self.q.get(timeout=timeout)
+        except queue.Empty:
+            return None
+
+    def stats(self) -> dict:
+        return {"queued": self.q.qsize()}
+
+    def close(self) -> None:
+        pass
+
+
+def low_stretch(t0: float, *, dry=1.0, low=1.0, dry_after=1.0, mu_low=0.05, step=0.02, lat0=52.0):
+    """Frames: dry, then a low stretch, then dry again, with a 3D fix every 0.1 s."""
+    frames = []
+    n = int(round((dry + low + dry_after) / step))
+    for k in range(n):
+        t = t0 + k * step
+        if k % 5 == 0:
+            frames += pos_frame(t, lat0 + (t - t0) * 50.0 / 111_000.0, -1.0, 3)
+        mu = mu_low if dry <= k * step < dry + low else 0.3
+        frames.append(mu_frame(t, mu))
+    return frames
+
+
+def wait_for(cond, timeout: float = 10.0, step: float = 0.05) -> bool:
+    import time
+
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if cond():
+            return True
+        time.sleep(step)
+    return bool(cond())
+
+
+def peer_config_json(connect_port: int | None = None, listen_port: int | None = None,
+                     mode: str = "peer") -> str:
+    c = [f"tcp/127.0.0.1:{connect_port}"] if connect_port else []
+    listen = [f"tcp/127.0.0.1:{listen_port}"] if listen_port else []
+    return json.dumps({"mode": mode, "connect": {"endpoints": c}, "listen": {"endpoints": listen},
+                       "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": False},
+                                    "delay": 0}})
