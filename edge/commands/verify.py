@@ -52,6 +52,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "calibration_file, and calibration-paper.yaml beside the config for 'paper'",
     )
     parser.add_argument("--jobs", type=int, default=1, help="scenarios simulated in parallel (processes)")
+    parser.add_argument(
+        "--logs",
+        default=None,
+        metavar="DIR",
+        help="keep each run's CAN log and truth CSV here; replay them instead of simulating "
+        "when both exist (<scenario stem>.log / .truth.csv)",
+    )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 

@@ -294,6 +294,7 @@ def build_metrics(
                 "distance_km": out.distance / 1000.0,
                 "duration_s": out.duration,
                 "vehicle_overrides": out.vehicle_overrides,
+                "replay": out.stats,
             }
         )
     th = cfg.assessment.classes

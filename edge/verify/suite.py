@@ -160,22 +160,54 @@ def scenario_kind(scenario) -> str:
 
 @dataclass
 class Truth:
-    """Per-wheelset truth on the simulator's own step, on the frame-time clock."""
+    """Per-wheelset truth at the sensor sample instants, on the frame clock (epoch s)."""
 
-    t: np.ndarray  # (N,) s, frame-time clock (scenario start_time + motion time)
+    t: np.ndarray  # (N,) s
     mu: dict[int, np.ndarray]
     yaw_moment: dict[int, np.ndarray]
-    distance: float
+    distance: float  # m run by the vehicle
+    speed: float  # mean m/s
 
 
 def truth_of(result) -> Truth:
-    """Truth arrays from a :class:`edge.sim.run.SimulationResult` (its truth table: epoch sample times)."""
+    """Truth arrays from a :class:`edge.sim.run.SimulationResult` (its truth table)."""
     table = result.truth
     t = np.asarray(table.t, dtype=float)
     mu = {ws: np.asarray(cols["mu"], dtype=float) for ws, cols in table.wheelsets.items()}
     mom = {ws: np.asarray(cols["yaw_moment"], dtype=float) for ws, cols in table.wheelsets.items()}
     x = np.asarray(result.motion.x, dtype=float)
-    return Truth(t=t, mu=mu, yaw_moment=mom, distance=float(x[-1] - x[0]) if x.size else 0.0)
+    v = np.asarray(result.motion.speed, dtype=float)
+    return Truth(
+        t=t,
+        mu=mu,
+        yaw_moment=mom,
+        distance=float(x[-1] - x[0]) if x.size else 0.0,
+        speed=float(v.mean()) if v.size else float("nan"),
+    )
+
+
+def read_truth_csv(path: str | Path) -> Truth:
+    """Truth from a CSV written by :func:`edge.sim.run.write_truth_csv` (columns named in its header)."""
+    path = Path(path)
+    try:
+        with path.open(encoding="utf-8") as fh:
+            header = fh.readline().strip().split(",")
+        need = ["t", "wheelset", "mu", "yaw_moment", "distance", "speed"]
+        cols = [header.index(c) for c in need]
+        data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=cols, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise ConfigError(f"cannot read the truth CSV: {exc}", file=str(path)) from exc
+    t, ws, mu, mom, dist, speed = data.T
+    wss = sorted({int(w) for w in ws})
+    first = ws == wss[0]
+    d1 = dist[first]
+    return Truth(
+        t=t[first],
+        mu={w: mu[ws == w] for w in wss},
+        yaw_moment={w: mom[ws == w] for w in wss},
+        distance=float(d1[-1] - d1[0]) if d1.size else 0.0,
+        speed=float(speed[first].mean()) if first.any() else float("nan"),
+    )
 
 
 def true_changes(t: np.ndarray, mu: np.ndarray, wheelset: int) -> list[Change]:
@@ -251,43 +283,49 @@ def run_scenario(
     path: str | Path,
     variants: Sequence[Variant],
     base_config: EdgeConfig,
-    workdir: str | Path | None = None,
-    keep_log: str | Path | None = None,
+    logs: str | Path | None = None,
     replay_fn: Callable | None = None,
 ) -> list[RunOutcome]:
     """Simulate one scenario, write its log, replay it once per variant; one outcome per variant.
 
+    With ``logs`` (a folder): if ``<logs>/<stem>.log`` and ``<stem>.truth.csv`` exist, replay those
+    instead of simulating (a recorded or earlier run); otherwise simulate and keep them there.
     ``replay_fn(log_path, cfg, batch=True, keep_series=True)`` defaults to :func:`edge.pipeline.replay`
     (a test substitutes an oracle to check the harness's own plumbing).
     """
-    from edge.sim.run import simulate, write_log
+    from edge.sim.run import simulate, write_log, write_truth_csv
+    from edge.sim.scenario import load_scenario
 
     if replay_fn is None:
         from edge.pipeline import replay as replay_fn
-    from edge.sim.scenario import load_scenario
 
     path = Path(path)
     scenario = load_scenario(path)
     kind = scenario_kind(scenario)
-    # The simulator applies the scenario's vehicle_overrides to *its* vehicle only; the estimator
-    # keeps the nominal config, which is exactly the model mismatch the held-out set is meant to test.
-    result = simulate(scenario, base_config, frames=True)
-    truth = truth_of(result)
-    with tempfile.TemporaryDirectory(dir=workdir) as tmp:
-        log_path = Path(keep_log) if keep_log else Path(tmp) / f"{path.stem}.log"
-        write_log(result.frames, log_path)
-        del result.frames
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(logs) if logs else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        log_path, truth_path = folder / f"{path.stem}.log", folder / f"{path.stem}.truth.csv"
+        if logs and log_path.is_file() and truth_path.is_file():
+            truth = read_truth_csv(truth_path)
+        else:
+            # The simulator applies the scenario's vehicle_overrides to *its* vehicle only; the estimator
+            # keeps the nominal config: the model mismatch the held-out set is meant to test.
+            result = simulate(scenario, base_config, frames=True)
+            truth = truth_of(result)
+            write_log(result.frames, log_path)
+            if logs:
+                write_truth_csv(result, truth_path)
+            del result
         outcomes = []
         for v in variants:
             cfg = variant_config(base_config, v)
             rr = replay_fn(log_path, cfg, batch=True, keep_series=True)
-            outcomes.append(_outcome(path, scenario, kind, v, cfg, truth, rr, result))
+            outcomes.append(_outcome(path, scenario, kind, v, cfg, truth, rr))
     return outcomes
 
 
-def _outcome(
-    path: Path, scenario, kind: str, v: Variant, cfg: EdgeConfig, truth: Truth, rr, result
-) -> RunOutcome:
+def _outcome(path: Path, scenario, kind: str, v: Variant, cfg: EdgeConfig, truth: Truth, rr) -> RunOutcome:
     base_mu = float(scenario.adhesion.base)
     changes: list[Change] = []
     patches: dict[int, list[tuple[float, float]]] = {}
@@ -296,7 +334,6 @@ def _outcome(
             changes.extend(true_changes(truth.t, truth.mu[ws], ws))
         if kind == "patches":
             patches[ws] = patch_intervals(truth.t, truth.mu[ws], base_mu)
-    speed = np.asarray(result.motion.speed, dtype=float)
     track = getattr(scenario, "track", None)
     return RunOutcome(
         scenario=str(getattr(scenario, "name", None) or path.stem),
@@ -304,7 +341,7 @@ def _outcome(
         kind=kind,
         variant=v.label,
         seed=int(getattr(scenario, "seed", 0) or 0),
-        speed=float(speed.mean()) if speed.size else float("nan"),
+        speed=truth.speed,
         irregularity=str(getattr(track, "irregularity", "none")),
         distance=truth.distance,
         duration=float(truth.t[-1] - truth.t[0]) if truth.t.size else 0.0,
@@ -366,16 +403,18 @@ def _fallback_events(estimates, cfg: EdgeConfig) -> list[Event]:
 
 
 def _small_stats(stats) -> dict:
-    """Keep only scalar counters of the replay stats (they go into metrics.json)."""
-    if not isinstance(stats, dict):
-        return {}
+    """Integer counters of the replay stats only (no paths, no wall-clock times: metrics.json is
+    compared byte for byte between runs)."""
 
     def keep(v):
         if isinstance(v, dict):
-            return {k: keep(x) for k, x in v.items() if isinstance(x, (int, float, dict, str, bool))}
-        return v
+            out = {str(k): keep(x) for k, x in v.items() if "time" not in str(k) and "wall" not in str(k)}
+            return {k: x for k, x in out.items() if x is not None and x != {}}
+        if isinstance(v, (bool, int)) and not isinstance(v, float):
+            return int(v)
+        return None
 
-    return keep({k: v for k, v in stats.items() if not k.startswith("wall") and "time" not in k})
+    return keep(stats) if isinstance(stats, dict) else {}
 
 
 def steady_mask(trace: WheelsetTrace) -> np.ndarray:
@@ -389,9 +428,9 @@ def steady_mask(trace: WheelsetTrace) -> np.ndarray:
 
 
 def _worker(args) -> list[RunOutcome]:
-    path, variants, cfg_path, cfg_overrides = args
+    path, variants, cfg_path, cfg_overrides, logs = args
     cfg = load_config(cfg_path, list(cfg_overrides))
-    return run_scenario(path, variants, cfg)
+    return run_scenario(path, variants, cfg, logs=logs)
 
 
 def run_suite(
@@ -401,12 +440,13 @@ def run_suite(
     config_path: str | Path | None = None,
     overrides: Sequence[str] = (),
     jobs: int = 1,
+    logs: str | Path | None = None,
     progress: Callable[[Iterator], Iterator] | None = None,
 ) -> list[RunOutcome]:
     """Every scenario of ``suite`` under every variant, in file order (whatever ``jobs`` is)."""
     files = scenario_files(suite)
     load_config(config_path, list(overrides))  # fail early on a bad config, before any simulation
-    tasks = [(str(p), tuple(variants), config_path, tuple(overrides)) for p in files]
+    tasks = [(str(p), tuple(variants), config_path, tuple(overrides), logs) for p in files]
     jobs = max(1, min(int(jobs), len(tasks), os.cpu_count() or 1))
     outcomes: list[RunOutcome] = []
     if jobs == 1:

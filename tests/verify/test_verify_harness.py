@@ -110,3 +110,25 @@ def test_oracle_constant_run_and_moment(tmp_path):
     assert low["time_in_region"] == 1.0 and low["mae"] == 0.0 and low["instants"] >= 4 * 65
     assert v["confusion"]["low"]["low"] == low["instants"]
     assert np.isclose(outs[0].fig["yaw_moment_est"], outs[0].fig["yaw_moment_true"]).all()
+
+
+def test_logs_folder_is_reused_with_its_truth_csv(tmp_path):
+    """A second run with ``logs`` replays the kept log and reads the truth CSV instead of simulating."""
+    cfg = load_config()
+    path = _write(tmp_path, "reuse", {"base": 0.56, "steps": [{"at": 420.0, "mu": 0.072}]})
+    truth = simulate(load_scenario(path), cfg, frames=False).truth
+    logs = tmp_path / "logs"
+    first = run_scenario(path, [Variant("oracle")], cfg, logs=logs, replay_fn=_oracle(truth, cfg))[0]
+    assert (logs / "reuse.log").is_file() and (logs / "reuse.truth.csv").is_file()
+    (logs / "reuse.log").write_bytes(
+        b""
+    )  # prove the log is not re-simulated: the oracle only needs it to exist
+    with pytest.raises(AssertionError):
+        run_scenario(path, [Variant("oracle")], cfg, logs=logs, replay_fn=_oracle(truth, cfg))
+    (logs / "reuse.log").write_bytes(b"x")
+    second = run_scenario(path, [Variant("oracle")], cfg, logs=logs, replay_fn=_oracle(truth, cfg))[0]
+    assert [(c.wheelset, c.t, c.mu_after) for c in second.changes] == [
+        (c.wheelset, pytest.approx(c.t, abs=1e-6), c.mu_after) for c in first.changes
+    ]
+    assert second.distance == pytest.approx(first.distance, abs=1e-3)
+    assert np.array_equal(second.traces[2].mu_true, first.traces[2].mu_true)
