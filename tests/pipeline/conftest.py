@@ -72,10 +72,11 @@ def make_frames(
     for ni, node in enumerate(nodes):
         offset = 0.0004 + 0.00017 * ni
         for k in range(n):
+            jitter = rng.uniform(0.0, 0.0006)  # drawn even for skipped samples: the rest stays the same
             if skip is not None and skip(node, k):
                 continue
             ts_s = T0 + k / rate
-            t_acc = us(ts_s + offset + rng.uniform(0.0, 0.0006))
+            t_acc = us(ts_s + offset + jitter)
             t_gyr = us(t_acc + 0.00013)
             vals = [channel_value(ni, c, ts_s) for c in range(6)]
             cnt = k % 16
