@@ -192,9 +192,11 @@ class FrameEncoder:
         phase: float = 0.0,
     ) -> FrameBatch:
         """1 Hz heartbeat of one node over [start_time, start_time + duration]."""
+        phase = phase % 1.0
         if not node.status_message:
             return FrameBatch.empty()
-        n = int(math.floor(duration)) + 1
+        # heartbeats only inside the run: none after the last sample frame
+        n = int(math.floor(duration - phase + 1e-9)) + 1 if duration >= phase else 0
         j = np.arange(n, dtype=np.int64)
         values = {
             "NodeState": 1,

@@ -103,7 +103,8 @@ def test_every_frame_decodes_counters_and_crcs_valid():
     n_samples = res.sensors["WS1"].values.shape[0]
     sample_frames = sum(1 for m in frames if (m.arbitration_id & 0xF00) == 0x100)
     assert sample_frames == 6 * 2 * n_samples
-    assert sum(1 for m in frames if 0x701 <= m.arbitration_id <= 0x706) == 6 * 4
+    # heartbeats at whole seconds plus a per-node phase (< 0.6 s), inside the 3 s run: 3 per node
+    assert sum(1 for m in frames if 0x701 <= m.arbitration_id <= 0x706) == 6 * 3
     assert sum(1 for m in frames if m.arbitration_id in (0x300, 0x301)) == 2 * 31
 
 

@@ -44,8 +44,8 @@ def test_files_written(outputs):
     rc, _, out, truth, nmea = outputs
     assert rc == 0
     frames = list(can.LogReader(str(out)))
-    # 2 s: 401 samples x 12 sample frames + 3 heartbeats x 6 + 21 motion + 16 position frames (outage)
-    assert len(frames) == 401 * 12 + 3 * 6 + 21 + 16
+    # 2 s: 401 samples x 12 sample frames + 2 heartbeats x 6 + 21 motion + 16 position frames (outage)
+    assert len(frames) == 401 * 12 + 2 * 6 + 21 + 16
     assert nmea.read_text().count("$GPGGA") == 21
 
 
