@@ -232,8 +232,12 @@ class Watcher:
             n += 1
             if item[0] == "alive":
                 self.db.put_vehicle(item[1], item[2])
-                self.vehicles.setdefault(item[1], {})["alive"] = item[2]
-                print(f"VEHICLE {item[1]} {'online' if item[2] else 'offline'}", file=self.out, flush=True)
+                # rail/<fleet>/<vehicle>/alive -> the vehicle id the payloads carry
+                parts = item[1].split("/")
+                veh = parts[2] if len(parts) >= 4 else item[1]
+                self.vehicles.setdefault(veh, {})["alive"] = item[2]
+                print(f"VEHICLE {veh} {'online' if item[2] else 'offline'} ({item[1]})", file=self.out,
+                      flush=True)
             else:
                 self._handle(*item)
 
