@@ -223,3 +223,25 @@ def test_same_seed_same_stream_other_seed_differs():
     c = _sense(_node(), _motion(), params=p, seed=6)
     assert np.array_equal(a.values, b.values) and np.array_equal(a.t_frame, b.t_frame)
     assert not np.array_equal(a.values, c.values)
+
+
+def test_longitudinal_acceleration_from_speed_profile():
+    """Speeding up at 0.8 m/s^2: a level box reads +0.8 on x; yawed 180 deg it reads -0.8."""
+    m = _motion()
+    m.speed = 20.0 + 0.8 * m.t
+    m.x = 20.0 * m.t + 0.4 * m.t**2
+    s = _sense(_node(), m)
+    np.testing.assert_allclose(s.values[:, 0], 0.8, atol=1e-9)
+    back = _sense(_node(orientation=(0, 0, 180)), m)
+    np.testing.assert_allclose(back.values[:, 0], -0.8, atol=1e-9)
+    np.testing.assert_allclose(back.values[:, 2], G, atol=1e-12)
+
+
+def test_roll_tilts_gravity_onto_lateral_axis():
+    """A body rolled by phi (left side up) puts +g sin(phi) on its y axis and g cos(phi) on z."""
+    n = _motion().t.size
+    phi = 0.02
+    body = _body(n, phi=np.full(n, phi))
+    s = _sense(_node("bogie", 1), _motion(bg_body=body))
+    np.testing.assert_allclose(s.values[:, 1], G * math.sin(phi), atol=1e-12)
+    np.testing.assert_allclose(s.values[:, 2], G * math.cos(phi), atol=1e-12)
