@@ -169,6 +169,9 @@ class FrameEncoder:
                 values[node.counter_signal] = counter
             values["Status"] = status
             payload = self.packer(message, node.crc_signal).pack(values, m)
+            corrupt = getattr(stream, "corrupt", None)
+            if corrupt is not None and node.crc_signal:
+                payload[corrupt, 7] ^= 0x5A  # a fault: the CRC no longer matches
             is_gyro = all(ch.startswith("g") for ch in chans)
             t = stream.t_frame_gyro if (is_gyro and stream.t_frame_gyro is not None) else stream.t_frame
             keep = np.ones(m, dtype=bool)
@@ -190,6 +193,7 @@ class FrameEncoder:
         temperature: float = 35.0,
         uptime0: float = 600.0,
         phase: float = 0.0,
+        silent: Sequence[tuple[float, float]] = (),
     ) -> FrameBatch:
         """1 Hz heartbeat of one node over [start_time, start_time + duration]."""
         phase = phase % 1.0
@@ -208,7 +212,11 @@ class FrameEncoder:
         }
         packer = self.packer(node.status_message, node.crc_signal)
         t = np.round((start_time + j + phase) * 1e6) / 1e6
-        return FrameBatch(t, np.full(n, packer.frame_id), packer.pack(values, n))
+        keep = np.ones(n, dtype=bool)
+        for a, b in silent:
+            keep &= ~((t >= a) & (t < b))
+        payload = packer.pack(values, n)
+        return FrameBatch(t[keep], np.full(int(keep.sum()), packer.frame_id), payload[keep])
 
     # -- GNSS ----------------------------------------------------------------------------------
 

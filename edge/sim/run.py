@@ -38,8 +38,8 @@ from edge.config import EdgeConfig
 from edge.records import AdhesionClass, GnssFix
 from edge.sim.frames import FrameBatch, FrameEncoder, send_realtime, to_messages, write_log
 from edge.sim.gnss import Route, make_fixes, write_nmea
-from edge.sim.scenario import Scenario, check_scenario, load_scenario
-from edge.sim.sensors import SensorStream, sense_box
+from edge.sim.scenario import Scenario, check_fault_nodes, check_scenario, load_scenario
+from edge.sim.sensors import SensorStream, apply_faults, sense_box
 
 __all__ = [
     "SimulationResult",
@@ -146,6 +146,7 @@ def simulate(
     check_scenario(scenario)
     cfg = config if config is not None else scenario.load_service_config()
     vehicle = scenario.vehicle(cfg)
+    check_fault_nodes(scenario, [n.name for n in cfg.nodes])
 
     # Track long enough for the leading wheelset (ahead of the body centre) plus margin.
     reach = vehicle.bogie.semi_bogie_centres + vehicle.bogie.semi_wheelbase + 50.0
@@ -186,6 +187,7 @@ def simulate(
             gyro_limit=lim_g,
             drop_fraction=out.drop_fraction,
         )
+        apply_faults(sensors[node.name], scenario.faults, scenario.start_time)
     timings["sensors"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -328,6 +330,7 @@ def build_frames(
                     uptime0=600 + 37 * k,
                     # heartbeats of different boxes are not synchronised: spread them over the second
                     phase=0.0031 + 0.1013 * k,
+                    silent=stream.silent if stream is not None else (),
                 )
             )
     if out.gnss_frames:

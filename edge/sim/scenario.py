@@ -23,6 +23,7 @@ Keys (all SI; distances are along the track in m, times relative to the run star
     route: {start: [52.0, -1.5], heading: 60.0}      # or polyline: [[lat, lon], ...]
     gnss: {rate: 10, latency: 0.02, outages: [{start: 20, end: 30}]}
     output: {format: log, sample_rate: 200, drop_fraction: 0.0, channel: vcan0}
+    faults: [{node: WS3, kind: silent, start: 20, end: 25}]   # silent|stuck|not_available|bias|crc
     config: ../default.yaml           # service config, relative to this file (default: embedded)
 
 Errors (unknown key, wrong type, negative speed, mu outside (0, 1], missing file ...) raise
@@ -140,6 +141,25 @@ class OutputSpec:
 
 
 @dataclass(frozen=True)
+class FaultSpec:
+    """A sensor-box fault over [start, end) s of run time (end None = to the end of the run).
+
+    silent: the box sends nothing (samples and heartbeats); stuck: values frozen at the last sample
+    before the fault; not_available: the channels carry the DBC's 'not available' code (raw -32768);
+    bias: ``value`` (SI) added to the channels; crc: the sample frames carry a wrong CRC.
+    """
+
+    node: str
+    kind: Literal["silent", "stuck", "not_available", "bias", "crc"]
+    start: float = field(default=0.0, **_nonneg())
+    end: float | None = field(default=None, **_nonneg())
+    channels: list[Literal["ax", "ay", "az", "gx", "gy", "gz"]] = field(
+        default_factory=lambda: ["ax", "ay", "az", "gx", "gy", "gz"]
+    )
+    value: float = 0.0  # for 'bias'
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     duration: float = field(**_pos())  # s
@@ -156,6 +176,7 @@ class Scenario:
     route: RouteSpec = field(default_factory=RouteSpec)
     gnss: GnssSpec = field(default_factory=GnssSpec)
     output: OutputSpec = field(default_factory=OutputSpec)
+    faults: list[FaultSpec] = field(default_factory=list)
     config: str | None = None  # service config path (resolved against the scenario's folder)
     description: str = ""
     source_file: str | None = None  # set by load_scenario
@@ -233,9 +254,23 @@ def check_scenario(scn: Scenario) -> None:
     lat, lon = scn.route.start
     if not (-90 <= lat <= 90 and -180 <= lon <= 180):
         raise ConfigError("lat must be in [-90, 90], lon in [-180, 180]", file=file, key="route.start")
+    for i, f in enumerate(scn.faults):
+        if f.end is not None and f.end <= f.start:
+            raise ConfigError("fault end must be after its start", file=file, key=f"faults[{i}].end")
     path = scn.config_path()
     if path is not None and not path.is_file():
         raise ConfigError(f"service config not found: {path}", file=file, key="config")
+
+
+def check_fault_nodes(scn: Scenario, node_names: list[str]) -> None:
+    """Every fault names a node of the service config."""
+    for i, f in enumerate(scn.faults):
+        if f.node not in node_names:
+            raise ConfigError(
+                f"unknown node {f.node!r} (config has {', '.join(node_names)})",
+                file=scn.source_file,
+                key=f"faults[{i}].node",
+            )
 
 
 def scenario_from_mapping(data: Any, *, file: str | None = None, check_vehicle: bool = True) -> Scenario:
@@ -246,8 +281,10 @@ def scenario_from_mapping(data: Any, *, file: str | None = None, check_vehicle: 
         raise ConfigError("unknown key 'source_file'", file=file, key="source_file")
     scn = from_mapping(Scenario, {**data, "source_file": file} if file else data, file=file)
     check_scenario(scn)
-    if check_vehicle and scn.vehicle_overrides:
-        scn.vehicle(scn.load_service_config())  # fail at load, naming the key, not mid-run
+    if check_vehicle and (scn.vehicle_overrides or scn.faults):
+        cfg = scn.load_service_config()
+        scn.vehicle(cfg)  # fail at load, naming the key, not mid-run
+        check_fault_nodes(scn, [n.name for n in cfg.nodes])
     return scn
 
 

@@ -99,6 +99,8 @@ class SensorStream:
     status: np.ndarray | None = None  # (M,) uint8 status nibble (bit0 accel sat, bit1 gyro sat)
     t_frame_gyro: np.ndarray | None = None  # (M,) gyro frame timestamps
     truth: np.ndarray | None = None  # (M, 6) noise-free values at the sample instants (box axes)
+    corrupt: np.ndarray | None = None  # (M,) bool: sample frames sent with a wrong CRC (fault)
+    silent: list[tuple[float, float]] = field(default_factory=list)  # epoch intervals without any frame
 
 
 # --------------------------------------------------------------------------------------------
@@ -289,3 +291,36 @@ def sense_box(
         t_frame_gyro=t_gyro,
         truth=clean,
     )
+
+
+def apply_faults(stream: SensorStream, faults: Any, start_time: float) -> SensorStream:
+    """Apply the scenario's faults for this stream's node, in place (see ``FaultSpec``)."""
+    from edge.records import CHANNELS
+
+    t_rel = stream.t_sample - start_time
+    for f in faults:
+        if f.node != stream.node:
+            continue
+        end = math.inf if f.end is None else f.end
+        on = (t_rel >= f.start) & (t_rel < end)
+        cols = [CHANNELS.index(c) for c in f.channels]
+        if f.kind == "silent":
+            if stream.dropped_frames is None:
+                stream.dropped_frames = np.zeros((t_rel.shape[0], 2), dtype=bool)
+            stream.dropped_frames[on] = True
+            stream.dropped = stream.dropped_frames.any(axis=1)
+            stream.silent.append((start_time + f.start, start_time + end))
+        elif f.kind == "stuck":
+            idx = np.flatnonzero(on)
+            if idx.size:
+                hold = stream.values[max(idx[0] - 1, 0), cols]
+                stream.values[np.ix_(idx, cols)] = hold
+        elif f.kind == "not_available":
+            stream.values[np.ix_(np.flatnonzero(on), cols)] = np.nan
+        elif f.kind == "bias":
+            stream.values[np.ix_(np.flatnonzero(on), cols)] += f.value
+        elif f.kind == "crc":
+            if stream.corrupt is None:
+                stream.corrupt = np.zeros(t_rel.shape[0], dtype=bool)
+            stream.corrupt |= on
+    return stream

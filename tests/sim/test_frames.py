@@ -244,3 +244,48 @@ def test_encoder_uses_node_map_ids():
     enc = FrameEncoder(cfg)
     assert enc.packer("WS1_Accel").frame_id == 0x101
     assert enc.packer("BG2_Gyro").frame_id == 0x116
+
+
+def test_fault_injection_in_frames():
+    scn = scenario_from_mapping(
+        {
+            "name": "faults",
+            "duration": 3.0,
+            "speed": 40.0,
+            "seed": 8,
+            "faults": [
+                {"node": "WS3", "kind": "silent", "start": 1.0, "end": 2.0},
+                {"node": "BG1", "kind": "not_available", "start": 0.5, "end": 1.0, "channels": ["gz"]},
+                {"node": "WS1", "kind": "crc", "start": 2.0, "end": 2.5},
+                {"node": "WS2", "kind": "stuck", "start": 1.0, "end": 1.5},
+            ],
+        }
+    )
+    res = simulate(scn)
+    t0 = scn.start_time
+    ws3 = [m for m in res.frames if m.arbitration_id in (0x103, 0x113, 0x703)]
+    assert not [m for m in ws3 if t0 + 1.0 <= m.timestamp < t0 + 2.0 - 1e-3]
+    assert len(ws3) > 0
+    bad_crc = [
+        m
+        for m in res.frames
+        if m.arbitration_id in (0x101, 0x111) and m.data[7] != frame_crc(m.arbitration_id, bytes(m.data))
+    ]
+    assert len(bad_crc) == 2 * 100  # 0.5 s at 200 Hz, both frames of each sample
+    gz = [m for m in res.frames if m.arbitration_id == 0x115]
+    raw = [int.from_bytes(bytes(m.data[4:6]), "little", signed=True) for m in gz]
+    n_na = sum(1 for r in raw if r == -32768)
+    assert n_na == 100
+    v = res.sensors["WS2"].values
+    k = (res.sensors["WS2"].t_sample - t0 >= 1.0) & (res.sensors["WS2"].t_sample - t0 < 1.5)
+    assert np.all(v[k] == v[np.flatnonzero(k)[0] - 1])
+
+
+def test_fault_on_unknown_node_names_key(tmp_path):
+    from edge.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"faults\[0\]\.node"):
+        scenario_from_mapping(
+            {"name": "x", "duration": 1.0, "speed": 1.0, "faults": [{"node": "WS9", "kind": "silent"}]},
+            file=str(tmp_path / "x.yaml"),
+        )
