@@ -11,7 +11,7 @@ vehicle:
     - wheelset.contact_angle 0.05 rad (small-angle tread contact)
     - wheelset.flangeway_clearance 7.5 mm and flange_stiffness 40 MN/m
     - car_body.cog_height 1.8 m (benchmark CoG table)
-    - secondary.yaw_damper 500 kN s/m per side with 3 MN/m series stiffness (the benchmark lists none)
+    - secondary.yaw_damper 1.2 MN s/m per side with 2.5 MN/m series stiffness (the benchmark lists none)
     - contact semi-axes and Kalker coefficients from physics-facts 2.3 (E 210 GPa, nu 0.28, crown 0.30 m)
   car_body: {mass: 32000.0, yaw_inertia: 1.97e6, roll_inertia: 56800.0, cog_height: 1.8}
   bogie: {mass: 2615.0, yaw_inertia: 3067.0, semi_wheelbase: 1.28, semi_bogie_centres: 9.5}
@@ -31,9 +31,9 @@ vehicle:
     kx: 160.0e3
     semi_spacing: 1.0
     yaw_stiffness: 10.5e3
-    yaw_damper: 500.0e3             # assumed (the benchmark lists none): without it the bogies hunt
+    yaw_damper: 1.2e6               # assumed (the benchmark lists none): without it the bogies hunt
     yaw_damper_semi_spacing: 1.25   # below 60 m/s at dry and ~16 m/s at low mu (Polach slope 0.2 x Kalker)
-    yaw_damper_series_stiffness: 3.0e6   # assumed; with it linear critical speed >= 103 m/s at any mu
+    yaw_damper_series_stiffness: 2.5e6   # assumed; linear critical speed > 80 m/s at every mu
   contact:
     semi_axis_a: 5.88e-3
     semi_axis_b: 4.42e-3
