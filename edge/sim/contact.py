@@ -164,5 +164,6 @@ def creep_force(
         fx, fy = linear_force(sx, sy, const)
         return np.broadcast_arrays(fx, fy)[0] * 1.0, np.broadcast_arrays(fy, fx)[0] * 1.0
     ka, ks, a, b = model.parameters(mu0)
-    return polach_force(sx, sy, np.asarray(speed, dtype=float), np.asarray(mu0, dtype=float), ka, ks, a, b,
-                        const)
+    return polach_force(
+        sx, sy, np.asarray(speed, dtype=float), np.asarray(mu0, dtype=float), ka, ks, a, b, const
+    )

@@ -120,8 +120,8 @@ class PlanarSystem:
     dof_names: list[str] = field(default_factory=list)
     # Maxwell elements (spring k in series with damper c, internal damper displacement z as a first-order
     # state): generalised force k d (z - d.q); z_dot = (k/c)(d.q - z). G: (n, na) = k d, H: (na, n) = k/c d.
-    aux_G: FloatArray | None = None
-    aux_H: FloatArray | None = None
+    aux_g: FloatArray | None = None
+    aux_h: FloatArray | None = None
     aux_rate: FloatArray | None = None  # (na,) k/c
 
     @property
@@ -142,21 +142,21 @@ class PlanarSystem:
         m = 2 * n + na
         A = np.zeros((m, m))
         inv_m = 1.0 / self.mass
-        A[:n, n:2 * n] = np.eye(n)
-        A[n:2 * n, :n] = -self.K * inv_m[:, None]
-        A[n:2 * n, n:2 * n] = -self.C * inv_m[:, None]
+        A[:n, n : 2 * n] = np.eye(n)
+        A[n : 2 * n, :n] = -self.K * inv_m[:, None]
+        A[n : 2 * n, n : 2 * n] = -self.C * inv_m[:, None]
         if na:
-            A[n:2 * n, 2 * n:] = self.aux_G * inv_m[:, None]
-            A[2 * n:, :n] = self.aux_H
-            A[2 * n:, 2 * n:] = -np.diag(self.aux_rate)
+            A[n : 2 * n, 2 * n :] = self.aux_g * inv_m[:, None]
+            A[2 * n :, :n] = self.aux_h
+            A[2 * n :, 2 * n :] = -np.diag(self.aux_rate)
         return A
 
     def suspension_forces(self, states: FloatArray) -> FloatArray:
         """Generalised suspension forces (..., n) on every DOF for states (..., n_states)."""
         n = self.n
-        f = -(states[..., :n] @ self.K.T) - (states[..., n:2 * n] @ self.C.T)
+        f = -(states[..., :n] @ self.K.T) - (states[..., n : 2 * n] @ self.C.T)
         if self.n_aux:
-            f = f + states[..., 2 * n:] @ self.aux_G.T
+            f = f + states[..., 2 * n :] @ self.aux_g.T
         return f
 
 
@@ -191,8 +191,8 @@ def vehicle_system(vehicle: VehicleParams) -> PlanarSystem:
         el.append(({PB + j: 1.0, PW + i: -1.0}, 2 * p.kx * p.semi_spacing**2, 2 * p.cx * p.semi_spacing**2))
     k_series = float(getattr(s, "yaw_damper_series_stiffness", 0.0))
     maxwell = k_series > 0 and s.yaw_damper > 0
-    aux_G = np.zeros((n, 2))
-    aux_H = np.zeros((2, n))
+    aux_g = np.zeros((n, 2))
+    aux_h = np.zeros((2, n))
     for j in range(2):
         xb = bg.semi_bogie_centres if j == 0 else -bg.semi_bogie_centres
         el.append(({YC: 1.0, PC: xb, YB + j: -1.0}, 2 * s.ky, 2 * s.cy))
@@ -202,27 +202,53 @@ def vehicle_system(vehicle: VehicleParams) -> PlanarSystem:
             # yaw dampers with their series (rubber bush + oil) stiffness, in yaw-angle units
             kd = 2 * k_series * s.yaw_damper_semi_spacing**2
             el.append(({PC: 1.0, PB + j: -1.0}, k_yaw + kd, 0.0))
-            aux_G[PC, j], aux_G[PB + j, j] = kd, -kd
-            aux_H[j, PC], aux_H[j, PB + j] = kd / c_yaw, -kd / c_yaw
+            aux_g[PC, j], aux_g[PB + j, j] = kd, -kd
+            aux_h[j, PC], aux_h[j, PB + j] = kd / c_yaw, -kd / c_yaw
         else:
             el.append(({PC: 1.0, PB + j: -1.0}, k_yaw, c_yaw))
     K, C = _assemble(n, el)
-    mass = np.array([ws.mass] * 4 + [ws.yaw_inertia] * 4 + [bg.mass] * 2 + [bg.yaw_inertia] * 2
-                    + [cb.mass, cb.yaw_inertia])
+    mass = np.array(
+        [ws.mass] * 4
+        + [ws.yaw_inertia] * 4
+        + [bg.mass] * 2
+        + [bg.yaw_inertia] * 2
+        + [cb.mass, cb.yaw_inertia]
+    )
     W = vehicle.axle_load
-    names = [f"y_w{i}" for i in range(1, 5)] + [f"psi_w{i}" for i in range(1, 5)] + [
-        "y_b1", "y_b2", "psi_b1", "psi_b2", "y_c", "psi_c"]
+    names = (
+        [f"y_w{i}" for i in range(1, 5)]
+        + [f"psi_w{i}" for i in range(1, 5)]
+        + ["y_b1", "y_b2", "psi_b1", "psi_b2", "y_c", "psi_c"]
+    )
     return PlanarSystem(
-        mass=mass, K=K, C=C, n_ws=4, ws_offset=offsets, r0=ws.rolling_radius, l0=ws.contact_semi_spacing,
-        conicity=ws.conicity, grav_lateral=W * ws.conicity / ws.contact_semi_spacing,
-        grav_yaw=W * ws.contact_semi_spacing * ws.contact_angle, flange_clearance=ws.flangeway_clearance,
-        flange_stiffness=ws.flange_stiffness, contact=vehicle.contact, normal_load=0.5 * W, dof_names=names,
-        aux_G=aux_G if maxwell else None, aux_H=aux_H if maxwell else None,
-        aux_rate=np.full(2, k_series / s.yaw_damper) if maxwell else None)
+        mass=mass,
+        K=K,
+        C=C,
+        n_ws=4,
+        ws_offset=offsets,
+        r0=ws.rolling_radius,
+        l0=ws.contact_semi_spacing,
+        conicity=ws.conicity,
+        grav_lateral=W * ws.conicity / ws.contact_semi_spacing,
+        grav_yaw=W * ws.contact_semi_spacing * ws.contact_angle,
+        flange_clearance=ws.flangeway_clearance,
+        flange_stiffness=ws.flange_stiffness,
+        contact=vehicle.contact,
+        normal_load=0.5 * W,
+        dof_names=names,
+        aux_g=aux_g if maxwell else None,
+        aux_h=aux_h if maxwell else None,
+        aux_rate=np.full(2, k_series / s.yaw_damper) if maxwell else None,
+    )
 
 
 def single_wheelset_system(
-    vehicle: VehicleParams, *, ky: float = 0.0, kpsi: float = 0.0, cy: float = 0.0, cpsi: float = 0.0,
+    vehicle: VehicleParams,
+    *,
+    ky: float = 0.0,
+    kpsi: float = 0.0,
+    cy: float = 0.0,
+    cpsi: float = 0.0,
     gravitational: bool = True,
 ) -> PlanarSystem:
     """One wheelset (the vehicle's wheelset and contact) with lateral/yaw springs to a fixed frame."""
@@ -231,12 +257,22 @@ def single_wheelset_system(
     C = np.diag([cy, cpsi]).astype(float)
     W = vehicle.axle_load
     return PlanarSystem(
-        mass=np.array([ws.mass, ws.yaw_inertia]), K=K, C=C, n_ws=1, ws_offset=np.zeros(1),
-        r0=ws.rolling_radius, l0=ws.contact_semi_spacing, conicity=ws.conicity,
+        mass=np.array([ws.mass, ws.yaw_inertia]),
+        K=K,
+        C=C,
+        n_ws=1,
+        ws_offset=np.zeros(1),
+        r0=ws.rolling_radius,
+        l0=ws.contact_semi_spacing,
+        conicity=ws.conicity,
         grav_lateral=W * ws.conicity / ws.contact_semi_spacing if gravitational else 0.0,
         grav_yaw=W * ws.contact_semi_spacing * ws.contact_angle if gravitational else 0.0,
-        flange_clearance=ws.flangeway_clearance, flange_stiffness=ws.flange_stiffness,
-        contact=vehicle.contact, normal_load=0.5 * W, dof_names=["y_w1", "psi_w1"])
+        flange_clearance=ws.flangeway_clearance,
+        flange_stiffness=ws.flange_stiffness,
+        contact=vehicle.contact,
+        normal_load=0.5 * W,
+        dof_names=["y_w1", "psi_w1"],
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -271,7 +307,7 @@ class _Rhs:
         inv_m = 1.0 / system.mass
         self.AT = np.ascontiguousarray(system.linear_part().T)
         self.inv_mw = inv_m[:nw]
-        self.inv_iw = inv_m[nw:2 * nw]
+        self.inv_iw = inv_m[nw : 2 * nw]
         self.const = ContactConstants.from_params(system.contact, system.normal_load)
         self.lam_r0 = system.conicity / system.r0
         self.linear = model.kind == "linear"
@@ -280,9 +316,9 @@ class _Rhs:
         """Wheelset contact: (F_creep, M_creep, F_grav, M_grav, F_flange, sx_left, sy), each (..., nw)."""
         sys, nw, n = self.sys, self.nw, self.n
         yw = s[..., 0:nw]
-        pw = s[..., nw:2 * nw]
-        vyw = s[..., n:n + nw]
-        rw = s[..., n + nw:n + 2 * nw]
+        pw = s[..., nw : 2 * nw]
+        vyw = s[..., n : n + nw]
+        rw = s[..., n + nw : n + 2 * nw]
         yr = yw - yt
         sy = vyw * inv_v - pw
         sxl = -(sys.l0 * inv_v) * rw - self.lam_r0 * yr
@@ -317,13 +353,19 @@ class _Rhs:
         n, nw = self.n, self.nw
         f_c, m_c, f_g, m_g, f_f, _, _ = self.contact(s, V, inv_v, yt, psit, mu_dyn, mu_inf, bv, ka, ks)
         d = s @ self.AT
-        d[..., n:n + nw] += (f_c + f_g + f_f) * self.inv_mw
-        d[..., n + nw:n + 2 * nw] += (m_c + m_g) * self.inv_iw
+        d[..., n : n + nw] += (f_c + f_g + f_f) * self.inv_mw
+        d[..., n + nw : n + 2 * nw] += (m_c + m_g) * self.inv_iw
         return d
 
 
-def _inputs(system: PlanarSystem, model: ContactModel, speed: FloatArray, xpos: FloatArray,
-            track: TrackProfile, mu_of_x: Callable[[FloatArray], FloatArray]) -> _Inputs:
+def _inputs(
+    system: PlanarSystem,
+    model: ContactModel,
+    speed: FloatArray,
+    xpos: FloatArray,
+    track: TrackProfile,
+    mu_of_x: Callable[[FloatArray], FloatArray],
+) -> _Inputs:
     """Precompute the time-only inputs at the given instants (speed (T,), body-centre distance (T,))."""
     pos = xpos[:, None] + system.ws_offset[None, :]
     yt = track.lateral(pos)
@@ -337,30 +379,54 @@ def _inputs(system: PlanarSystem, model: ContactModel, speed: FloatArray, xpos: 
     v = np.maximum(speed, MIN_CREEP_SPEED)
     mu2 = np.concatenate((mu0, mu0), axis=1)
     ka, ks, a, b = model.parameters(mu2)
-    return _Inputs(speed=speed, inv_v=1.0 / v, track_y=yt, track_psi=pt, mu0=mu0,
-                   mu_dyn=mu2 * (1.0 - a), mu_inf=mu2 * a, bv=b * v[:, None], ka=ka, ks=ks)
+    return _Inputs(
+        speed=speed,
+        inv_v=1.0 / v,
+        track_y=yt,
+        track_psi=pt,
+        mu0=mu0,
+        mu_dyn=mu2 * (1.0 - a),
+        mu_inf=mu2 * a,
+        bv=b * v[:, None],
+        ka=ka,
+        ks=ks,
+    )
 
 
 def _args(inp: _Inputs, k):
-    return (inp.speed[k], inp.inv_v[k], inp.track_y[k], inp.track_psi[k], inp.mu_dyn[k], inp.mu_inf[k],
-            inp.bv[k], inp.ka[k], inp.ks[k])
-
+    return (
+        inp.speed[k],
+        inp.inv_v[k],
+        inp.track_y[k],
+        inp.track_psi[k],
+        inp.mu_dyn[k],
+        inp.mu_inf[k],
+        inp.bv[k],
+        inp.ka[k],
+        inp.ks[k],
+    )
 
 
 # --------------------------------------------------------------------------------------------
 # Linear analysis
 
 
-def linear_matrix(system: PlanarSystem, speed: float, mu: float = 0.56, model: ContactModel | None = None,
-                  step: float = 1e-7) -> FloatArray:
+def linear_matrix(
+    system: PlanarSystem,
+    speed: float,
+    mu: float = 0.56,
+    model: ContactModel | None = None,
+    step: float = 1e-7,
+) -> FloatArray:
     """State matrix A (2n x 2n) of the system linearised about central running on straight track.
 
     Obtained by central differences of the nonlinear right-hand side (exact for ``kind='linear'``).
     """
     model = model or ContactModel()
     rhs = _Rhs(system, model)
-    inp = _inputs(system, model, np.array([speed]), np.zeros(1), TrackProfile.flat(),
-                  lambda x: np.full_like(x, mu))
+    inp = _inputs(
+        system, model, np.array([speed]), np.zeros(1), TrackProfile.flat(), lambda x: np.full_like(x, mu)
+    )
     args = _args(inp, 0)
     m = system.n_states
     A = np.empty((m, m))
@@ -371,14 +437,21 @@ def linear_matrix(system: PlanarSystem, speed: float, mu: float = 0.56, model: C
     return A
 
 
-def max_real_eigenvalue(system: PlanarSystem, speed: float, mu: float = 0.56,
-                        model: ContactModel | None = None) -> float:
+def max_real_eigenvalue(
+    system: PlanarSystem, speed: float, mu: float = 0.56, model: ContactModel | None = None
+) -> float:
     """Largest real part (1/s) of the linearised system's eigenvalues at ``speed``."""
     return float(np.max(np.linalg.eigvals(linear_matrix(system, speed, mu, model)).real))
 
 
-def critical_speed(system: PlanarSystem, mu: float = 0.56, model: ContactModel | None = None,
-                   v_min: float = 5.0, v_max: float = 150.0, n_scan: int = 60) -> float:
+def critical_speed(
+    system: PlanarSystem,
+    mu: float = 0.56,
+    model: ContactModel | None = None,
+    v_min: float = 5.0,
+    v_max: float = 150.0,
+    n_scan: int = 60,
+) -> float:
     """Lowest speed (m/s) in ``[v_min, v_max]`` at which the linearised system becomes unstable (inf if none).
 
     Modes whose real part is within 1e-9 of zero (the free wheelset's neutral lateral mode) are not counted.
@@ -474,8 +547,14 @@ def integrate(
 
 
 def _body(states: FloatArray, deriv: FloatArray, n: int, iy: int, ip: int) -> BodyMotion:
-    return BodyMotion(y=states[:, iy].copy(), vy=states[:, n + iy].copy(), ay=deriv[:, n + iy].copy(),
-                      psi=states[:, ip].copy(), r=states[:, n + ip].copy(), r_dot=deriv[:, n + ip].copy())
+    return BodyMotion(
+        y=states[:, iy].copy(),
+        vy=states[:, n + iy].copy(),
+        ay=deriv[:, n + iy].copy(),
+        psi=states[:, ip].copy(),
+        r=states[:, n + ip].copy(),
+        r_dot=deriv[:, n + ip].copy(),
+    )
 
 
 def simulate_motion(
@@ -496,7 +575,7 @@ def simulate_motion(
     centred on the track under it (no start-up transient from the alignment offset).
     """
     system = vehicle_system(vehicle)
-    n, nw = system.n, system.n_ws
+    nw = system.n_ws
     # start with every body on the local track centre line, at rest relative to it
     pos0 = x0 + system.ws_offset
     yt0 = track.lateral(pos0)
@@ -506,16 +585,34 @@ def simulate_motion(
     s0[9] = yt0[2:].mean()
     s0[12] = yt0.mean()
     t, x, v, states, rhs, inp, nsub = integrate(
-        system, duration=duration, speed=speed, mu_of_x=mu_of_x, track=track, dt=dt, contact=contact,
-        x0=x0, state0=s0)
+        system,
+        duration=duration,
+        speed=speed,
+        mu_of_x=mu_of_x,
+        track=track,
+        dt=dt,
+        contact=contact,
+        x0=x0,
+        state0=s0,
+    )
     return _result(system, t, x, v, states, rhs, inp, nsub, dt)
 
 
-def _result(system: PlanarSystem, t, x, v, states, rhs: _Rhs, inp: _Inputs, nsub: int, dt: float
-            ) -> MotionResult:
+def _result(
+    system: PlanarSystem, t, x, v, states, rhs: _Rhs, inp: _Inputs, nsub: int, dt: float
+) -> MotionResult:
     n, nw = system.n, system.n_ws
-    args = (inp.speed[:, None], inp.inv_v[:, None], inp.track_y, inp.track_psi, inp.mu_dyn, inp.mu_inf,
-            inp.bv, inp.ka, inp.ks)
+    args = (
+        inp.speed[:, None],
+        inp.inv_v[:, None],
+        inp.track_y,
+        inp.track_psi,
+        inp.mu_dyn,
+        inp.mu_inf,
+        inp.bv,
+        inp.ka,
+        inp.ks,
+    )
     deriv = rhs(states, *args)
     f_c, m_c, f_g, m_g, f_f, sxl, sy = rhs.contact(states, *args)
     # suspension generalised forces on the wheelset DOFs = everything but contact
@@ -524,19 +621,37 @@ def _result(system: PlanarSystem, t, x, v, states, rhs: _Rhs, inp: _Inputs, nsub
     truth = {}
     for i in range(nw):
         truth[i + 1] = WheelsetTruth(
-            mu=inp.mu0[:, i].copy(), lateral_force=f_c[:, i] + f_g[:, i] + f_f[:, i],
-            yaw_moment=m_c[:, i] + m_g[:, i], creep_force_y=f_c[:, i].copy(), creep_moment_z=m_c[:, i].copy(),
-            gravitational_force=f_g[:, i].copy(), flange_force=f_f[:, i].copy(),
-            track_y=inp.track_y[:, i].copy(), gravitational_moment=m_g[:, i].copy(),
-            suspension_force_y=susp[:, i].copy(), suspension_moment_z=susp[:, nw + i].copy(),
-            creepage_x=sxl[:, i].copy(), creepage_y=sy[:, i].copy())
+            mu=inp.mu0[:, i].copy(),
+            lateral_force=f_c[:, i] + f_g[:, i] + f_f[:, i],
+            yaw_moment=m_c[:, i] + m_g[:, i],
+            creep_force_y=f_c[:, i].copy(),
+            creep_moment_z=m_c[:, i].copy(),
+            gravitational_force=f_g[:, i].copy(),
+            flange_force=f_f[:, i].copy(),
+            track_y=inp.track_y[:, i].copy(),
+            gravitational_moment=m_g[:, i].copy(),
+            suspension_force_y=susp[:, i].copy(),
+            suspension_moment_z=susp[:, nw + i].copy(),
+            creepage_x=sxl[:, i].copy(),
+            creepage_y=sy[:, i].copy(),
+        )
     if n == 14:
         bogies = {j + 1: _body(states, deriv, n, 8 + j, 10 + j) for j in range(2)}
         car = _body(states, deriv, n, 12, 13)
     else:
         bogies, car = {}, _body(np.zeros_like(states), np.zeros_like(deriv), n, 0, 0)
-    return MotionResult(t=t, x=x, speed=v, wheelsets=wheelsets, bogies=bogies, car_body=car, truth=truth,
-                        dt=dt, substeps=nsub, wheelset_offsets=system.ws_offset.copy())
+    return MotionResult(
+        t=t,
+        x=x,
+        speed=v,
+        wheelsets=wheelsets,
+        bogies=bogies,
+        car_body=car,
+        truth=truth,
+        dt=dt,
+        substeps=nsub,
+        wheelset_offsets=system.ws_offset.copy(),
+    )
 
 
 def simulate_system(
@@ -553,6 +668,14 @@ def simulate_system(
 ) -> MotionResult:
     """Like :func:`simulate_motion` for any :class:`PlanarSystem` (e.g. a single wheelset in tests)."""
     t, x, v, states, rhs, inp, nsub = integrate(
-        system, duration=duration, speed=speed, mu_of_x=mu_of_x, track=track, dt=dt, contact=contact,
-        x0=x0, state0=state0)
+        system,
+        duration=duration,
+        speed=speed,
+        mu_of_x=mu_of_x,
+        track=track,
+        dt=dt,
+        contact=contact,
+        x0=x0,
+        state0=state0,
+    )
     return _result(system, t, x, v, states, rhs, inp, nsub, dt)

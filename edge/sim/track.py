@@ -171,8 +171,9 @@ def combine(*profiles: TrackProfile) -> TrackProfile:
     return TrackProfile(x0, dx, y, name="+".join(p.name for p in profiles))
 
 
-def profile_from_function(fn: Callable[[FloatArray], FloatArray], x0: float, x1: float,
-                          dx: float = 0.05) -> TrackProfile:
+def profile_from_function(
+    fn: Callable[[FloatArray], FloatArray], x0: float, x1: float, dx: float = 0.05
+) -> TrackProfile:
     """Sample an analytic alignment ``fn(x)`` on ``[x0, x1]`` (e.g. a sine for tests)."""
     xs = np.arange(x0, x1 + 0.5 * dx, dx)
     return TrackProfile(float(x0), float(dx), np.asarray(fn(xs), dtype=float), name="function")
