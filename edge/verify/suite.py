@@ -403,18 +403,23 @@ def _fallback_events(estimates, cfg: EdgeConfig) -> list[Event]:
 
 
 def _small_stats(stats) -> dict:
-    """Integer counters of the replay stats only (no paths, no wall-clock times: metrics.json is
-    compared byte for byte between runs)."""
-
-    def keep(v):
-        if isinstance(v, dict):
-            out = {str(k): keep(x) for k, x in v.items() if "time" not in str(k) and "wall" not in str(k)}
-            return {k: x for k, x in out.items() if x is not None and x != {}}
-        if isinstance(v, (bool, int)) and not isinstance(v, float):
-            return int(v)
-        return None
-
-    return keep(stats) if isinstance(stats, dict) else {}
+    """A few integer totals of the replay stats (no paths or wall-clock times: metrics.json is
+    compared byte for byte between runs): frames read, ticks, estimates, frames accepted and rejected."""
+    if not isinstance(stats, dict):
+        return {}
+    nodes = (stats.get("decoder") or {}).get("nodes") or {}
+    accepted = rejected = 0
+    for counters in nodes.values():
+        for k, v in counters.items():
+            if isinstance(v, bool) or not isinstance(v, int):
+                continue
+            if k == "accepted":
+                accepted += v
+            elif k not in ("lost_frames",):
+                rejected += v
+    out = {k: int(stats[k]) for k in ("frames", "ticks", "estimates") if isinstance(stats.get(k), int)}
+    out.update(accepted=accepted, rejected=rejected)
+    return out
 
 
 def steady_mask(trace: WheelsetTrace) -> np.ndarray:
