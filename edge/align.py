@@ -334,14 +334,21 @@ def align_arrays(
         reset = np.zeros(nt, dtype=bool)
         if nt:
             reset[0] = True
+        kept = np.flatnonzero(keep)
+        kn = seg_nodes[kept]
+        order = np.argsort(kn, kind="stable")  # group the kept items by node, arrival order kept
+        kn_sorted = kn[order]
         for ni, name in enumerate(p.nodes):
             arr = np.zeros((nt, 6))
             q = np.zeros(nt, dtype=np.uint8)
-            sel = keep & (seg_nodes == ni)
+            lo, hi = np.searchsorted(kn_sorted, [ni, ni + 1])
+            rows = kept[order[lo:hi]]
+            node_ts = seg_ts[rows]
+            node_vals = seg_vals[rows]
             for c in p.cols[name]:
-                col = seg_vals[:, c]
-                ok = sel & ~np.isnan(col)
-                s = seg_ts[ok]
+                col = node_vals[:, c]
+                ok = ~np.isnan(col)
+                s = node_ts[ok]
                 v = col[ok]
                 if s.shape[0] > 1:
                     run_max = np.maximum.accumulate(s)

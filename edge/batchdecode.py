@@ -95,12 +95,144 @@ def arrays_from_messages(msgs: list[can.Message], read_stats: dict[str, Any] | N
 
 _CANDUMP = re.compile(rb"^\((\d+\.\d+)\) \S+ ([0-9A-Fa-f]{1,8})#([0-9A-Fa-f]*)(?: [RT])?\r?$", re.M)
 
+_HEX = np.full(256, 255, dtype=np.uint8)
+for _i, _c in enumerate(b"0123456789abcdef"):
+    _HEX[_c] = _i
+for _i, _c in enumerate(b"ABCDEF"):
+    _HEX[_c] = 10 + _i
+
+
+def _horner(digits: np.ndarray, base: int) -> np.ndarray:
+    """Integer value of each row of digit values (most significant first), exact in int64."""
+    acc = np.zeros(digits.shape[0], dtype=np.int64)
+    for c in range(digits.shape[1]):
+        acc = acc * base + digits[:, c]
+    return acc
+
+
+def _parse_fixed(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """Parse an (n, L) block of equal-length candump lines whose fields sit in the same columns.
+
+    Returns (timestamp in whole microseconds as int64, key, length, data) or None when the rows do
+    not share one layout (then the caller falls back to the regular-expression parser).
+    """
+    row = m[0].tobytes()
+    try:
+        close = row.index(b")")
+        dot = row.index(b".")
+        sp1 = row.index(b" ", close + 1)
+        hash_ = row.index(b"#", sp1 + 1)
+    except ValueError:
+        return None
+    end = row.find(b" ", hash_ + 1)
+    end = len(row) if end < 0 else end
+    if row[0:1] != b"(" or not (0 < dot < close) or sp1 != close + 1:
+        return None
+    for col, ch in ((0, "("), (dot, "."), (close, ")"), (sp1, " "), (hash_, "#")):
+        if not np.all(m[:, col] == ord(ch)):
+            return None
+    if end < m.shape[1]:
+        tail = m[:, end:]
+        if not (
+            np.all(tail[:, 0] == ord(" ")) and m.shape[1] - end == 2 and np.all(np.isin(tail[:, 1], (82, 84)))
+        ):
+            return None  # only a " R" / " T" direction flag may follow the data
+    n_frac = close - dot - 1
+    if not 1 <= n_frac <= 6:
+        return None
+    # the channel name (between ") " and the next space) must contain no space in any row
+    if sp1 + 1 < hash_:
+        chan_end = row.index(b" ", sp1 + 1) if b" " in row[sp1 + 1 : hash_] else -1
+        if chan_end < 0 or not np.all(m[:, chan_end] == ord(" ")):
+            return None
+        id_start = chan_end + 1
+    else:
+        return None
+    # contiguous copies first: arithmetic on strided column views is several times slower
+    ip = np.ascontiguousarray(m[:, 1:dot]) - np.uint8(48)  # wraps: non-digits become > 9
+    fp = np.ascontiguousarray(m[:, dot + 1 : close]) - np.uint8(48)
+    if dot - 1 > 12 or ip.max(initial=0) > 9 or fp.max(initial=0) > 9:
+        return None
+    ts_us = (_horner(ip, 10) * 1_000_000 + _horner(fp, 10) * 10 ** (6 - n_frac)).astype(np.float64)
+    idh = _HEX[np.ascontiguousarray(m[:, id_start:hash_])]
+    dh = _HEX[np.ascontiguousarray(m[:, hash_ + 1 : end])]
+    if idh.max(initial=0) == 255 or dh.max(initial=0) == 255 or (end - hash_ - 1) % 2 or end - hash_ - 1 > 16:
+        return None
+    id_digits = hash_ - id_start
+    if id_digits not in (3, 8):
+        return None
+    arb = _horner(idh, 16)
+    if id_digits == 8:
+        if np.any(arb & CAN_ERR_FLAG):
+            return None  # error frames: rare, leave them to python-can
+        key = arb | EXTENDED_FLAG
+    else:
+        key = arb
+    nbytes = (end - hash_ - 1) // 2
+    data = np.zeros((m.shape[0], 8), dtype=np.uint8)
+    if nbytes:
+        data[:, :nbytes] = (dh[:, 0::2] << 4) | dh[:, 1::2]
+    return ts_us, key, np.full(m.shape[0], nbytes, dtype=np.int64), data
+
+
+def _read_candump_columns(raw: bytes) -> FrameArrays | None:
+    """Vectorised parser for candump -L text: lines grouped by length, fields by column."""
+    first = raw.find(b"\n")
+    if first > 0 and len(raw) % (first + 1) == 0:
+        # the usual case: every line has the same length, so the file is an (n, L + 1) matrix
+        mat = np.frombuffer(raw, dtype=np.uint8).reshape(-1, first + 1)
+        if np.all(mat[:, first] == 10):
+            parsed = _parse_fixed(mat[:, :first])
+            if parsed is None:
+                return None
+            ts_us, keys, lengths, data = parsed
+            return _frame_arrays(ts_us, keys, lengths, data)
+    lines = raw.split(b"\n")
+    if lines and lines[-1] == b"":
+        lines.pop()
+    n = len(lines)
+    if n == 0:
+        return None
+    lens = np.fromiter(map(len, lines), dtype=np.int64, count=n)
+    ts_us = np.empty(n, dtype=np.float64)
+    keys = np.empty(n, dtype=np.int64)
+    lengths = np.empty(n, dtype=np.int64)
+    data = np.zeros((n, 8), dtype=np.uint8)
+    uniq = np.unique(lens)
+    for L in uniq.tolist():
+        if L == 0:
+            return None
+        idx = np.flatnonzero(lens == L)
+        block = np.frombuffer(b"".join([lines[i] for i in idx.tolist()]), dtype=np.uint8).reshape(-1, L)
+        parsed = _parse_fixed(block)
+        if parsed is None:
+            return None
+        ts_us[idx], keys[idx], lengths[idx], data[idx] = parsed
+    return _frame_arrays(ts_us, keys, lengths, data)
+
+
+def _frame_arrays(ts_us: np.ndarray, keys: np.ndarray, lengths: np.ndarray, data: np.ndarray) -> FrameArrays:
+    n = ts_us.shape[0]
+    return FrameArrays(
+        ts=ts_us / 1e6,  # whole microseconds, as edge.bus.read_log normalises them
+        key=keys,
+        length=lengths,
+        data=data,
+        error=np.zeros(n, dtype=bool),
+        remote=np.zeros(n, dtype=bool),
+        read_stats={"frames": n, "read_errors": 0, "error": None, "fast_reader": True},
+    )
+
 
 def _read_candump_fast(path: Path) -> FrameArrays | None:
-    """Parse a plain candump -L file with a regex; None if any line is unusual (fallback)."""
+    """Parse a plain candump -L file; None if any line is unusual (then python-can reads it)."""
     raw = path.read_bytes()
     if not raw.endswith(b"\n"):
         return None  # a truncated last line: let the careful reader count it
+    if b"\r" not in raw:
+        fast = _read_candump_columns(raw)
+        if fast is not None:
+            return fast
     found = _CANDUMP.findall(raw)
     if len(found) != raw.count(b"\n") or not found:
         return None
@@ -252,14 +384,28 @@ class BatchDecoder:
             ref.totals["remote_frame"] += n_rem
             ref._log("-", "remote_frame", f"{n_rem} remote frames")
         usable = ~fa.error & ~fa.remote
-        keys = fa.key
-        uniq, first = np.unique(keys[usable], return_index=True)
+        usable_idx = np.flatnonzero(usable)
+        ukeys = fa.key[usable_idx]
+        # group by id keeping arrival order: small integer codes make the stable sort a radix sort
+        distinct = np.unique(ukeys[:: max(1, ukeys.shape[0] // 4096)])
+        codes = np.searchsorted(distinct, ukeys)
+        hit = (codes < distinct.shape[0]) & (distinct[np.minimum(codes, distinct.shape[0] - 1)] == ukeys)
+        if distinct.shape[0] < 30000 and hit.all():
+            order = np.argsort(codes.astype(np.int16), kind="stable")
+        else:
+            order = np.argsort(ukeys, kind="stable")
+        skeys = ukeys[order]
+        cuts = np.flatnonzero(skeys[1:] != skeys[:-1]) + 1
+        starts = np.concatenate([[0], cuts]).tolist()
+        ends = np.concatenate([cuts, [skeys.shape[0]]]).tolist()
         pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         rare: list[np.ndarray] = []
         unknown_order = []
-        usable_idx = np.flatnonzero(usable)
-        for key in uniq.tolist():
-            idx = usable_idx[keys[usable_idx] == key]
+        for b, e in zip(starts, ends, strict=True):
+            if b >= e:
+                continue
+            key = int(skeys[b])
+            idx = usable_idx[order[b:e]]
             spec = ref.specs.get(key)
             if spec is None:
                 unknown_order.append((int(idx[0]), key, idx.shape[0]))
@@ -268,7 +414,6 @@ class BatchDecoder:
                 pieces.append(self._decode_id(spec, fa, idx))
             else:
                 rare.append(idx)
-        del first
         for _, key, cnt in sorted(unknown_order):
             ref.totals["unknown_id"] += cnt
             hid = f"0x{key & ~EXTENDED_FLAG:X}"
@@ -281,8 +426,13 @@ class BatchDecoder:
             z = np.zeros(0)
             return DecodedArrays(z, np.zeros(0, dtype=np.int64), np.zeros((0, 6)), z)
         order_idx = np.concatenate([p[0] for p in pieces])
-        o = np.argsort(order_idx, kind="stable")
-        arrival = order_idx[o]
+        # arrival indices are unique in [0, n): place them instead of sorting
+        where = np.empty(n, dtype=np.int64)
+        where[order_idx] = np.arange(order_idx.shape[0])
+        present = np.zeros(n, dtype=bool)
+        present[order_idx] = True
+        arrival = np.flatnonzero(present)
+        o = where[arrival]
         ts = np.concatenate([p[1] for p in pieces])[o]
         node_idx = np.concatenate([p[2] for p in pieces])[o]
         values = np.concatenate([p[3] for p in pieces])[o]

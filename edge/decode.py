@@ -93,6 +93,10 @@ class MessageSpec:
     counter: str | None = None
     crc: bool = False
     timeout: float = 0.05
+    limits: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.limits = {s.name: (s.minimum, s.maximum) for s in self.message.signals}
 
 
 def _message_index(dbs: list[Any]) -> dict[str, Any]:
@@ -455,16 +459,14 @@ class FrameDecoder:
         self.last_seen[node] = ts
 
     def _gnss(self, spec: MessageSpec, values: dict, ts: float) -> GnssFix | None:
+        limits = spec.limits
+
         def num(name: str) -> float | None:
             if name not in values:
                 return None
-            sig = spec.message.get_signal_by_name(name)
+            lo, hi = limits[name]
             v = float(values[name])
-            if (
-                math.isnan(v)
-                or (sig.minimum is not None and v < sig.minimum)
-                or (sig.maximum is not None and v > sig.maximum)
-            ):
+            if math.isnan(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
                 return math.nan
             return v
 
