@@ -150,6 +150,7 @@ align:
   latency: 0.02
   hold_limit: 0.05
   reset_gap: 0.5
+  block_ticks: 10             # ticks per estimator call on the live path (50 ms; estimates do not depend on it)
 
 conditioning:
   highpass_hz: 0.3
@@ -185,6 +186,7 @@ events:
   hysteresis: 0.02
   update_interval: 5.0
   combine: leading
+  time_offset: null     # s; event ends moved back by the assessment delay; null = assessment.window / 2
 
 gps:
   source: can

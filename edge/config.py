@@ -385,6 +385,9 @@ class AlignConfig:
     latency: float = field(default=0.02, **_nonneg())  # s a tick waits for late frames (frame time)
     hold_limit: float = field(default=0.05, **_positive())  # s a channel may be held before 'missing'
     reset_gap: float = field(default=0.5, **_positive())  # s of missing data that resets the estimators
+    # ticks gathered before the live path calls the estimator (amortises its per-call cost; the
+    # estimator is chunk-invariant, so the estimates do not depend on this value)
+    block_ticks: int = field(default=10, metadata={"min": 1})
 
 
 @dataclass(frozen=True)
@@ -453,6 +456,9 @@ class EventConfig:
     hysteresis: float = field(default=0.02, **_nonneg())  # mu margin above 'low' needed to recover
     update_interval: float = field(default=5.0, **_positive())  # s between 'updated' messages
     combine: Literal["leading", "any", "majority"] = "leading"  # vehicle-level view of wheelsets
+    # s by which event start/end times and positions are moved back to undo the assessment's delay;
+    # None = half the assessment window (a boxcar's mean age: where a step crosses the threshold)
+    time_offset: float | None = field(default=None, **_nonneg())
 
 
 @dataclass(frozen=True)

@@ -65,6 +65,8 @@ class EventDetector:
         self.fleet = fleet or cfg.zenoh.fleet
         # a restored event older than this (frame time) is closed as interrupted, not extended
         self.max_gap = max(self.ev.close_after, self.ev.update_interval) * 2 + 10.0
+        off = self.ev.time_offset
+        self.offset = cfg.assessment.window / 2.0 if off is None else off
         self._ws: dict[int, AdhesionEstimate] = {}
         self._pending_since: float | None = None
         self._pending_pos: dict | None = None
@@ -140,10 +142,11 @@ class EventDetector:
         if self._open is None:
             if low:
                 if self._pending_since is None:
-                    self._pending_since, self._pending_pos = t, self._position_at(t)
+                    t0 = t - self.offset
+                    self._pending_since, self._pending_pos = t0, self._position_at(t0)
                     self._pending_ws = set()
                 self._pending_ws.update(e.wheelset for e in contrib)
-                if t - self._pending_since >= self.ev.open_after:
+                if t - self.offset - self._pending_since >= self.ev.open_after:
                     out.append(self._start(t, contrib))
             elif low is False:
                 self._pending_since = None
@@ -156,8 +159,9 @@ class EventDetector:
             self._accumulate(ev, contrib)
         elif recovered:
             if ev.recovered_since is None:
-                ev.recovered_since, ev.recovered_pos = t, self._position_at(t)
-            if t - ev.recovered_since >= self.ev.close_after:
+                t1 = t - self.offset
+                ev.recovered_since, ev.recovered_pos = t1, self._position_at(t1)
+            if t - self.offset - ev.recovered_since >= self.ev.close_after:
                 out.append(self._close(ev.recovered_since, reason="recovered", pos=ev.recovered_pos))
                 return out
         else:
@@ -219,7 +223,7 @@ class EventDetector:
         }
         spd = self._speed()
         if _finite(spd):
-            doc["distance"] = spd * (t - t0)  # the debounce interval is part of the event
+            doc["distance"] = spd * (t - self.offset - t0)  # the debounce interval is part of the event
         ev = _Open(doc=doc, t_last=t, t_update=t)
         ev.wheelsets.update(self._pending_ws)
         self._open = ev
@@ -255,7 +259,8 @@ class EventDetector:
         ev.doc["close_reason"] = reason
         if ev.recovered_since is not None and _finite(self._speed()):
             # the debounce tail after recovery is not part of the event's length
-            ev.doc["distance"] = max(0.0, ev.doc["distance"] - self._speed() * (ev.t_last - t_end))
+            tail = ev.t_last - self.offset - t_end
+            ev.doc["distance"] = max(0.0, ev.doc["distance"] - self._speed() * tail)
         msg = self._emit("closed")
         self._open = None
         self._pending_since = None
@@ -267,8 +272,11 @@ class EventDetector:
     def open_event(self) -> dict | None:
         return dict(self._open.doc) if self._open is not None else None
 
-    def restore(self, doc: dict) -> None:
-        """Adopt an event that was open when the service stopped (from the store)."""
+    def restore(self, doc: dict) -> dict:
+        """Adopt an event that was open when the service stopped (from the store).
+
+        Returns its next state (``updated``, ``recovered: true``) to store and publish again.
+        """
         ev = _Open(doc=dict(doc), t_last=float(doc.get("last_time") or doc["start_time"]))
         ev.t_update = ev.t_last
         n = int(doc.get("samples") or 0)
@@ -281,6 +289,7 @@ class EventDetector:
         self._open = ev
         self._t_prev = ev.t_last
         self.counters["recovered"] += 1
+        return self._emit("updated")
 
     def finish(self, t: float | None = None) -> list[dict]:
         """End of input (replay/demo end): close the open event at its last instant."""

@@ -32,7 +32,8 @@ def run(det, mu_of_t, t_end, wheelsets=(1, 2, 3, 4), pos=True):
 @pytest.fixture
 def cfg(tmp_path):
     return make_config(tmp_path, 17400, extra=["events.open_after=1.0", "events.close_after=2.0",
-                                               "events.update_interval=5.0", "events.hysteresis=0.02"])
+                                               "events.update_interval=5.0", "events.hysteresis=0.02",
+                                               "events.time_offset=0"])
 
 
 def test_one_event_per_low_stretch_with_true_ends(cfg):
@@ -172,3 +173,19 @@ def test_fix_loss_is_flagged_on_the_event(cfg):
     assert ev["start_position"]["fix_age"] == pytest.approx(2.0)
     assert ev["start_position"]["distance_since_fix"] == pytest.approx(100.0)
     assert ev["start_position"]["lat"] == pytest.approx(50.0 + 100 * 1e-5)  # the last good fix, not invented
+
+
+def test_time_offset_moves_ends_and_positions_back(tmp_path):
+    # the assessment reports a change 1.5 s late: the event must still start where adhesion fell
+    cfg = make_config(tmp_path, 17400, extra=["events.time_offset=1.5", "events.open_after=1.0",
+                                              "events.close_after=1.0"])
+    det = EventDetector(cfg)
+    msgs = run(det, lambda t, ws: 0.08 if 11.5 <= t < 31.5 else 0.3, 60.0)
+    ev = [m for m in msgs if m["state"] == "closed"][0]
+    assert ev["start_time"] == pytest.approx(1010.0) and ev["end_time"] == pytest.approx(1030.0)
+    assert ev["start_position"]["lat"] == pytest.approx(50.0 + 100 * 1e-5)
+    assert ev["end_position"]["lat"] == pytest.approx(50.0 + 300 * 1e-5)
+    assert ev["distance"] == pytest.approx(1000.0, abs=2 * 50 * DT)
+    # default: half the assessment window
+    cfg = make_config(tmp_path, 17400, extra=["events.time_offset=null", "assessment.window=3.0"])
+    assert EventDetector(cfg).offset == pytest.approx(1.5)
