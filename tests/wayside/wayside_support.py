@@ -44,7 +44,8 @@ def free_port(lo: int = 17400, hi: int = 17499) -> int:
 def make_config(tmp: Path, port: int, *, extra: list[str] | None = None, channel: str = "wayside"):
     over = [
         f"zenoh.config_file={REPO / 'config' / 'zenoh-peer.json5'}",
-        "events.open_after=0.3", "events.close_after=0.3", "events.update_interval=1.0", "events.time_offset=0",
+        "events.open_after=0.3", "events.close_after=0.3", "events.update_interval=1.0",
+        "events.time_offset=0",
         "zenoh.status_interval=0.2", "zenoh.publish_rate=20",
         "can.interface=virtual", f"can.channel={channel}",
         f"store.path={tmp / 'events.sqlite'}",
