@@ -24,6 +24,7 @@ from edge.verify.suite import RunOutcome  # noqa: E402
 # The paper's three levels (Figure 3) and a tolerance for picking runs at them.
 _FIG3_LEVELS = (0.56, 0.072, 0.038)
 _DPI = 110
+_FIG2_SKIP = 2.0  # s at the start of the Figure 2 runs not drawn (estimator start-up)
 
 
 def _save(fig, path: Path) -> str:
@@ -41,8 +42,9 @@ def figure2(outcomes: Sequence[RunOutcome], out_dir: Path) -> str | None:
     fig, axes = plt.subplots(len(runs), 1, figsize=(8, 3.2 * len(runs)), squeeze=False)
     for ax, o in zip(axes[:, 0], runs, strict=True):
         t = o.fig["t"] - o.fig["t"][0]
-        ax.plot(t, o.fig["yaw_moment_true"] / 1e3, "k-", lw=1.2, label="recorded (simulator)")
-        ax.plot(t, o.fig["yaw_moment_est"] / 1e3, "r--", lw=1.0, label="estimated")
+        sel = t >= _FIG2_SKIP  # past the filters' start-up, so the step response is what one sees
+        ax.plot(t[sel], o.fig["yaw_moment_true"][sel] / 1e3, "k-", lw=1.2, label="recorded (simulator)")
+        ax.plot(t[sel], o.fig["yaw_moment_est"][sel] / 1e3, "r--", lw=1.0, label="estimated")
         ax.set_title(f"{o.scenario}: μ = {o.base_mu}")
         ax.set_ylabel("M_FF, kN m")
         ax.grid(True, alpha=0.3)
