@@ -21,7 +21,7 @@ from typing import Any, Protocol
 
 import can
 
-from edge.align import Aligner, align_arrays
+from edge.align import Aligner, align_arrays, concat_blocks
 from edge.batchdecode import BatchDecoder, read_frames
 from edge.bus import paced, read_log
 from edge.config import EdgeConfig
@@ -63,6 +63,9 @@ class Pipeline:
         self.frames = 0
         self.ticks = 0
         self.estimates = 0
+        self.block_ticks = cfg.align.block_ticks
+        self._pending: list[AlignedBlock] = []
+        self._pending_ticks = 0
 
     def feed(self, msg: can.Message) -> list[AdhesionEstimate]:
         self.frames += 1
@@ -72,10 +75,26 @@ class Pipeline:
         if isinstance(item, GnssFix):
             self.latest_fix = item
         self.aligner.push(item)
-        return self._run(self.aligner.pop_ready())
+        block = self.aligner.pop_ready()
+        if block is None:
+            return []
+        # gather a few ticks per estimator call: its per-call cost dominates single ticks, and it is
+        # chunk-invariant, so this changes only when estimates appear (at most block_ticks * step later)
+        self._pending.append(block)
+        self._pending_ticks += len(block)
+        if self._pending_ticks < self.block_ticks:
+            return []
+        return self._run(self._take_pending())
+
+    def _take_pending(self) -> AlignedBlock | None:
+        blocks, self._pending, self._pending_ticks = self._pending, [], 0
+        return blocks[0] if len(blocks) == 1 else concat_blocks(blocks)
 
     def finish(self) -> list[AdhesionEstimate]:
-        return self._run(self.aligner.flush())
+        last = self.aligner.flush()
+        if last is not None:
+            self._pending.append(last)
+        return self._run(self._take_pending())
 
     def _run(self, block: AlignedBlock | None) -> list[AdhesionEstimate]:
         if block is None or not len(block):
