@@ -57,7 +57,7 @@ dbc:
   gnss: {position_message: GNSS_Position, motion_message: GNSS_Motion}
 
 # One 6-axis box per axlebox (one instrumented axlebox per wheelset) and per bogie frame.
-# position: m from the body's centre in vehicle axes; orientation_deg: roll, pitch, yaw that take
+# position: m from the centre of the body the box is mounted on (wheelset or bogie frame), in vehicle axes; orientation_deg: roll, pitch, yaw that take
 # the box's axes to the vehicle's axes.
 nodes:
   WS1:

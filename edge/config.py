@@ -344,7 +344,7 @@ class NodeConfig:
     name: str
     role: Literal["wheelset", "bogie"]
     index: int = field(metadata={"min": 1})  # wheelset 1..4 or bogie 1..2
-    position: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m from the body centre, vehicle axes
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)  # m from its body's centre, vehicle axes
     orientation_deg: tuple[float, float, float] = (0.0, 0.0, 0.0)  # roll, pitch, yaw sensor->vehicle
     # canonical channel (ax, ay, az, gx, gy, gz) -> source signal; missing channels are read as 0
     signals: dict[str, SignalRef] = field(default_factory=dict)
