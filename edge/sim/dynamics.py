@@ -284,20 +284,32 @@ class _Inputs:
     """Everything the RHS needs that depends only on time (arrays with a leading time axis)."""
 
     speed: FloatArray  # (T,)
-    inv_v: FloatArray  # (T,)
+    inv_v: FloatArray  # (T,) 1/V
+    l0_inv_v: FloatArray  # (T,) l0/V
     track_y: FloatArray  # (T, nw)
     track_psi: FloatArray  # (T, nw)
     mu0: FloatArray  # (T, nw)
-    # Polach, per wheel (left wheels then right wheels): (T, 2 nw)
-    mu_dyn: FloatArray  # mu0 (1 - A)
-    mu_inf: FloatArray  # mu0 A
-    bv: FloatArray  # B V
+    # Polach, per wheelset: (T, nw)
+    q_mu_dyn: FloatArray  # Q mu0 (1 - A): the part of Q mu that falls with slip velocity
+    q_mu_inf: FloatArray  # Q mu0 A
+    neg_bv: FloatArray  # -B V
     ka: FloatArray
     ks: FloatArray
 
 
+# Argument order of _Rhs.__call__ / _Rhs.contact after the state
+_ARG_NAMES = ("inv_v", "l0_inv_v", "track_y", "track_psi", "q_mu_dyn", "q_mu_inf", "neg_bv", "ka", "ks")
+
+
 class _Rhs:
-    """The state derivative; works on one state (2n,) or on a time series (T, 2n) alike."""
+    """The state derivative; works on one state (m,) or on a time series (T, m) alike.
+
+    Without spin and with equal static wheel loads the two wheels of an axle have mirror creepages,
+    (sx, sy) on the left and (-sx, sy) on the right, hence the same |s|, c_jj, slip velocity and mu: the
+    Polach law is evaluated once per wheelset (vectorised over wheelsets) and the wheel forces mirrored:
+    F_y = 2 Fy_left, M_z = -l0 Fx_L + l0 Fx_R = -2 l0 Fx_left. ``edge.sim.contact.polach_force`` is the
+    general per-wheel form (same formula) used by the contact tests.
+    """
 
     def __init__(self, system: PlanarSystem, model: ContactModel):
         self.sys = system
@@ -311,47 +323,39 @@ class _Rhs:
         self.const = ContactConstants.from_params(system.contact, system.normal_load)
         self.lam_r0 = system.conicity / system.r0
         self.linear = model.kind == "linear"
+        c = self.const
+        # eps = eps_gain * c_jj * s / (Q mu) with c_jj * s = hypot(C11 sx, C22 sy): fold the gain in
+        self.g11, self.g22 = c.eps_gain * c.c11, c.eps_gain * c.c22
+        self.two_l0 = 2.0 * system.l0
+        self.clear = system.flange_clearance
 
-    def contact(self, s: FloatArray, V, inv_v, yt, psit, mu_dyn, mu_inf, bv, ka, ks):
+    def contact(self, s: FloatArray, inv_v, l0_inv_v, yt, psit, q_mu_dyn, q_mu_inf, neg_bv, ka, ks):
         """Wheelset contact: (F_creep, M_creep, F_grav, M_grav, F_flange, sx_left, sy), each (..., nw)."""
         sys, nw, n = self.sys, self.nw, self.n
-        yw = s[..., 0:nw]
         pw = s[..., nw : 2 * nw]
-        vyw = s[..., n : n + nw]
-        rw = s[..., n + nw : n + 2 * nw]
-        yr = yw - yt
-        sy = vyw * inv_v - pw
-        sxl = -(sys.l0 * inv_v) * rw - self.lam_r0 * yr
-        c = self.const
+        yr = s[..., 0:nw] - yt
+        sy = s[..., n : n + nw] * inv_v - pw
+        sx = -l0_inv_v * s[..., n + nw : n + 2 * nw] - self.lam_r0 * yr  # left wheel
         if self.linear:
-            fxl = -c.f11 * sxl
-            f_creep = -2.0 * c.f22 * sy
-            m_creep = -2.0 * sys.l0 * fxl
+            f_creep = (-2.0 * self.const.f22) * sy
+            m_creep = (self.two_l0 * self.const.f11) * sx
         else:
-            # both wheels: creepages (sxl, sy) and (-sxl, sy)
-            sx = np.concatenate((sxl, -sxl), axis=-1)
-            sy2 = np.concatenate((sy, sy), axis=-1)
-            sabs = np.sqrt(sx * sx + sy2 * sy2)
-            cs = np.sqrt((c.c11 * sx) ** 2 + (c.c22 * sy2) ** 2)
-            mu = mu_dyn * np.exp(-bv * sabs) + mu_inf
-            qmu = c.normal_load * mu
-            eps = c.eps_gain * cs / qmu
+            sabs = np.hypot(sx, sy)
+            qmu = q_mu_dyn * np.exp(neg_bv * sabs) + q_mu_inf
+            eps = np.hypot(self.g11 * sx, self.g22 * sy) / qmu
             kae = ka * eps
-            ratio = (2.0 / np.pi) * qmu * (kae / (1.0 + kae * kae) + np.arctan(ks * eps)) / (sabs + 1e-15)
-            fx = -ratio * sx
-            fy = -ratio * sy2
-            f_creep = fy[..., :nw] + fy[..., nw:]
-            # left wheel at +l0, right at -l0: Mz = -l0 Fx_L + l0 Fx_R
-            m_creep = sys.l0 * (fx[..., nw:] - fx[..., :nw])
+            # per wheel |F|/s, times 2 wheels
+            ratio = (4.0 / np.pi) * qmu * (kae / (1.0 + kae * kae) + np.arctan(ks * eps)) / (sabs + 1e-15)
+            f_creep = -ratio * sy
+            m_creep = (0.5 * self.two_l0) * ratio * sx
         f_grav = -sys.grav_lateral * yr
         m_grav = sys.grav_yaw * (pw - psit)
-        over = yr - np.clip(yr, -sys.flange_clearance, sys.flange_clearance)
-        f_flange = -sys.flange_stiffness * over
-        return f_creep, m_creep, f_grav, m_grav, f_flange, sxl, sy
+        f_flange = -sys.flange_stiffness * (yr - np.minimum(np.maximum(yr, -self.clear), self.clear))
+        return f_creep, m_creep, f_grav, m_grav, f_flange, sx, sy
 
-    def __call__(self, s: FloatArray, V, inv_v, yt, psit, mu_dyn, mu_inf, bv, ka, ks) -> FloatArray:
+    def __call__(self, s: FloatArray, *args) -> FloatArray:
         n, nw = self.n, self.nw
-        f_c, m_c, f_g, m_g, f_f, _, _ = self.contact(s, V, inv_v, yt, psit, mu_dyn, mu_inf, bv, ka, ks)
+        f_c, m_c, f_g, m_g, f_f, _, _ = self.contact(s, *args)
         d = s @ self.AT
         d[..., n : n + nw] += (f_c + f_g + f_f) * self.inv_mw
         d[..., n + nw : n + 2 * nw] += (m_c + m_g) * self.inv_iw
@@ -373,38 +377,31 @@ def _inputs(
     mu0 = np.asarray(mu_of_x(pos.ravel()), dtype=float)
     if mu0.shape == ():
         mu0 = np.full(pos.size, float(mu0))
+    if mu0.size != pos.size:
+        raise ValueError("mu_of_x must return one friction coefficient per position")
     mu0 = mu0.reshape(pos.shape)
     if not np.all(np.isfinite(mu0)) or np.any(mu0 <= 0.0) or np.any(mu0 > 1.0):
         raise ValueError("mu_of_x returned a friction coefficient outside (0, 1]")
     v = np.maximum(speed, MIN_CREEP_SPEED)
-    mu2 = np.concatenate((mu0, mu0), axis=1)
-    ka, ks, a, b = model.parameters(mu2)
+    ka, ks, a, b = model.parameters(mu0)
+    q = system.normal_load
     return _Inputs(
         speed=speed,
         inv_v=1.0 / v,
+        l0_inv_v=system.l0 / v,
         track_y=yt,
         track_psi=pt,
         mu0=mu0,
-        mu_dyn=mu2 * (1.0 - a),
-        mu_inf=mu2 * a,
-        bv=b * v[:, None],
+        q_mu_dyn=q * mu0 * (1.0 - a),
+        q_mu_inf=q * mu0 * a,
+        neg_bv=-b * v[:, None],
         ka=ka,
         ks=ks,
     )
 
 
 def _args(inp: _Inputs, k):
-    return (
-        inp.speed[k],
-        inp.inv_v[k],
-        inp.track_y[k],
-        inp.track_psi[k],
-        inp.mu_dyn[k],
-        inp.mu_inf[k],
-        inp.bv[k],
-        inp.ka[k],
-        inp.ks[k],
-    )
+    return tuple(getattr(inp, name)[k] for name in _ARG_NAMES)
 
 
 # --------------------------------------------------------------------------------------------
@@ -524,7 +521,7 @@ def integrate(
     out = np.empty((n_out, m))
     out[0] = s
     # per-stage argument tuples, pre-sliced so the loop does no attribute look-ups
-    cols = (inp.speed, inp.inv_v, inp.track_y, inp.track_psi, inp.mu_dyn, inp.mu_inf, inp.bv, inp.ka, inp.ks)
+    cols = tuple(getattr(inp, name) for name in _ARG_NAMES)
     h2, h6 = 0.5 * h, h / 6.0
     for k in range(1, n_out):
         for sub in range(nsub):
@@ -538,8 +535,10 @@ def integrate(
             k4 = rhs(s + h * k3, *a2)
             s = s + h6 * (k1 + 2.0 * (k2 + k3) + k4)
         out[k] = s
-        if not np.all(np.isfinite(s)):
-            raise FloatingPointError(f"simulation diverged at t = {k * dt:.3f} s")
+        if k % 256 == 0 and not np.isfinite(s).all():
+            raise FloatingPointError(f"simulation diverged by t = {k * dt:.3f} s")
+    if not np.isfinite(s).all():
+        raise FloatingPointError("simulation diverged")
     idx = np.arange(n_out) * 2 * nsub
     inp_out = _Inputs(**{name: getattr(inp, name)[idx] for name in inp.__dataclass_fields__})
     t = dt * np.arange(n_out)
@@ -602,17 +601,8 @@ def _result(
     system: PlanarSystem, t, x, v, states, rhs: _Rhs, inp: _Inputs, nsub: int, dt: float
 ) -> MotionResult:
     n, nw = system.n, system.n_ws
-    args = (
-        inp.speed[:, None],
-        inp.inv_v[:, None],
-        inp.track_y,
-        inp.track_psi,
-        inp.mu_dyn,
-        inp.mu_inf,
-        inp.bv,
-        inp.ka,
-        inp.ks,
-    )
+    # per-time scalars become columns so they broadcast against (T, nw)
+    args = tuple(a[:, None] if a.ndim == 1 else a for a in (getattr(inp, k) for k in _ARG_NAMES))
     deriv = rhs(states, *args)
     f_c, m_c, f_g, m_g, f_f, sxl, sy = rhs.contact(states, *args)
     # suspension generalised forces on the wheelset DOFs = everything but contact
