@@ -67,7 +67,7 @@ def open_bus(can_cfg: CanBusConfig, frame_ids: list[int] | None = None) -> can.B
     where = f"interface {can_cfg.interface!r}, channel {can_cfg.channel!r}"
     try:
         return can.Bus(**kwargs)
-    except can.CanInterfaceNotImplementedError as exc:
+    except (can.CanInterfaceNotImplementedError, NotImplementedError) as exc:
         raise SourceError(f"CAN {where}: interface not available here: {exc}") from exc
     except OSError as exc:
         if exc.errno == errno.EAFNOSUPPORT:
