@@ -443,6 +443,10 @@ class AssessmentConfig:
     classes: ClassThresholds = field(default_factory=ClassThresholds)
     speed_fallback: float = field(default=55.6, **_positive())  # m/s when GNSS has no speed
     min_speed: float = field(default=8.0, **_nonneg())  # m/s; below this no adhesion estimate
+    window_kind: Literal["boxcar", "ewm"] = "boxcar"  # moving window shape (ewm: same mean age)
+    # creep_slope only: whose creep slope a wheelset reports: its own, its bogie's trailing wheelset
+    # (less flange contact, a cleaner creep force), or both wheelsets of the bogie pooled
+    combine: Literal["own", "trailing", "bogie"] = "trailing"
 
 
 # --------------------------------------------------------------------------------------------
