@@ -293,7 +293,7 @@ class EdgeService:
             },
             "events": {**self.detector.counters,
                        "open": (self.detector.open_event or {}).get("event_id"),
-                       "stored": self.store.count() if self.store is not None else 0},
+                       "stored": safe(self.store.count) if self.store is not None else 0},
             "recorder": safe(self.recorder.stats) if self.recorder is not None else {"enabled": False},
         }
 

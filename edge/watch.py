@@ -131,6 +131,7 @@ class Watcher:
         self._q: queue.Queue = queue.Queue(maxsize=100_000)
         self.session = None
         self._ents: list = []
+        self._adv = None
         self._peers: set[str] = set()
         self.counters = {"samples": 0, "events_new": 0, "events_updated": 0, "duplicates": 0,
                          "history_replies": 0, "history_queries": 0, "bad_payloads": 0, "dropped": 0}
@@ -145,6 +146,16 @@ class Watcher:
         self._ents.append(self.session.declare_subscriber(self.key, self._on_sample))
         self._ents.append(
             self.session.liveliness().declare_subscriber(self.key, self._on_alive, history=True)
+        )
+        # the vehicles' status publishers are advanced publishers with a 1-sample cache: an advanced
+        # subscriber with history gets each vehicle's latest status as soon as it is discovered
+        import zenoh.ext as ze
+
+        status_key = self.key.rstrip("*").rstrip("/") + "/**/status" if self.key.endswith("**") else self.key
+        self._adv = ze.declare_advanced_subscriber(
+            self.session, status_key, self._on_sample,
+            history=ze.HistoryConfig(detect_late_publishers=True, max_samples=1),
+            subscriber_detection=True,
         )
 
     def _enqueue(self, item) -> None:
@@ -277,7 +288,23 @@ class Watcher:
                 print(("\x1b[2J\x1b[H" if tty else "") + self.table(), file=self.out, flush=True)
         self.drain(0.2)
 
+    def undeclare(self) -> None:
+        """Advanced subscriber first (a live one can hang session.close()), then the rest."""
+        if getattr(self, "_adv", None) is not None:
+            try:
+                self._adv.undeclare()
+            except Exception as exc:
+                log.debug("undeclare: %s", exc)
+            self._adv = None
+        for ent in self._ents:
+            try:
+                ent.undeclare()
+            except Exception as exc:
+                log.debug("undeclare: %s", exc)
+        self._ents.clear()
+
     def close(self) -> None:
+        self.undeclare()
         for ent in self._ents:
             try:
                 ent.undeclare()

@@ -65,9 +65,7 @@ def run(args: argparse.Namespace) -> int:
                 flush=True,
             )
         finally:
-            for ent in watcher._ents:
-                ent.undeclare()
-            watcher._ents.clear()
+            watcher.undeclare()
             if watcher.session is not None:
                 watcher.session.close()
                 watcher.session = None

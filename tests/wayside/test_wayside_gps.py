@@ -220,7 +220,7 @@ class NmeaFeeder:
             conn, _ = self.sock.accept()
         except OSError:
             return
-        with conn:
+        with conn, contextlib.suppress(OSError):  # gpsd is stopped as soon as the test has its fixes
             for _ in range(3):  # three passes: gpsd needs a few cycles to lock on the device type
                 for ln in self.lines:
                     conn.sendall(ln.encode() + b"\r\n")

@@ -169,3 +169,51 @@ def test_watcher_ignores_bad_payloads(tmp_path, text):
     w._handle("live", "rail/x/y/status", text.encode())
     assert w.counters["bad_payloads"] == 1
     w.db.close()
+
+
+def test_fix_loss_during_an_event_is_flagged_with_last_fix_age_and_distance(tmp_path):
+    port = ws.free_port()
+    cfg = ws.make_config(tmp_path, port)
+    frames = []
+    t0 = 1.8e9
+    for k in range(250):  # 5 s at 50 Hz, 50 m/s; GNSS lost from 1.0 s on; low from 2.0 s to 3.0 s
+        t = t0 + k * 0.02
+        if k % 5 == 0:
+            frames += ws.pos_frame(t, 52.0 + k * 1e-5, -1.0, 3 if k < 50 else 1)
+        frames.append(ws.mu_frame(t, 0.05 if 100 <= k < 150 else 0.3))
+    svc = EdgeService(cfg, pipeline=ws.ScriptedPipeline(cfg), frame_source=ws.ListSource(frames),
+                      zenoh_overrides=ws.zenoh_listen(port), store_path=tmp_path / "ev.sqlite")
+    svc.start()
+    svc.run(threading.Event(), idle_exit=0.2)
+    svc.close()
+    ev = [d for d in svc.events_emitted if d["state"] == "closed"][0]
+    sp, ep = ev["start_position"], ev["end_position"]
+    assert sp["fix"] == "no_fix" and ep["fix"] == "no_fix"
+    assert sp["lat"] == pytest.approx(52.0 + 45 * 1e-5)  # the last good fix (k=45), never an invented one
+    assert sp["fix_age"] == pytest.approx(2.0 - 0.9, abs=0.03)
+    assert sp["distance_since_fix"] == pytest.approx(50.0 * 1.1, abs=2.0)
+    assert ep["fix_age"] == pytest.approx(3.0 - 0.9, abs=0.03)
+
+
+def test_service_with_gpsd_positions(tmp_path):
+    from test_wayside_gps import FakeGpsd, tpv
+
+    fake = FakeGpsd([([tpv(48.85, 2.35, speed=50.0, track=10.0)], "silent")])
+    port = ws.free_port()
+    cfg = ws.make_config(tmp_path, port, extra=["gps.source=gpsd", f"gps.port={fake.port}",
+                                                "gps.stale_after=30"])
+    svc = EdgeService(cfg, pipeline=ws.ScriptedPipeline(cfg), frame_source=ws.QueueSource(),
+                      zenoh_overrides=ws.zenoh_listen(port), store_path=tmp_path / "ev.sqlite")
+    try:
+        svc.start()
+        assert ws.wait_for(lambda: svc.position.last_good() is not None, 5.0)
+        svc.source.push(ws.low_stretch(1.8e9))
+        svc.run(threading.Event(), idle_exit=0.2)
+        status = svc.status()
+    finally:
+        svc.close()
+        fake.close()
+    ev = [d for d in svc.events_emitted if d["state"] == "closed"][0]
+    assert ev["start_position"]["source"] == "gpsd" and ev["start_position"]["fix"] == "3d"
+    assert (ev["start_position"]["lat"], ev["start_position"]["lon"]) == (48.85, 2.35)
+    assert status["gps"]["connected"] is True and status["gps"]["source"] == "gpsd"
