@@ -127,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
                 watcher.kill()
         service.close()
         tx.shutdown()
+    watched(out / "demo-watch.sqlite")
     print(f"demo: outputs in {out}/ (demo-map.png, demo-events.geojson, demo-events.csv, *.sqlite)")
     return 0
 
@@ -153,3 +154,22 @@ def summary(service, scenario, result) -> None:
 
 def _f(x, nd: int = 3) -> str:
     return "-" if x is None else f"{x:.{nd}f}"
+
+
+def watched(db_path: Path) -> None:
+    """What reached the control centre over Zenoh (the watcher's own SQLite)."""
+    if not db_path.exists():
+        return
+    from edge.watch import WatchDB
+
+    db = WatchDB(db_path)
+    try:
+        events = db.events()
+        n_est = db.db.execute("SELECT COUNT(*) FROM estimates").fetchone()[0]
+    finally:
+        db.close()
+    print(f"watcher received {n_est} estimates and {len(events)} event(s) over Zenoh:")
+    for e in events:
+        sp = e.get("start_position") or {}
+        print(f"  {e['event_id']} {e['state']} {e.get('adhesion_class')} at ({_f(sp.get('lat'), 6)}, "
+              f"{_f(sp.get('lon'), 6)}) fix {sp.get('fix')}")
