@@ -1,0 +1,86 @@
+"""End to end with helper A2's simulator and helper C's estimator: every source and both paths
+give the same estimates (equal to floating-point rounding)."""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+import can
+import numpy as np
+import pytest
+from conftest import write_log
+
+from edge.bus import LiveFrameSource
+from edge.config import CanBusConfig
+from edge.paths import SCENARIO_DIR
+from edge.pipeline import Pipeline, replay
+
+estimation = pytest.importorskip("edge.estimation", reason="needs helper C's edge.estimation")
+sim_run = pytest.importorskip("edge.sim.run", reason="needs helper A2's simulator")
+
+
+@pytest.fixture(scope="module")
+def sim_frames():
+    from edge.sim.scenario import load_scenario
+
+    scenario = load_scenario(SCENARIO_DIR / "irregular-dry.yaml", overrides={"duration": 8.0})
+    result = sim_run.simulate(scenario, frames=True)
+    frames = list(result.frames)
+    # python-can's ASC writer keeps the measurement start only to the millisecond: begin the log
+    # with a (foreign, ignored) frame on a whole millisecond so the .asc copy is exact too
+    t0 = math.floor(frames[0].timestamp * 1000) / 1000
+    marker = can.Message(timestamp=t0, arbitration_id=0x7FF, data=bytes(8), is_extended_id=False)
+    return result.config, [marker, *frames]
+
+
+def close(a, b):
+    assert len(a) == len(b) > 0
+    for x, y in zip(a, b, strict=True):
+        dx, dy = x.as_dict(), y.as_dict()
+        for k, v in dx.items():
+            if isinstance(v, float):
+                np.testing.assert_allclose(v, dy[k], rtol=1e-7, atol=1e-6, err_msg=k, equal_nan=True)
+            else:
+                assert v == dy[k], k
+
+
+def test_all_sources_and_paths_give_the_same_estimates(sim_frames, tmp_path, caplog):
+    caplog.set_level(logging.ERROR)
+    cfg, frames = sim_frames
+    ref = None
+    for suffix in (".log", ".asc", ".blf"):
+        path = tmp_path / f"run{suffix}"
+        write_log(frames, path)
+        for batch in (True, False):
+            r = replay(path, cfg, batch=batch)
+            assert r.stats["decoder"]["unknown_id"] == 1  # the marker frame only
+            assert r.stats["read"]["read_errors"] == 0
+            if ref is None:
+                ref = r.estimates
+                assert {e.wheelset for e in ref} == {1, 2, 3, 4}
+                assert all(math.isfinite(e.lateral_force) for e in ref)
+            else:
+                close(r.estimates, ref)
+    # live through a python-can virtual bus
+    channel = "pipeline-e2e-live"
+    src = LiveFrameSource(CanBusConfig(interface="virtual", channel=channel, receive_queue=len(frames) + 1))
+    tx = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+    pipe = Pipeline(cfg)
+    live = []
+    try:
+        for m in frames:
+            tx.send(m)
+        got = 0
+        deadline = time.monotonic() + 60.0  # guard against a hang only
+        while got < len(frames) and time.monotonic() < deadline:
+            msg = src.get(0.5)
+            if msg is not None:
+                got += 1
+                live += pipe.feed(msg)
+        live += pipe.finish()
+    finally:
+        tx.shutdown()
+        src.close()
+    close(live, ref)
