@@ -287,7 +287,13 @@ class FrameDecoder:
         """Decode and check one frame; rejected frames are counted and give None."""
         return self._decode(msg, track_stale=True)
 
-    def stats(self) -> dict[str, Any]:
+    def stats(self, now: float | None = None) -> dict[str, Any]:
+        """Counters per node and reason; ``silent`` nodes have sent nothing for > their timeout.
+
+        Silence is judged against the newest frame time seen, or against ``now`` if given (a live
+        service can pass the receive clock, so a bus that went quiet altogether shows as silent).
+        """
+        ref_now = self.now if now is None else now
         nodes = {}
         for name, c in self.counts.items():
             entry = dict(c)
@@ -295,7 +301,7 @@ class FrameDecoder:
                 seen = self.last_seen.get(name)
                 entry["last_seen"] = seen
                 entry["silent"] = seen is None or (
-                    self.now is not None and self.now - seen > self.timeouts[name]
+                    ref_now is not None and ref_now - seen > self.timeouts[name]
                 )
                 if name in self.health:
                     entry["health"] = dict(self.health[name])
