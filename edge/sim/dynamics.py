@@ -489,7 +489,7 @@ def integrate(
     x0: float = 0.0,
     state0: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, _Rhs, _Inputs, int]:
-    """RK4 of ``system``; returns (t, x, speed, states (N, 2n), rhs, inputs at output instants, substeps)."""
+    """RK4 of ``system``; returns (t, x, speed, states, rhs, inputs at the output instants, max substeps)."""
     model = contact or ContactModel()
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be > 0, got {duration}")
@@ -497,21 +497,22 @@ def integrate(
         raise ValueError(f"dt must be > 0, got {dt}")
     n_out = int(round(duration / dt)) + 1
     speed_fn = speed if callable(speed) else (lambda t, v=float(speed): np.full_like(t, v))
-    # substeps: from the spectral radius at the slowest speed of the run
-    t_probe = np.linspace(0.0, duration, 201)
-    v_probe = np.asarray(speed_fn(t_probe), dtype=float)
-    if not np.all(np.isfinite(v_probe)) or np.any(v_probe < 0):
-        raise ValueError("speed must be finite and >= 0")
-    rho = _spectral_radius(system, float(np.min(v_probe)))
-    nsub = max(1, int(np.ceil(dt * rho / _RK4_LIMIT)))
-    h = dt / nsub
-    n_sub_total = (n_out - 1) * nsub
-    t_half = 0.5 * h * np.arange(2 * n_sub_total + 1)
+    t = dt * np.arange(n_out)
+    v_out = np.asarray(speed_fn(t), dtype=float)
+    if v_out.shape != t.shape or not np.all(np.isfinite(v_out)) or np.any(v_out < 0):
+        raise ValueError("speed(t) must return finite values >= 0 of the same shape as t")
+    nsub = _substeps(system, dt, np.minimum(v_out[:-1], v_out[1:]))
+    # RK4 stage instants: interval k has nsub[k] substeps, i.e. 2 nsub[k] half-steps from its start
+    counts = 2 * nsub
+    base = np.concatenate(([0], np.cumsum(counts)))
+    k_of = np.repeat(np.arange(n_out - 1), counts)
+    j_of = np.arange(base[-1]) - base[k_of]
+    t_half = np.concatenate((t[k_of] + j_of * (0.5 * dt / nsub[k_of]), t[-1:]))
     v_half = np.asarray(speed_fn(t_half), dtype=float)
     if v_half.shape != t_half.shape or not np.all(np.isfinite(v_half)) or np.any(v_half < 0):
         raise ValueError("speed(t) must return finite values >= 0 of the same shape as t")
-    # distance by the trapezoidal rule on the half-step grid (exact for piecewise-linear speed)
-    x_half = x0 + np.concatenate(([0.0], np.cumsum(0.5 * (v_half[1:] + v_half[:-1]) * (0.5 * h))))
+    # distance by the trapezoidal rule on the stage grid (exact for piecewise-linear speed)
+    x_half = x0 + np.concatenate(([0.0], np.cumsum(0.5 * (v_half[1:] + v_half[:-1]) * np.diff(t_half))))
     inp = _inputs(system, model, v_half, x_half, track, mu_of_x)
     rhs = _Rhs(system, model)
     m = system.n_states
@@ -520,13 +521,16 @@ def integrate(
         raise ValueError(f"state0 must have shape ({m},)")
     out = np.empty((n_out, m))
     out[0] = s
-    # per-stage argument tuples, pre-sliced so the loop does no attribute look-ups
+    # per-stage arguments come straight from the precomputed columns (no attribute look-ups in the loop)
     cols = tuple(getattr(inp, name) for name in _ARG_NAMES)
-    h2, h6 = 0.5 * h, h / 6.0
+    a2 = [c[0] for c in cols]
     for k in range(1, n_out):
-        for sub in range(nsub):
-            j = 2 * ((k - 1) * nsub + sub)
-            a0 = [c[j] for c in cols]
+        ns = int(nsub[k - 1])
+        h = dt / ns
+        h2, h6 = 0.5 * h, h / 6.0
+        j = int(base[k - 1])
+        for _ in range(ns):
+            a0 = a2
             a1 = [c[j + 1] for c in cols]
             a2 = [c[j + 2] for c in cols]
             k1 = rhs(s, *a0)
@@ -534,15 +538,32 @@ def integrate(
             k3 = rhs(s + h2 * k2, *a1)
             k4 = rhs(s + h * k3, *a2)
             s = s + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+            j += 2
         out[k] = s
         if k % 256 == 0 and not np.isfinite(s).all():
             raise FloatingPointError(f"simulation diverged by t = {k * dt:.3f} s")
     if not np.isfinite(s).all():
         raise FloatingPointError("simulation diverged")
-    idx = np.arange(n_out) * 2 * nsub
+    idx = base
     inp_out = _Inputs(**{name: getattr(inp, name)[idx] for name in inp.__dataclass_fields__})
-    t = dt * np.arange(n_out)
-    return t, x_half[idx], v_half[idx], out, rhs, inp_out, nsub
+    return t, x_half[idx], v_half[idx], out, rhs, inp_out, int(nsub.max()) if nsub.size else 1
+
+
+def _substeps(system: PlanarSystem, dt: float, v: FloatArray) -> NDArray[np.int64]:
+    """RK4 substeps per output interval from the spectral radius at that interval's (lowest) speed.
+
+    The spectral radius is computed at a few speeds spanning the run and interpolated in log(speed);
+    it falls monotonically with speed (creep damping ~ f/(m V)), so the lower grid point is used.
+    """
+    if v.size == 0:
+        return np.ones(0, dtype=np.int64)
+    v = np.maximum(v, MIN_CREEP_SPEED)
+    lo, hi = float(v.min()), float(v.max())
+    grid = np.geomspace(lo, hi, 8) if hi > lo * 1.01 else np.array([lo])
+    rho = np.array([_spectral_radius(system, g) for g in grid])
+    # conservative: each speed takes the radius of the grid speed just below it
+    pos = np.clip(np.searchsorted(grid, v, side="right") - 1, 0, grid.size - 1)
+    return np.maximum(1, np.ceil(dt * rho[pos] / _RK4_LIMIT)).astype(np.int64)
 
 
 def _body(states: FloatArray, deriv: FloatArray, n: int, iy: int, ip: int) -> BodyMotion:

@@ -304,3 +304,18 @@ def test_bad_inputs_are_rejected(vehicle):
         simulate_motion(vehicle, duration=0.1, speed=-1.0, mu_of_x=_const(0.5), track=track)
     with pytest.raises(ValueError, match="duration"):
         simulate_motion(vehicle, duration=0.0, speed=10.0, mu_of_x=_const(0.5), track=track)
+
+
+def test_start_from_standstill_is_stable_with_automatic_substeps(vehicle):
+    # creep damping ~ f/(m V) makes RK4 need smaller steps at low speed; the integrator picks them
+    track = synthesize_alignment("erri_low", length=400.0, seed=4)
+    res = simulate_motion(
+        vehicle, duration=4.0, speed=lambda t: 5.0 * t, mu_of_x=_const(0.3), track=track, dt=0.002
+    )
+    assert res.substeps > 1
+    assert res.x[-1] == pytest.approx(0.5 * 5.0 * 16.0, rel=1e-9)
+    for i in range(1, 5):
+        assert np.all(np.isfinite(res.wheelsets[i].ay))
+        assert (
+            np.max(np.abs(res.wheelsets[i].y - res.truth[i].track_y)) < vehicle.wheelset.flangeway_clearance
+        )
