@@ -366,3 +366,41 @@ def test_a_mixed_fault_log_keeps_running(cfg, clean_frames, clean):
     assert counts[("WS1", "dlc")] == 1 and counts[("BG2", "crc")] == 1
     assert counts[("WS2", "time_backwards")] == 1 and counts["unknown_id"] == 1
     assert_clean_after(block, clean[0], T0 + 1.0)
+
+
+def test_a_node_lagging_more_than_the_latency_is_late_and_flagged(cfg, clean_frames, clean):
+    """A box whose frame times trail the others by more than align.latency: its samples arrive
+    after the ticks they belong to were emitted; they are counted late, never used retroactively."""
+    frames = [copy.copy(m) for m in clean_frames]
+    ids = {0x106, 0x116}  # BG2 accel + gyro
+    for m in frames:
+        if m.arbitration_id in ids:
+            m.timestamp = us(m.timestamp - 0.03)
+    block, stats, al = run_both(cfg, frames)
+    assert bad_counts(stats) == {}  # each id alone is in order: the decoder has nothing to reject
+    assert al["late"] > 1500
+    assert np.all(block.quality["BG2"][10:] & Quality.MISSING)  # after the first hold_limit
+    for n in ("WS1", "WS2", "WS3", "WS4", "BG1"):
+        np.testing.assert_array_equal(block.data[n], clean[0].data[n])
+
+
+def test_fast_candump_reader_on_unusual_lines_matches_python_can(tmp_path):
+    from edge.batchdecode import arrays_from_messages, read_frames
+    from edge.bus import read_log
+
+    lines = [
+        "(1765000000.000100) can0 101#0102030405060708",
+        "(1765000000.000200) vcan10 18FF0001#0102",
+        "(1765000000.000300) can0 102#",
+        "(1765000000.000400) can0 103#1122334455667788 T",
+    ]
+    p = tmp_path / "odd.log"
+    p.write_text("\n".join(lines) + "\n")
+    remote = tmp_path / "remote.log"
+    remote.write_text("\n".join([*lines, "(1765000000.000500) can0 104#R"]) + "\n")
+    for path, fast in ((p, True), (remote, False)):
+        got = read_frames(path)
+        assert bool(got.read_stats.get("fast_reader")) is fast
+        ref = arrays_from_messages(list(read_log(path)))
+        for k in ("ts", "key", "length", "data", "remote"):
+            np.testing.assert_array_equal(getattr(got, k), getattr(ref, k), err_msg=k)
