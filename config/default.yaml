@@ -153,8 +153,11 @@ align:
   block_ticks: 10             # ticks per estimator call on the live path (50 ms; estimates do not depend on it)
 
 conditioning:
-  highpass_hz: 0.3
-  highpass_order: 2
+  # Same LTI filter on every signal (edge/conditioning.py). 1 Hz / 3rd order: the integrated gyro and
+  # accelerometer noise of BMI088-class boxes swamps the contact forces below ~1 Hz, and order 3 makes
+  # the double integrator blind to constant sensor bias (no displacement offset).
+  highpass_hz: 1.0
+  highpass_order: 3
   lowpass_hz: 20.0
 
 estimator:
@@ -172,8 +175,10 @@ estimator:
 
 assessment:
   method: creep_slope          # or: paper (5 s RMS of M_FF / RMS of wheelset yaw acceleration)
-  window: 5.0
-  band_hz: [0.5, 10.0]
+  window: 4.0                  # creep_slope: 4 s exponentially weighted (mean age 2 s); paper: use 5 s boxcar
+  window_kind: ewm
+  combine: trailing            # a bogie's trailing wheelset gives the creep slope (less flange contact)
+  band_hz: [2.0, 10.0]
   output_rate: 10.0
   calibration_file: calibration.yaml
   classes: {low: 0.15, very_low: 0.05}
