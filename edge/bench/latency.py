@@ -58,10 +58,16 @@ def main(duration: float = 20.0) -> dict:
         current["arrival"], current["dequeued"] = msg.timestamp, time.time()
         return orig_handle(msg)
 
+    publish_cost: list[float] = []
+
     def publish_estimates(estimates, position=None):
         for e in estimates:
             arrival[(e.wheelset, round(e.t, 6))] = (current["arrival"], current["dequeued"])
-        return orig_pub(estimates, position)
+        t = time.perf_counter()
+        n = orig_pub(estimates, position)
+        if n:
+            publish_cost.append(time.perf_counter() - t)
+        return n
 
     svc.handle_frame = handle_frame
     svc.publisher.publish_estimates = publish_estimates
@@ -124,6 +130,8 @@ def main(duration: float = 20.0) -> dict:
         "service_p99_ms": float(np.percentile(ser, 99)) if ser.size else float("nan"),
         "steady_p50_ms": float(np.percentile(steady, 50)) if steady.size else float("nan"),
         "steady_p99_ms": float(np.percentile(steady, 99)) if steady.size else float("nan"),
+        "publish_p50_ms": float(np.percentile(publish_cost, 50) * 1e3) if publish_cost else float("nan"),
+        "publish_p99_ms": float(np.percentile(publish_cost, 99) * 1e3) if publish_cost else float("nan"),
         "target_p99_ms": 20.0,
         "bus": backlog,
     }
@@ -131,5 +139,6 @@ def main(duration: float = 20.0) -> dict:
           f"p99 {res['p99_ms']:.2f} ms (max {res['max_ms']:.1f} ms, n={res['estimates_received']}); "
           f"dequeue -> received: p50 {res['service_p50_ms']:.2f} ms, p99 {res['service_p99_ms']:.2f} ms; "
           f"after the first 5 s: p50 {res['steady_p50_ms']:.2f} ms, p99 {res['steady_p99_ms']:.2f} ms; "
+          f"JSON + put of one batch: p50 {res['publish_p50_ms']:.2f} ms, p99 {res['publish_p99_ms']:.2f} ms; "
           f"{res['frame_rate']:.0f} frames/s offered; target p99 <= 20 ms")
     return res
