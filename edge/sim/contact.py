@@ -161,8 +161,8 @@ def creep_force(
     sx = np.asarray(sx, dtype=float)
     sy = np.asarray(sy, dtype=float)
     if model.kind == "linear":
-        fx, fy = linear_force(sx, sy, const)
-        return np.broadcast_arrays(fx, fy)[0] * 1.0, np.broadcast_arrays(fy, fx)[0] * 1.0
+        fx, fy = np.broadcast_arrays(*linear_force(sx, sy, const))
+        return fx.copy(), fy.copy()
     ka, ks, a, b = model.parameters(mu0)
     return polach_force(
         sx, sy, np.asarray(speed, dtype=float), np.asarray(mu0, dtype=float), ka, ks, a, b, const

@@ -2,26 +2,33 @@
 
 Bodies and degrees of freedom (all absolute: ground-fixed lateral y, yaw psi against the nominal track):
 
-* 4 wheelsets (y, psi), 2 bogie frames (y, psi), 1 car body (y, psi): 14 DOF, 28 states.
-  DOF order ``[y_w1..y_w4, psi_w1..psi_w4, y_b1, y_b2, psi_b1, psi_b2, y_c, psi_c]``.
+* 4 wheelsets (y, psi), 2 bogie frames (y, psi), 1 car body (y, psi): 14 DOF, plus one first-order state
+  per bogie for the yaw dampers' series stiffness (30 states with the default vehicle). DOF order
+  ``[y_w1..y_w4, psi_w1..psi_w4, y_b1, y_b2, psi_b1, psi_b2, y_c, psi_c]``. No body roll.
 * Primary suspension per axlebox: lateral ``ky, cy`` at the wheelset centre; longitudinal ``kx, cx`` at
   +-``semi_spacing``, giving the yaw stiffness ``2 kx d^2`` per wheelset.
 * Secondary per bogie side: lateral ``ky, cy`` between the bogie centre and the body; longitudinal ``kx`` at
-  +-``semi_spacing`` plus the bogie-body bending ``yaw_stiffness``; optional longitudinal yaw dampers.
+  +-``semi_spacing`` plus the bogie-body bending ``yaw_stiffness``; longitudinal yaw dampers at
+  +-``yaw_damper_semi_spacing``, as Maxwell elements (damper in series with ``yaw_damper_series_stiffness``)
+  or ideal dampers if that stiffness is 0.
 * Contact per wheel (left at +l0, right at -l0), with ``y_r = y_w - y_track`` under that wheelset:
   - longitudinal creepage (left) ``-l0 psi_dot/V - lambda y_r/r0`` (right: opposite sign),
-  - lateral creepage ``y_dot/V - psi`` (absolute: the rails do not move),
+  - lateral creepage ``y_dot/V - psi`` (absolute: the rails do not move); no spin,
   - Polach 2005 forces with mu at the wheelset's own track position (:mod:`edge.sim.contact`),
   - gravitational stiffness ``F_g = -(W lambda/l0) y_r`` and yaw ``M_g = +W l0 delta0 (psi - psi_track)``,
-  - flange contact: ``-k_fl (|y_r| - clearance)`` past the flangeway clearance.
+  - flange contact: ``-k_fl (|y_r| - clearance)`` past the flangeway clearance (lateral only).
+  Normal loads are the static W/2 per wheel.
 
 The wheelset equations contain nothing but contact and primary suspension, so by construction
 ``m_w ay_w = F_FF + F_primary`` and ``I_w r_dot_w = M_FF + M_primary`` (the estimator's augmented states).
 
-Integration: fixed-step RK4. Speed is prescribed, so the distance x(t) and everything that depends only on
-it (track under each wheelset, mu, Polach parameters) is precomputed at all RK stage instants before the
-loop; the right-hand side is then a handful of numpy operations on the 28-vector. Outputs (accelerations,
-forces) are re-evaluated afterwards from the stored states with the same function, vectorised over time.
+Integration: RK4 with outputs every ``dt``; each output interval is split into substeps chosen from the
+linearised system's spectral radius at that speed (creep damping grows like f/(m V), so low speeds need
+smaller steps; at 200 km/h and dt = 2 ms there is one substep). Speed is prescribed, so the distance x(t)
+and everything that depends only on it (track under each wheelset, mu, Polach parameters) is precomputed
+at all RK stage instants before the loop; the right-hand side is then a few dozen numpy operations on the
+state vector. Outputs (accelerations, forces) are re-evaluated afterwards from the stored states with the
+same function, vectorised over time.
 """
 
 from __future__ import annotations
@@ -498,7 +505,7 @@ def integrate(
     n_out = int(round(duration / dt)) + 1
     speed_fn = speed if callable(speed) else (lambda t, v=float(speed): np.full_like(t, v))
     t = dt * np.arange(n_out)
-    v_out = np.asarray(speed_fn(t), dtype=float)
+    v_out = _speed_at(speed_fn, t)
     if v_out.shape != t.shape or not np.all(np.isfinite(v_out)) or np.any(v_out < 0):
         raise ValueError("speed(t) must return finite values >= 0 of the same shape as t")
     nsub = _substeps(system, dt, np.minimum(v_out[:-1], v_out[1:]))
@@ -508,7 +515,7 @@ def integrate(
     k_of = np.repeat(np.arange(n_out - 1), counts)
     j_of = np.arange(base[-1]) - base[k_of]
     t_half = np.concatenate((t[k_of] + j_of * (0.5 * dt / nsub[k_of]), t[-1:]))
-    v_half = np.asarray(speed_fn(t_half), dtype=float)
+    v_half = _speed_at(speed_fn, t_half)
     if v_half.shape != t_half.shape or not np.all(np.isfinite(v_half)) or np.any(v_half < 0):
         raise ValueError("speed(t) must return finite values >= 0 of the same shape as t")
     # distance by the trapezoidal rule on the stage grid (exact for piecewise-linear speed)
@@ -547,6 +554,15 @@ def integrate(
     idx = base
     inp_out = _Inputs(**{name: getattr(inp, name)[idx] for name in inp.__dataclass_fields__})
     return t, x_half[idx], v_half[idx], out, rhs, inp_out, int(nsub.max()) if nsub.size else 1
+
+
+def _speed_at(speed_fn: Callable[[FloatArray], FloatArray], t: FloatArray) -> FloatArray:
+    """speed(t) as a float array of t's shape (a constant returned for an array is broadcast)."""
+    try:
+        v = np.broadcast_to(np.asarray(speed_fn(t), dtype=float), t.shape)
+    except ValueError as exc:
+        raise ValueError(f"speed(t) must return one value per instant: {exc}") from exc
+    return np.array(v)
 
 
 def _substeps(system: PlanarSystem, dt: float, v: FloatArray) -> NDArray[np.int64]:
