@@ -30,7 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import bilinear_zpk, butter, sosfilt, zpk2sos
+from scipy.signal import bilinear_zpk, butter, sosfilt, sosfilt_zi, zpk2sos
 
 from edge.config import ConditioningConfig, EdgeConfig, NodeConfig
 
@@ -109,17 +109,26 @@ class Conditioner:
         self.lever = {n.name: float(n.position[0]) for n in self.nodes}
         self.sos = {k: design_sos(cfg.conditioning, fs, k) for k in KINDS}
         self.ncol = 2 * len(self.nodes)  # per node: lateral acceleration, yaw rate
+        # filter state giving a steady output for a constant unit input (per filter kind)
+        self.zi_unit = {k: sosfilt_zi(s) for k, s in self.sos.items()}
         self.reset()
 
     def reset(self, names: list[str] | None = None) -> None:
-        """Zero the filter states of ``names`` (default: all nodes)."""
+        """Restart the filters of ``names`` (default: all nodes).
+
+        The next sample primes them in steady state for that sample's value, so a constant offset
+        (sensor bias, a tilted box's share of gravity) starts without a transient instead of ringing
+        through the integrators for several seconds.
+        """
         if names is None:
             self.zi = {k: np.zeros((s.shape[0], 2, self.ncol)) for k, s in self.sos.items()}
+            self.unprimed = np.ones(self.ncol, dtype=bool)
             return
         for name in names:
             j = self.names.index(name)
             for zi in self.zi.values():
                 zi[:, :, 2 * j : 2 * j + 2] = 0.0
+            self.unprimed[2 * j : 2 * j + 2] = True
 
     def vehicle_axes(self, data: dict[str, np.ndarray]) -> np.ndarray:
         """(N, 2*nodes) raw [a_y, r] per node in vehicle axes (non-finite values replaced by 0)."""
@@ -136,6 +145,11 @@ class Conditioner:
     def filter(self, raw: np.ndarray) -> dict[str, np.ndarray]:
         """Run the four filters over raw (N, ncol), carrying state."""
         out = {}
+        if raw.shape[0] and self.unprimed.any():
+            cols = np.flatnonzero(self.unprimed)
+            for k, zi in self.zi.items():
+                zi[:, :, cols] = self.zi_unit[k][:, :, None] * raw[0, cols][None, None, :]
+            self.unprimed[:] = False
         for k, sos in self.sos.items():
             out[k], self.zi[k] = sosfilt(sos, raw, axis=0, zi=self.zi[k])
         return out

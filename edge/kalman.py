@@ -124,6 +124,40 @@ class ConstantGainFilter:
         return x
 
 
+class TimeVaryingFilter:
+    """Per-step Kalman filter with the covariance propagated (``estimator.gain: time_varying``).
+
+    Starts from a broad prior (the steady-state covariance x 100) after every reset. Slow (tens of us per
+    step); the steady-state filter is the production path.
+    """
+
+    def __init__(self, dm: DiscreteModel) -> None:
+        self.dm = dm
+        self.P_ss = steady_state(dm)[0]
+        self.reset()
+
+    def reset(self, x0: np.ndarray | None = None, u0: np.ndarray | None = None) -> None:
+        self.x = np.zeros(self.dm.n) if x0 is None else np.asarray(x0, float).copy()
+        self.P = 100.0 * self.P_ss  # prior covariance of the next sample
+        self.u_prev = None if u0 is None else np.asarray(u0, float).copy()
+
+    def run(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+        dm = self.dm
+        out = np.empty((u.shape[0], dm.n))
+        up = u[0] if self.u_prev is None else self.u_prev
+        x, P = self.x, self.P
+        for k in range(u.shape[0]):
+            xk = dm.F @ x + dm.G @ up + dm.G1 @ u[k]  # x- = F x + G u[k-1] + G1 u[k]
+            x, P_post, _, _ = update(xk, P, z[k], dm.H, dm.R, dm.D @ u[k])
+            P = dm.F @ P_post @ dm.F.T + dm.Q  # prior covariance of the next sample
+            out[k] = x
+            up = u[k]
+        self.x, self.P = x, P
+        if u.shape[0]:
+            self.u_prev = u[-1].copy()
+        return out
+
+
 def run_reference(
     dm: DiscreteModel,
     u: np.ndarray,

@@ -1,0 +1,226 @@
+"""Adhesion assessment: from the estimated contact forces to a normalised measure, mu, class, confidence.
+
+Two methods (``assessment.method``):
+
+* ``paper`` — the baseline of Hubbard et al. section 3, kept exactly: the 5 s (``assessment.window``)
+  moving RMS of the estimated yaw moment M_FF divided by the moving RMS (same window) of the wheelset yaw
+  acceleration; no band-limiting. A calibrated look-up turns the ratio into mu.
+
+* ``creep_slope`` (default) — the effective lateral creep coefficient of the wheelset. The lateral
+  creepage of a wheelset is xi_y = (y_w' - y_t')/V - (psi_w - psi_t); the track's own yaw angle is
+  psi_t = dy_t/dx = y_t'/V, so the track terms cancel and xi_y = y_w'/V - psi_w with ABSOLUTE lateral
+  velocity and yaw, both measured after conditioning. The contact force follows F ~ -f_eff xi_y, with
+  f_eff = 2 f22 x (Polach initial-slope factor, ~0.7 dry .. 0.2 wet, physics-facts 1.3) x (saturation
+  at large creepage, which separates low from very low adhesion). The measure is the windowed
+  least-squares slope f_eff = -<F xi>/<xi xi> of the band-limited (``assessment.band_hz``, the paper's
+  own further work) force estimate on the band-limited creepage, over the window. Both signals go
+  through the same band-pass, so the slope of the linear part is unbiased by the filter.
+
+Windows: ``boxcar`` (the paper's moving window) or ``ewm`` (exponentially weighted, same mean age);
+``assessment.window`` / ``assessment.window_kind`` set them for ``creep_slope``; ``paper`` always uses
+the paper's 5 s boxcar. ``assessment.combine`` (creep_slope only) picks whose moments a wheelset's
+measure uses: its own, its bogie's trailing wheelset (the default: the leading wheelset of a bogie is in
+flange contact far more often at low adhesion, and flange force is not creep force), or the bogie's
+two wheelsets pooled. Speed comes from GNSS (``block.speed``) or the fallback
+``assessment.speed_fallback`` (flag NO_SPEED); below ``assessment.min_speed`` the tick is LOW_SPEED
+and has no mu.
+
+Everything is stateful and chunk-invariant (filter states and window tails carried between calls).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import butter, lfilter, sosfilt
+from scipy.special import erf
+
+from edge.calibration import Lookup
+from edge.config import AssessmentConfig
+from edge.records import AdhesionClass, Quality
+
+CLASS_CODES = (AdhesionClass.DRY, AdhesionClass.LOW, AdhesionClass.VERY_LOW, AdhesionClass.UNKNOWN)
+PAPER_WINDOW = 5.0  # s: the paper's moving RMS window (boxcar); the 'paper' method always uses it
+
+
+def window_of(cfg: AssessmentConfig) -> tuple[float, str]:
+    """(window length s, kind) of the method: the paper's 5 s boxcar, or the configured window."""
+    if cfg.method == "paper":
+        return PAPER_WINDOW, "boxcar"
+    return cfg.window, cfg.window_kind
+
+
+class MovingMean:
+    """Moving mean over ``length`` samples of (N, C) arrays, boxcar or exponentially weighted.
+
+    Before the window is full the mean is over the samples seen since the last reset (and ``count``
+    tells how many), so warm-up values are unbiased but noisier.
+    """
+
+    def __init__(self, length: int, ncols: int, kind: str = "boxcar") -> None:
+        if length < 1:
+            raise ValueError("window length must be >= 1 sample")
+        if kind not in ("boxcar", "ewm"):
+            raise ValueError(f"window kind must be 'boxcar' or 'ewm', got {kind!r}")
+        self.length = int(length)
+        self.ncols = ncols
+        self.kind = kind
+        # ewm with the same mean age as the boxcar ((L-1)/2 samples): alpha = 2/(L+1)
+        self.alpha = 2.0 / (self.length + 1.0)
+        self.reset()
+
+    def reset(self) -> None:
+        self.tail = np.zeros((0, self.ncols))
+        self.count = 0
+        self.zi = np.zeros((1, self.ncols))
+        self.zw = np.zeros(1)
+
+    def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = x.shape[0]
+        counts = self.count + np.arange(1, n + 1)
+        self.count += n
+        if self.kind == "ewm":
+            a = self.alpha
+            y, self.zi = lfilter([a], [1.0, a - 1.0], x, axis=0, zi=self.zi)
+            w, self.zw = lfilter([a], [1.0, a - 1.0], np.ones(n), zi=self.zw)  # bias correction
+            return y / w[:, None], counts
+        L = self.length
+        buf = np.vstack([self.tail, x])
+        c = np.vstack([np.zeros((1, self.ncols)), np.cumsum(buf, axis=0)])
+        m = self.tail.shape[0]
+        end = m + np.arange(1, n + 1)
+        start = np.maximum(end - L, 0)
+        s = c[end] - c[start]
+        self.tail = buf[-(L - 1) :] if L > 1 else buf[:0]
+        return s / np.minimum(counts, L)[:, None], counts
+
+
+@dataclass
+class Moments:
+    """Per-tick windowed moments of one wheelset (what the measure is computed from)."""
+
+    lateral_force: np.ndarray  # band-limited F_FF (N,)
+    yaw_moment: np.ndarray  # band-limited M_FF (N,)
+    mm: np.ndarray  # (N, 5) windowed means of F^2, M^2, F xi, xi^2, yaw_acc^2
+    count: np.ndarray  # (N,) samples in the window so far
+    quality: np.ndarray  # (N,) Quality bits: NO_SPEED, LOW_SPEED, WARMUP
+    speed: np.ndarray  # (N,) m/s used
+
+
+@dataclass
+class AssessmentOutput:
+    """Per-tick results of one wheelset (all (N,) arrays)."""
+
+    measure: np.ndarray
+    spread: np.ndarray  # relative standard error of the measure (log units)
+    mu: np.ndarray
+    cls: np.ndarray  # index into CLASS_CODES
+    confidence: np.ndarray
+    quality: np.ndarray  # Quality bits
+
+
+class Assessor:
+    """Band-limiting and windowed moments of one wheelset (stateful)."""
+
+    def __init__(self, cfg: AssessmentConfig, fs: float) -> None:
+        self.cfg = cfg
+        self.fs = fs
+        lo, hi = cfg.band_hz
+        if not 0 < lo < hi < fs / 2:
+            raise ValueError(f"assessment.band_hz must satisfy 0 < lo < hi < fs/2, got {cfg.band_hz}")
+        self.sos = butter(2, [lo, hi], "bandpass", fs=fs, output="sos")
+        window, self.window_kind = window_of(cfg)
+        self.window_len = max(1, int(round(window * fs)))
+        self.reset()
+
+    def reset(self) -> None:
+        self.zi = np.zeros((self.sos.shape[0], 2, 4))
+        # columns: F^2, M^2, F xi, xi^2, yaw_acc^2
+        self.mean = MovingMean(self.window_len, 5, self.window_kind)
+
+    def moments(
+        self,
+        F: np.ndarray,
+        M: np.ndarray,
+        vy_w: np.ndarray,
+        psi_w: np.ndarray,
+        yaw_acc: np.ndarray,
+        speed: np.ndarray,
+    ) -> Moments:
+        acfg = self.cfg
+        n = F.shape[0]
+        q = np.zeros(n, dtype=np.int64)
+        vel = np.asarray(speed, dtype=float)
+        no_speed = ~np.isfinite(vel)
+        vel = np.where(no_speed, acfg.speed_fallback, vel)
+        q[no_speed] |= int(Quality.NO_SPEED)
+        q[vel < acfg.min_speed] |= int(Quality.LOW_SPEED)
+        xi = vy_w / np.maximum(vel, 1.0) - psi_w
+        raw = np.column_stack([F, M, xi, yaw_acc])
+        band, self.zi = sosfilt(self.sos, raw, axis=0, zi=self.zi)
+        Fb, Mb, xib, _ = band.T
+        prods = np.column_stack([Fb * Fb, Mb * Mb, Fb * xib, xib * xib, yaw_acc * yaw_acc])
+        if acfg.method == "paper":
+            # the paper's RMS is of the moment estimate as it comes out of the filter (no band-limit)
+            prods[:, 1] = M * M
+        mm, counts = self.mean(prods)
+        q[counts < self.window_len] |= int(Quality.WARMUP)
+        return Moments(lateral_force=Fb, yaw_moment=Mb, mm=mm, count=counts, quality=q, speed=vel)
+
+
+class Classifier:
+    """Measure -> mu, class and confidence, with the calibrated look-up (shared by all wheelsets)."""
+
+    def __init__(self, cfg: AssessmentConfig, fs: float, lookup: Lookup | None) -> None:
+        self.cfg = cfg
+        self.lookup = lookup
+        lo, hi = cfg.band_hz
+        window, _ = window_of(cfg)
+        self.window_len = max(1, int(round(window * fs)))
+        # effective number of independent samples in one window (for the spread): 2 x bandwidth x window
+        self.n_eff = max(2.0, 2.0 * (hi - lo) * window)
+        classes = dict(lookup.classes) if lookup is not None and lookup.classes else None
+        self.low = classes["low"] if classes else cfg.classes.low
+        self.very_low = classes["very_low"] if classes else cfg.classes.very_low
+
+    def measure(self, mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The method's measure and its relative spread from windowed moments (N, 5)."""
+        n = mm.shape[0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if self.cfg.method == "paper":
+                measure = np.sqrt(mm[:, 1]) / np.sqrt(mm[:, 4])
+                spread = np.full(n, 1.0 / np.sqrt(self.n_eff))
+            else:
+                # least-squares slope of F on xi; its relative standard error from the correlation
+                measure = -mm[:, 2] / mm[:, 3]
+                r2 = mm[:, 2] ** 2 / (mm[:, 0] * mm[:, 3])
+                spread = np.sqrt(np.clip(1.0 - r2, 1e-6, 1.0) / (np.clip(r2, 1e-6, 1.0) * self.n_eff))
+        measure = np.where(np.isfinite(measure), measure, np.nan)
+        spread = np.where(np.isfinite(spread), spread, 1.0)
+        return measure, spread
+
+    def classify(self, measure: np.ndarray, spread: np.ndarray, count: np.ndarray, quality: np.ndarray):
+        n = measure.shape[0]
+        q = np.asarray(quality, dtype=np.int64).copy()
+        if self.lookup is None:
+            mu = np.full(n, np.nan)
+            q |= int(Quality.UNCALIBRATED)
+        else:
+            mu = self.lookup(measure)
+        mu = np.where((q & int(Quality.LOW_SPEED)) != 0, np.nan, mu)
+        cls = np.full(n, 3, dtype=np.int8)
+        ok = np.isfinite(mu)
+        cls[ok] = 0
+        cls[ok & (mu < self.low)] = 1
+        cls[ok & (mu < self.very_low)] = 2
+        conf = np.zeros(n)
+        if self.lookup is not None:
+            # spread of log(mu) = |dlog mu / dlog measure| x relative spread of the measure; confidence is
+            # the probability that the class does not change under that spread (normal approximation)
+            s_mu = np.abs(self.lookup.log_slope(measure)) * spread + 1e-3
+            lm = np.log(np.where(ok, mu, 1.0))
+            d = np.minimum(np.abs(lm - np.log(self.low)), np.abs(lm - np.log(self.very_low)))
+            conf = np.where(ok, 0.5 * (1.0 + erf(d / (s_mu * np.sqrt(2.0)))), 0.0)
+            conf = np.where(count < self.window_len, conf * count / self.window_len, conf)
+        return AssessmentOutput(measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q)

@@ -1,0 +1,249 @@
+"""Calibrated look-up from the normalised force measure to the adhesion coefficient mu.
+
+A :class:`Lookup` is a monotone table of points (measure, mu), interpolated linearly in log-log space
+(both quantities are positive and span decades) and clamped at its ends (no extrapolation beyond the
+calibrated range). It carries the assessment method it was fitted for, optional class thresholds and a
+free-form provenance record, and is stored as YAML::
+
+    method: creep_slope
+    points: [[measure, mu], ...]          # sorted by measure, mu strictly monotone
+    classes: {low: 0.15, very_low: 0.05}  # optional; when present they override assessment.classes
+    provenance: {...}                     # runs, seeds, dates, code version: whatever the fitter records
+
+Helper F's ``calibrate`` command calls :func:`fit_lookup` with the per-tick measures of runs at known
+adhesion levels and saves the result; the estimator loads it with :func:`load_lookup`.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from edge.config import EdgeConfig
+from edge.errors import ConfigError
+
+log = logging.getLogger(__name__)
+
+METHODS = ("paper", "creep_slope")
+
+
+@dataclass(frozen=True)
+class Lookup:
+    method: str
+    points: tuple[tuple[float, float], ...]  # (measure, mu), sorted by measure
+    classes: dict[str, float] | None = None  # {"low": .., "very_low": ..}
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise ValueError(f"unknown method {self.method!r} (have {METHODS})")
+        pts = sorted((float(m), float(u)) for m, u in self.points)
+        if len(pts) < 2:
+            raise ValueError("a look-up needs at least two points")
+        meas = np.array([p[0] for p in pts])
+        mus = np.array([p[1] for p in pts])
+        if not (np.all(np.isfinite(meas)) and np.all(meas > 0)):
+            raise ValueError(f"measures must be finite and positive, got {meas.tolist()}")
+        if not (np.all(mus > 0) and np.all(mus <= 1)):
+            raise ValueError(f"mu must be in (0, 1], got {mus.tolist()}")
+        if np.any(np.diff(meas) <= 0):
+            raise ValueError(f"measures must be distinct, got {meas.tolist()}")
+        d = np.diff(mus)
+        if not (np.all(d > 0) or np.all(d < 0)):
+            raise ValueError(f"mu must be strictly monotone in the measure, got {pts}")
+        if self.classes is not None:
+            lo, vlo = self.classes.get("low"), self.classes.get("very_low")
+            if lo is None or vlo is None or not 0 < vlo < lo <= 1:
+                raise ValueError(f"classes need 0 < very_low < low <= 1, got {self.classes}")
+        object.__setattr__(self, "points", tuple(pts))
+
+    @property
+    def measures(self) -> np.ndarray:
+        return np.array([p[0] for p in self.points])
+
+    @property
+    def mus(self) -> np.ndarray:
+        return np.array([p[1] for p in self.points])
+
+    def __call__(self, measure: np.ndarray | float) -> np.ndarray:
+        """mu for ``measure`` (NaN where the measure is not a positive finite number)."""
+        x = np.asarray(measure, dtype=float)
+        ok = np.isfinite(x) & (x > 0)
+        out = np.full(x.shape, np.nan)
+        lx = np.log(np.where(ok, x, 1.0))
+        out[ok] = np.exp(np.interp(lx[ok], np.log(self.measures), np.log(self.mus)))
+        return out
+
+    def log_slope(self, measure: np.ndarray | float) -> np.ndarray:
+        """d log(mu) / d log(measure) of the table at ``measure`` (0 outside the calibrated range)."""
+        x = np.asarray(measure, dtype=float)
+        lm, lu = np.log(self.measures), np.log(self.mus)
+        slopes = np.diff(lu) / np.diff(lm)
+        lx = np.log(np.where(np.isfinite(x) & (x > 0), x, np.exp(lm[0]) * 0.5))
+        idx = np.clip(np.searchsorted(lm, lx) - 1, 0, len(slopes) - 1)
+        inside = (lx >= lm[0]) & (lx <= lm[-1])
+        return np.where(inside, slopes[idx], 0.0)
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "method": self.method,
+            "points": [[float(f"{m:.7g}"), float(f"{u:.6g}")] for m, u in self.points],
+        }
+        if self.classes is not None:
+            out["classes"] = dict(self.classes)
+        out["provenance"] = dict(self.provenance)
+        return out
+
+    def save(self, path: str | Path) -> None:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        text = "# adhesion-edge calibration: normalised force measure -> mu (edge/calibration.py)\n"
+        text += yaml.safe_dump(self.to_dict(), sort_keys=False, default_flow_style=None)
+        path.write_text(text, encoding="utf-8")
+
+    @classmethod
+    def from_dict(cls, data: Any, *, file: str | None = None) -> Lookup:
+        if not isinstance(data, dict):
+            raise ConfigError("a calibration file must contain a mapping", file=file)
+        unknown = sorted(set(data) - {"method", "points", "classes", "provenance"})
+        if unknown:
+            raise ConfigError(f"unknown key '{unknown[0]}'", file=file, key=unknown[0])
+        for key in ("method", "points"):
+            if key not in data:
+                raise ConfigError("missing required value", file=file, key=key)
+        pts = data["points"]
+        if not isinstance(pts, list) or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pts):
+            raise ConfigError("expected a list of [measure, mu] pairs", file=file, key="points")
+        try:
+            return cls(
+                method=str(data["method"]),
+                points=tuple((float(p[0]), float(p[1])) for p in pts),
+                classes=None
+                if data.get("classes") is None
+                else {k: float(v) for k, v in data["classes"].items()},
+                provenance=dict(data.get("provenance") or {}),
+            )
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(str(exc), file=file, key="points") from exc
+
+    @classmethod
+    def load(cls, path: str | Path) -> Lookup:
+        from edge.config import read_yaml
+
+        return cls.from_dict(read_yaml(path), file=str(path))
+
+
+def _isotonic(y: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Weighted pool-adjacent-violators: the non-decreasing sequence closest to ``y``."""
+    blocks = [[float(y[i]), float(w[i]), 1] for i in range(len(y))]
+    out: list[list[float]] = []
+    for b in blocks:
+        out.append(b)
+        while len(out) > 1 and out[-2][0] > out[-1][0]:
+            v2, w2, n2 = out.pop()
+            v1, w1, n1 = out.pop()
+            out.append([(v1 * w1 + v2 * w2) / (w1 + w2), w1 + w2, n1 + n2])
+    return np.concatenate([np.full(int(n), v) for v, _, n in out])
+
+
+def fit_lookup(
+    measures_by_mu: dict[float, np.ndarray],
+    *,
+    method: str = "creep_slope",
+    classes: dict[str, float] | None = None,
+    provenance: dict[str, Any] | None = None,
+    statistic: str = "median",
+    quantile: float = 0.9,
+    low_threshold: float = 0.15,
+) -> Lookup:
+    """Fit a look-up from the measures observed at known adhesion levels.
+
+    ``measures_by_mu`` maps each true mu to the measures (any shape; NaN and non-positive values are
+    ignored) collected at that level, typically the per-tick measure of the calibration runs after the
+    warm-up. Each level contributes one point, its ``statistic``:
+
+    * ``median`` or ``mean`` (the paper uses the mean of its ratio);
+    * ``safe``: the measure is placed on the safe side of the level's distribution: for mu below
+      ``low_threshold`` the ``quantile`` (e.g. 0.9: 90 % of that level's windows read at or below
+      mu), for the others the ``1 - quantile`` quantile (90 % read at or above mu). This is the
+      operationally safe calibration the paper's Table 1 scores ("within 20 % on the safe side").
+
+    The measure is assumed to increase with mu (both methods do); if the points are not monotone the
+    violating levels are pooled (isotonic regression in log measure) and then separated by a tiny step so
+    the table stays strictly monotone. Raises ValueError if fewer than two levels have data.
+    """
+    if not 0.5 <= quantile < 1.0:
+        raise ValueError(f"quantile must be in [0.5, 1), got {quantile}")
+    mus_list, meas_list, weights = [], [], []
+    spread = {}
+    for mu, values in sorted(measures_by_mu.items()):
+        v = np.asarray(values, dtype=float).ravel()
+        v = v[np.isfinite(v) & (v > 0)]
+        if v.size == 0:
+            continue
+        if statistic == "median":
+            m = float(np.median(v))
+        elif statistic == "mean":
+            m = float(np.mean(v))
+        elif statistic == "safe":
+            m = float(np.quantile(v, quantile if mu < low_threshold else 1.0 - quantile))
+        else:
+            raise ValueError(f"statistic must be 'median', 'mean' or 'safe', got {statistic!r}")
+        mus_list.append(float(mu))
+        meas_list.append(m)
+        weights.append(float(v.size))
+        spread[float(mu)] = [
+            float(np.percentile(v, 5)),
+            float(np.median(v)),
+            float(np.percentile(v, 95)),
+            int(v.size),
+        ]
+    if len(mus_list) < 2:
+        raise ValueError("need measures at two or more adhesion levels")
+    lm = _isotonic(np.log(np.array(meas_list)), np.array(weights))
+    pooled = bool(np.any(np.diff(lm) <= 0))
+    for i in range(1, len(lm)):
+        lm[i] = max(lm[i], lm[i - 1] + 1e-6)
+    pts = tuple((float(np.exp(m)), u) for m, u in zip(lm, mus_list, strict=True))
+    prov = {
+        "statistic": statistic,
+        **({"quantile": quantile, "low_threshold": low_threshold} if statistic == "safe" else {}),
+        "pooled_non_monotone_levels": pooled,
+        "measure_p5_median_p95_n": spread,
+        **(provenance or {}),
+    }
+    return Lookup(method=method, points=pts, classes=classes, provenance=prov)
+
+
+def load_lookup(cfg: EdgeConfig) -> Lookup | None:
+    """The look-up the estimator should use, or None (uncalibrated).
+
+    ``assessment.calibration_file`` (resolved against the config folder) wins over the inline
+    ``assessment.calibration`` points. A file that does not exist gives None with a warning (the service
+    runs, flagged UNCALIBRATED); a file that exists but is invalid is a ConfigError. A table fitted for
+    another method than ``assessment.method`` is not used (warning, None).
+    """
+    a = cfg.assessment
+    lk: Lookup | None = None
+    if a.calibration_file:
+        path = cfg.resolve(a.calibration_file)
+        if path.exists():
+            lk = Lookup.load(path)
+        else:
+            log.warning("calibration file %s not found: adhesion estimates are uncalibrated", path)
+    if lk is None and a.calibration:
+        try:
+            lk = Lookup(method=a.method, points=tuple((p.measure, p.mu) for p in a.calibration))
+        except ValueError as exc:
+            raise ConfigError(str(exc), file=cfg.source_file, key="assessment.calibration") from exc
+    if lk is not None and lk.method != a.method:
+        log.warning(
+            "calibration is for method %r but assessment.method is %r: uncalibrated", lk.method, a.method
+        )
+        return None
+    return lk

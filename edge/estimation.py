@@ -1,0 +1,360 @@
+"""Vehicle estimator: aligned sensor blocks -> per-wheelset contact-force estimates and adhesion.
+
+One estimator per instrumented wheelset (a wheelset with its own box and a box on its bogie frame, from
+the node map). Per block: conditioning (:mod:`edge.conditioning`) -> constant-gain Kalman filter of the
+wheelset model (:mod:`edge.model`, :mod:`edge.kalman`) -> assessment (:mod:`edge.assess`). Estimates are
+emitted at the ticks whose absolute index k = round(t/dt) is a multiple of dt^-1/output_rate, so the
+output instants are on the tick grid and independent of how the ticks were split into blocks.
+
+Guards (all per wheelset, flagged with :class:`~edge.records.Quality` bits):
+
+* a tick where a node's value is non-finite or flagged MISSING is "bad": its samples are not used
+  (zeros into the filters), the tick is flagged MISSING with no mu, and the wheelset's filters restart at
+  the next good tick (RESET until a full window has passed);
+* ``block.reset`` (long gap, time going backwards) restarts every filter at that tick;
+* |F_FF| or |M_FF| beyond ``estimator.divergence_limit`` (or non-finite): the Kalman filter and the
+  assessment restart at the next tick (DIVERGED on that tick, RESET after).
+
+Chunk invariance: every filter carries its state across calls and the decisions above depend only on
+per-tick values, so any split of the same ticks gives the same estimates (to floating-point rounding).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from edge.assess import CLASS_CODES, Assessor, Classifier
+from edge.calibration import Lookup, load_lookup
+from edge.conditioning import Conditioner
+from edge.config import EdgeConfig
+from edge.kalman import ConstantGainFilter, TimeVaryingFilter
+from edge.model import I_F, I_M, wheelset_model
+from edge.records import AdhesionEstimate, AlignedBlock, Quality
+
+log = logging.getLogger(__name__)
+
+HOLD = "foh"  # inputs are sampled continuous motions: linear between samples is the better hold
+SERIES_KEYS = (
+    "t",
+    "lateral_force",
+    "yaw_moment",
+    "lateral_force_band",
+    "yaw_moment_band",
+    "lateral_force_rms",
+    "yaw_moment_rms",
+    "measure",
+    "mu",
+    "confidence",
+    "quality",
+    "creepage",
+    "yaw_accel",
+    "speed",
+)
+
+
+class VehicleEstimator:
+    """Pure numerics: knows nothing of CAN or Zenoh."""
+
+    def __init__(self, cfg: EdgeConfig, *, keep_series: bool = False, lookup: Lookup | None = None) -> None:
+        self.cfg = cfg
+        self.dt = cfg.align.step
+        self.fs = 1.0 / self.dt
+        self.keep_series = keep_series
+        self.lookup = lookup if lookup is not None else load_lookup(cfg)
+        ws_nodes = {n.index: n for n in cfg.nodes if n.role == "wheelset"}
+        bg_nodes = {n.index: n for n in cfg.nodes if n.role == "bogie"}
+        self.pairs: dict[int, tuple[str, str]] = {}
+        for ws in sorted(ws_nodes):
+            bg = bg_nodes.get(cfg.bogie_of(ws))
+            if bg is None:
+                log.warning(
+                    "wheelset %d has a box but its bogie %d has none: not estimated", ws, cfg.bogie_of(ws)
+                )
+                continue
+            self.pairs[ws] = (ws_nodes[ws].name, bg.name)
+        used = sorted({n for pair in self.pairs.values() for n in pair})
+        self.node_names = used
+        self.conditioner = Conditioner(cfg, self.fs, [cfg.node(n) for n in used])
+        self.models = {
+            ws: wheelset_model(
+                cfg.vehicle,
+                ws,
+                cfg.estimator.tuning,
+                self.dt,
+                include_damping=cfg.estimator.include_damping,
+                hold=HOLD,
+            )
+            for ws in self.pairs
+        }
+        filt = ConstantGainFilter if cfg.estimator.gain == "steady_state" else TimeVaryingFilter
+        self.filters = {ws: filt(dm) for ws, dm in self.models.items()}
+        self.assessors = {ws: Assessor(cfg.assessment, self.fs) for ws in self.pairs}
+        self.classifier = Classifier(cfg.assessment, self.fs, self.lookup)
+        self.sources = self._measure_sources()
+        self.stride = max(1, int(round(1.0 / (cfg.assessment.output_rate * self.dt))))
+        self.window_len = self.classifier.window_len
+        self.reset()
+
+    def _measure_sources(self) -> dict[int, tuple[int, ...]]:
+        """Which wheelsets' moments make up each wheelset's measure (``assessment.combine``)."""
+        a = self.cfg.assessment
+        out = {}
+        for ws in self.pairs:
+            mates = tuple(w for w in self.pairs if self.cfg.bogie_of(w) == self.cfg.bogie_of(ws))
+            if a.method == "paper" or a.combine == "own":
+                out[ws] = (ws,)
+            elif a.combine == "bogie":
+                out[ws] = mates
+            else:  # trailing: the even wheelset of the bogie, if instrumented
+                trailing = [w for w in mates if w % 2 == 0]
+                out[ws] = (trailing[0],) if trailing else (ws,)
+        return out
+
+    @property
+    def wheelsets(self) -> list[int]:
+        return sorted(self.pairs)
+
+    def reset(self) -> None:
+        """Forget all state (as at start-up)."""
+        self.conditioner.reset()
+        for f in self.filters.values():
+            f.reset()
+        for a in self.assessors.values():
+            a.reset()
+        self._node_bad = {n: False for n in self.node_names}
+        self.divergences = {ws: 0 for ws in self.pairs}
+        self._since_reset = {ws: None for ws in self.pairs}  # ticks since the last reset (None: never)
+        self._chunks: dict[int, list[dict[str, np.ndarray]]] = {ws: [] for ws in self.pairs}
+
+    # ------------------------------------------------------------------------------------------
+    @property
+    def series(self) -> dict[int, dict[str, np.ndarray]] | None:
+        """Per wheelset per tick: t, lateral_force / yaw_moment (Kalman estimates, conditioning band),
+        *_band (assessment band), *_rms, measure, mu, confidence, quality, creepage, yaw_accel, speed."""
+        if not self.keep_series:
+            return None
+        out = {}
+        for ws, chunks in self._chunks.items():
+            if not chunks:
+                out[ws] = {k: np.zeros(0) for k in SERIES_KEYS}
+                continue
+            out[ws] = {k: np.concatenate([c[k] for c in chunks]) for k in SERIES_KEYS}
+            self._chunks[ws] = [out[ws]]
+        return out
+
+    # ------------------------------------------------------------------------------------------
+    def _node_masks(self, block: AlignedBlock, n: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """Per node: data (bad samples zeroed), bad mask; and per node the restart ticks."""
+        data, bad, restart = {}, {}, {}
+        blk_reset = block.reset if block.reset.shape[0] == n else np.zeros(n, dtype=bool)
+        for name in self.node_names:
+            x = block.data.get(name)
+            if x is None:
+                x = np.full((n, 6), np.nan)
+            qual = block.quality.get(name)
+            b = ~np.all(np.isfinite(x), axis=1)
+            if qual is not None:
+                b |= (np.asarray(qual).astype(np.int64) & int(Quality.MISSING)) != 0
+            prev = np.concatenate([[self._node_bad[name]], b[:-1]])
+            r = (prev & ~b) | blk_reset
+            self._node_bad[name] = bool(b[-1])
+            data[name] = np.where(b[:, None], 0.0, x)
+            bad[name] = b
+            restart[name] = r
+        return data, bad, restart
+
+    def process(self, block: AlignedBlock) -> list[AdhesionEstimate]:
+        n = len(block)
+        if n == 0 or not self.pairs:
+            return []
+        t = np.asarray(block.t, dtype=float)
+        data, bad, restart = self._node_masks(block, n)
+        speed = np.asarray(block.speed, dtype=float) if block.speed.shape[0] == n else np.full(n, np.nan)
+        held = {
+            name: (np.asarray(block.quality[name]).astype(np.int64) & int(Quality.HELD)) != 0
+            if name in block.quality
+            else np.zeros(n, dtype=bool)
+            for name in self.node_names
+        }
+        ws_restart = {ws: restart[a] | restart[b] for ws, (a, b) in self.pairs.items()}
+        cuts = sorted({0, n, *np.flatnonzero(np.any([restart[k] for k in self.node_names], axis=0)).tolist()})
+        per_ws: dict[int, dict[str, list[np.ndarray]]] = {ws: {} for ws in self.pairs}
+        for s, e in zip(cuts[:-1], cuts[1:], strict=True):
+            names = [k for k in self.node_names if restart[k][s]]
+            if names:
+                self.conditioner.reset(names)
+            raw = self.conditioner.vehicle_axes({k: data[k][s:e] for k in self.node_names})
+            filt = self.conditioner.filter(raw)
+            for ws, (wn, bn) in self.pairs.items():
+                sig = self.conditioner.wheelset(filt, wn, bn)
+                seg = self._run_wheelset(ws, bool(ws_restart[ws][s]), sig, speed[s:e])
+                for k, v in seg.items():
+                    per_ws[ws].setdefault(k, []).append(v)
+        out: list[AdhesionEstimate] = []
+        k_abs = np.rint(t / self.dt).astype(np.int64)
+        emit = np.flatnonzero(k_abs % self.stride == 0)
+        parts = {ws: {k: np.concatenate(v) for k, v in per_ws[ws].items()} for ws in self.pairs}
+        for ws, (wn, bn) in self.pairs.items():
+            badw = bad[wn] | bad[bn]
+            parts[ws]["quality"][badw] |= int(Quality.MISSING)
+            parts[ws]["quality"][held[wn] | held[bn]] |= int(Quality.HELD)
+            parts[ws]["bad"] = badw
+        results = {}
+        for ws in self.pairs:
+            src = self.sources[ws]
+            mm = sum(parts[w]["mm"] for w in src)
+            count = np.min([parts[w]["count"] for w in src], axis=0)
+            q = parts[ws]["quality"].copy()
+            badw = parts[ws]["bad"].copy()
+            for w in src:
+                if w != ws:
+                    q |= parts[w]["quality"] & ~int(Quality.HELD)
+                    badw |= parts[w]["bad"]
+            measure, spread = self.classifier.measure(mm)
+            res = self.classifier.classify(measure, spread, count, q)
+            r = dict(parts[ws])
+            r["measure"] = res.measure
+            r["mu"] = np.where(badw, np.nan, res.mu)
+            r["cls"] = np.where(badw, 3, res.cls)
+            r["confidence"] = np.where(badw, 0.0, res.confidence)
+            r["quality"] = res.quality
+            r["t"] = t
+            results[ws] = r
+            if self.keep_series:
+                self._chunks[ws].append({k: r[k] for k in SERIES_KEYS})
+        for i in emit:
+            for ws in self.wheelsets:
+                r = results[ws]
+                out.append(
+                    AdhesionEstimate(
+                        t=float(t[i]),
+                        wheelset=ws,
+                        lateral_force=float(r["lateral_force_band"][i]),
+                        yaw_moment=float(r["yaw_moment_band"][i]),
+                        lateral_force_rms=float(r["lateral_force_rms"][i]),
+                        yaw_moment_rms=float(r["yaw_moment_rms"][i]),
+                        measure=float(r["measure"][i]),
+                        mu=float(r["mu"][i]),
+                        adhesion_class=CLASS_CODES[int(r["cls"][i])],
+                        confidence=float(r["confidence"][i]),
+                        quality=int(r["quality"][i]),
+                        speed=float(r["speed"][i]),
+                    )
+                )
+        return out
+
+    def _run_wheelset(self, ws: int, restart: bool, sig, speed: np.ndarray) -> dict[str, np.ndarray]:
+        """Kalman filter + assessment of one wheelset over one segment, with the divergence guard."""
+        kf, asr = self.filters[ws], self.assessors[ws]
+        if restart:
+            kf.reset()
+            asr.reset()
+            self._since_reset[ws] = 0
+        n = sig.z.shape[0]
+        x = np.empty((n, 6))
+        diverged = np.zeros(n, dtype=bool)
+        k = 0
+        limit = self.cfg.estimator.divergence_limit
+        while k < n:
+            xs = kf.run(sig.u[k:], sig.z[k:])
+            forces = xs[:, [I_F, I_M]]
+            bad = ~np.all(np.isfinite(forces), axis=1) | np.any(np.abs(forces) > limit, axis=1)
+            j = int(np.argmax(bad)) if bad.any() else -1
+            if j < 0:
+                x[k:] = xs
+                break
+            x[k : k + j + 1] = np.where(np.isfinite(xs[: j + 1]), xs[: j + 1], 0.0)
+            diverged[k + j] = True
+            kf.reset(u0=sig.u[k + j])
+            k = k + j + 1
+        if diverged.any():
+            self.divergences[ws] += int(diverged.sum())
+            log.warning(
+                "wheelset %d: filter diverged %d time(s) (|F| or |M| > %g); reset", ws, diverged.sum(), limit
+            )
+        # assessment in pieces split at the divergence resets
+        cut = [0, *(np.flatnonzero(diverged) + 1).tolist(), n]
+        pieces = []
+        for a, b in zip(cut[:-1], cut[1:], strict=True):
+            if b <= a:
+                continue
+            if a > 0:
+                asr.reset()
+            pieces.append(
+                asr.moments(
+                    x[a:b, I_F], x[a:b, I_M], sig.vy_w[a:b], sig.z[a:b, 3], sig.yaw_acc_w[a:b], speed[a:b]
+                )
+            )
+        res = {
+            f: np.concatenate([getattr(p, f) for p in pieces])
+            for f in ("lateral_force", "yaw_moment", "mm", "count", "quality", "speed")
+        }
+        if diverged[-1]:
+            asr.reset()  # the divergence was on the last tick: the next segment starts afresh
+        q = res["quality"].astype(np.int64)
+        q[diverged] |= int(Quality.DIVERGED)
+        # RESET while a restart lies within the last window: age = ticks since the last restart
+        idx = np.arange(n)
+        a0 = self._since_reset[ws]
+        age = np.full(n, np.inf) if a0 is None else a0 + idx.astype(float)
+        for r in (np.flatnonzero(diverged) + 1).tolist():
+            if r < n:
+                age[r:] = idx[r:] - r
+        q[age < self.window_len] |= int(Quality.RESET)
+        if diverged[-1]:
+            self._since_reset[ws] = 0
+        elif np.isfinite(age[-1]):
+            self._since_reset[ws] = int(age[-1]) + 1
+        return {
+            "lateral_force": x[:, I_F],
+            "yaw_moment": x[:, I_M],
+            "lateral_force_band": res["lateral_force"],
+            "yaw_moment_band": res["yaw_moment"],
+            "lateral_force_rms": np.sqrt(res["mm"][:, 0]),
+            "yaw_moment_rms": np.sqrt(res["mm"][:, 1]),
+            "mm": res["mm"],
+            "count": res["count"],
+            "quality": q,
+            "creepage": sig.vy_w / np.maximum(res["speed"], 1.0) - sig.z[:, 3],
+            "yaw_accel": sig.yaw_acc_w,
+            "speed": res["speed"],
+        }
+
+
+def block_from_streams(
+    cfg: EdgeConfig,
+    streams: dict,
+    *,
+    speed: np.ndarray | float | None = None,
+    t: np.ndarray | None = None,
+) -> AlignedBlock:
+    """An :class:`AlignedBlock` straight from simulator sensor streams (no CAN): for tests and studies.
+
+    ``streams`` maps node name to an object with ``t_sample`` (M,), ``values`` (M, 6) and optionally
+    ``dropped`` (M,) (a :class:`edge.sim.sensors.SensorStream`). Values are linearly interpolated to the
+    tick grid ``t`` (default: the ticks k*dt inside the first stream's span); a dropped sample is replaced
+    by the previous one and flagged HELD. ``speed`` is a constant, a per-tick array or None (NaN).
+    """
+    dt = cfg.align.step
+    first = next(iter(streams.values()))
+    if t is None:
+        k0 = int(np.ceil(first.t_sample[0] / dt - 1e-9))
+        k1 = int(np.floor(first.t_sample[-1] / dt + 1e-9))
+        t = np.arange(k0, k1 + 1) * dt
+    data, quality = {}, {}
+    for name, s in streams.items():
+        v = np.asarray(s.values, dtype=float).copy()
+        dropped = np.asarray(getattr(s, "dropped", np.zeros(v.shape[0], bool)), dtype=bool)
+        if dropped.any():
+            idx = np.maximum.accumulate(np.where(~dropped, np.arange(v.shape[0]), 0))
+            v = v[idx]
+        data[name] = np.column_stack([np.interp(t, s.t_sample, v[:, j]) for j in range(6)])
+        held = np.interp(t, s.t_sample, dropped.astype(float)) > 0
+        quality[name] = np.where(held, int(Quality.HELD), 0).astype(np.uint8)
+    if speed is None:
+        sp = np.full(t.shape, np.nan)
+    else:
+        sp = np.broadcast_to(np.asarray(speed, dtype=float), t.shape).copy()
+    return AlignedBlock(t=t, data=data, quality=quality, speed=sp, reset=np.zeros(t.shape, dtype=bool))
