@@ -196,7 +196,7 @@ def vehicle_system(vehicle: VehicleParams) -> PlanarSystem:
         el.append(({YB + j: 1.0, PB + j: a, YW + i: -1.0}, 2 * p.ky, 2 * p.cy))
         # longitudinal primary at +-d: yaw stiffness 2 kx d^2 between bogie and wheelset
         el.append(({PB + j: 1.0, PW + i: -1.0}, 2 * p.kx * p.semi_spacing**2, 2 * p.cx * p.semi_spacing**2))
-    k_series = float(getattr(s, "yaw_damper_series_stiffness", 0.0))
+    k_series = s.yaw_damper_series_stiffness
     maxwell = k_series > 0 and s.yaw_damper > 0
     aux_g = np.zeros((n, 2))
     aux_h = np.zeros((2, n))

@@ -319,3 +319,18 @@ def test_start_from_standstill_is_stable_with_automatic_substeps(vehicle):
         assert (
             np.max(np.abs(res.wheelsets[i].y - res.truth[i].track_y)) < vehicle.wheelset.flangeway_clearance
         )
+
+
+def test_stiff_series_yaw_damper_tends_to_ideal_damper(vehicle):
+    # Maxwell element with a very stiff series spring = ideal damper: same slow eigenvalues
+    def eig(veh):
+        w = np.linalg.eigvals(linear_matrix(vehicle_system(veh), V200, 0.56))
+        return np.sort_complex(w[np.abs(w) < 500.0])  # drop the fast series-spring modes
+
+    sec = vehicle.secondary
+    ideal = dataclasses.replace(vehicle, secondary=dataclasses.replace(sec, yaw_damper_series_stiffness=0.0))
+    stiff = dataclasses.replace(vehicle, secondary=dataclasses.replace(sec, yaw_damper_series_stiffness=1e11))
+    assert vehicle_system(ideal).n_aux == 0 and vehicle_system(stiff).n_aux == 2
+    a, b = eig(ideal), eig(stiff)
+    assert a.size == b.size
+    np.testing.assert_allclose(b, a, rtol=2e-3, atol=1e-3)
