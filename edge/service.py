@@ -146,6 +146,7 @@ class EdgeService:
         self.events_emitted: list[dict] = []  # kept short; for the demo summary and tests
         self._t_status = 0.0
         self._t_prune = 0.0
+        self._t_log = time.monotonic()
         self._t_watchdog = 0.0
         self._wd = watchdog_interval() if cfg.service.watchdog else None
         self._started = time.monotonic()
@@ -262,6 +263,13 @@ class EdgeService:
             assert self.publisher is not None
             self.publisher.tick()
             self.publisher.publish_status(self.status())
+        if now - self._t_log >= 30.0:
+            self._t_log = now
+            classes = " ".join(f"ws{ws}={e.adhesion_class.value}/{_fmt(e.mu, 2)}"
+                               for ws, e in sorted(self.last_estimates.items()))
+            log.info("frames %d, estimates %d [%s], events open %s, zenoh %s", self.frames, self.estimates,
+                     classes or "-", (self.detector.open_event or {}).get("event_id", "none"),
+                     "up" if self.publisher is not None and self.publisher.link_up() else "down")
         if now - self._t_prune >= 3600.0:
             self._t_prune = now
             assert self.store is not None
