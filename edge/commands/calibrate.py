@@ -37,10 +37,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="config override")
     parser.add_argument(
         "--statistic",
-        choices=["median", "mean"],
+        choices=["median", "mean", "safe"],
         default=None,
-        help="per-level statistic (default: mean for 'paper', as the paper does; else median)",
+        help="per-level statistic: the paper's 'mean' (default for paper), 'median', or 'safe' (a quantile "
+        "on the safe side of each level, edge.calibration.fit_lookup; default for creep_slope)",
     )
+    parser.add_argument("--quantile", type=float, default=0.95, help="quantile of the 'safe' statistic")
     parser.add_argument("--jobs", type=int, default=1, help="scenarios simulated in parallel (processes)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     cfg = load_config(args.config, args.set)
     method = args.method or cfg.assessment.method
-    statistic = args.statistic or ("mean" if method == "paper" else "median")
+    statistic = args.statistic or ("mean" if method == "paper" else "safe")
     files = scenario_files(args.runs)
     variant = Variant(method, (f"assessment.method={method}",))
 
@@ -90,12 +92,16 @@ def run(args: argparse.Namespace) -> int:
             measures,
             method=method,
             statistic=statistic,
+            **(
+                {"quantile": args.quantile, "low_threshold": cfg.assessment.classes.low}
+                if statistic == "safe"
+                else {}
+            ),
             provenance={
                 "command": "adhesion-edge calibrate",
                 "suite": _rel(args.runs),
                 "method": method,
-                "window_s": cfg.assessment.window,
-                "band_hz": list(cfg.assessment.band_hz),
+                "assessment": _assessment_record(cfg, method),
                 "selection": "all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)",
                 "runs": {str(mu): sorted(v) for mu, v in sorted(runs.items())},
                 "seeds": sorted({o.seed for o in outcomes}),
@@ -111,6 +117,20 @@ def run(args: argparse.Namespace) -> int:
         f"{time.perf_counter() - started:.1f} s"
     )
     return 0
+
+
+def _assessment_record(cfg, method: str) -> dict:
+    """The assessment settings the measure depends on (the look-up is only valid with them)."""
+    a = cfg.assessment
+    if method == "paper":  # the paper's method is fixed: 5 s boxcar RMS, own wheelset, no band-limit
+        return {"method": "paper"}
+    return {
+        "method": method,
+        "window": a.window,
+        "window_kind": getattr(a, "window_kind", "boxcar"),
+        "band_hz": list(a.band_hz),
+        "combine": getattr(a, "combine", "own"),
+    }
 
 
 def _rel(path: str) -> str:

@@ -43,7 +43,21 @@ def figure2(outcomes: Sequence[RunOutcome], out_dir: Path) -> str | None:
     for ax, o in zip(axes[:, 0], runs, strict=True):
         t = o.fig["t"] - o.fig["t"][0]
         sel = t >= _FIG2_SKIP  # past the filters' start-up, so the step response is what one sees
-        ax.plot(t[sel], o.fig["yaw_moment_true"][sel] / 1e3, "k-", lw=1.2, label="recorded (simulator)")
+        ax.plot(
+            t[sel],
+            o.fig["yaw_moment_true"][sel] / 1e3,
+            "-",
+            color="0.6",
+            lw=0.8,
+            label="recorded (simulator), raw",
+        )
+        ax.plot(
+            t[sel],
+            o.fig["yaw_moment_true_w"][sel] / 1e3,
+            "k-",
+            lw=1.2,
+            label="recorded, through the estimator's band W",
+        )
         ax.plot(t[sel], o.fig["yaw_moment_est"][sel] / 1e3, "r--", lw=1.0, label="estimated")
         ax.set_title(f"{o.scenario}: μ = {o.base_mu}")
         ax.set_ylabel("M_FF, kN m")
@@ -72,11 +86,11 @@ def figure3(outcomes: Sequence[RunOutcome], out_dir: Path, window: float) -> str
         sel = t >= window  # only where the window is full
         ax.plot(
             t[sel],
-            m.moving_rms(o.fig["yaw_moment_true"], n)[sel] / 1e3,
+            m.moving_rms(o.fig["yaw_moment_true_w"], n)[sel] / 1e3,
             "-",
             color=c,
             lw=1.2,
-            label=f"recorded μ = {o.base_mu}",
+            label=f"recorded (band W) μ = {o.base_mu}",
         )
         ax.plot(
             t[sel],

@@ -27,6 +27,8 @@ TARGETS = {"time_in_region": {m.DRY: 0.90, m.LOW: 0.90, m.VERY_LOW: 0.99}, "step
 # Constant runs at μ below this are 'wet-rail' levels near the low-class boundary: events there are
 # counted and reported, but are not *false* alarms in the sense of the target.
 DRY_RUN_MIN_MU = 0.3
+# Seconds at the start of a run left out of the moment comparison (filter start-up transients).
+FORCE_SKIP_S = 2.0
 
 
 def _round(x):
@@ -207,20 +209,30 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
         "per_run": patch_runs,
     }
 
-    # --- Figure-2 force tracking (smooth track, 5 mm step) ---------------------------------------
+    # --- Contact moment tracking (Figure 2 runs, and every run: W-filtered truth vs estimate) ---------
     force = {}
     for out in outcomes:
-        if out.kind == "force" and out.fig:
-            est, true = out.fig["yaw_moment_est"], out.fig["yaw_moment_true"]
-            ok = np.isfinite(est) & np.isfinite(true)
-            if ok.sum() > 2 and np.std(true[ok]) > 0 and np.std(est[ok]) > 0:
-                err = est[ok] - true[ok]
-                force[out.scenario] = {
-                    "corr": float(np.corrcoef(est[ok], true[ok])[0, 1]),
-                    "rms_error_rel": float(np.sqrt(np.mean(err**2)) / np.sqrt(np.mean(true[ok] ** 2))),
-                    "peak_true": float(np.max(np.abs(true[ok]))),
-                    "peak_est": float(np.max(np.abs(est[ok]))),
-                }
+        if not out.fig:
+            continue
+        est, true_w, true = (
+            out.fig["yaw_moment_est"],
+            out.fig["yaw_moment_true_w"],
+            out.fig["yaw_moment_true"],
+        )
+        t = out.fig["t"]
+        ok = np.isfinite(est) & np.isfinite(true_w) & (t - t[0] >= FORCE_SKIP_S)
+        if ok.sum() > 2 and np.std(true_w[ok]) > 0 and np.std(est[ok]) > 0:
+            err = est[ok] - true_w[ok]
+            force[out.scenario] = {
+                "kind": out.kind,
+                "corr": float(np.corrcoef(est[ok], true_w[ok])[0, 1]),
+                "rms_error_rel": float(np.sqrt(np.mean(err**2)) / np.sqrt(np.mean(true_w[ok] ** 2))),
+                "rms_true_w": float(np.sqrt(np.mean(true_w[ok] ** 2))),
+                "rms_true_raw": float(np.sqrt(np.mean(true[ok] ** 2))),
+                "rms_est": float(np.sqrt(np.mean(est[ok] ** 2))),
+                "peak_true_w": float(np.max(np.abs(true_w[ok]))),
+                "peak_est": float(np.max(np.abs(est[ok]))),
+            }
 
     targets = _targets(by_class, step_groups, steps, false_alarms, patches)
     return {
@@ -501,18 +513,22 @@ def write_report(
     )
     lines.append("| events between patches | " + " | ".join(str(p["false_events"]) for p in pa) + " |")
     lines.append("")
-    if any(doc["variants"][v]["force_tracking"] for v in variants):
-        ft = doc["variants"][variants[0]]["force_tracking"]
+    ft = doc["variants"][variants[0]]["force_tracking"]
+    if ft:
         lines += [
-            "## Contact yaw moment on smooth track with a 5 mm step (Figure 2 runs)",
+            "## Contact yaw moment M_FF of wheelset 1: estimate vs truth through the conditioning filter W",
             "",
-            "| scenario | correlation | RMS error / RMS truth | peak truth N m | peak estimate N m |",
-            "|---|---|---|---|---|",
+            f"(after the first {FORCE_SKIP_S:g} s; the estimator sees only the W band of the motion, so "
+            "truth is compared through the same W; 'raw' is the unfiltered truth RMS)",
+            "",
+            "| scenario | kind | correlation | RMS error / RMS truth | RMS truth (W) N m | RMS truth raw N m "
+            "| RMS estimate N m |",
+            "|---|---|---|---|---|---|---|",
         ]
         for scen, f in sorted(ft.items()):
             lines.append(
-                f"| {scen} | {_num(f['corr'])} | {_num(f['rms_error_rel'])} | {_num(f['peak_true'])} | "
-                f"{_num(f['peak_est'])} |"
+                f"| {scen} | {f['kind']} | {_num(f['corr'])} | {_num(f['rms_error_rel'])} | "
+                f"{_num(f['rms_true_w'])} | {_num(f['rms_true_raw'])} | {_num(f['rms_est'])} |"
             )
         lines.append("")
     if figures:

@@ -268,15 +268,29 @@ def _estimates_to_traces(estimates, truth: Truth) -> dict[int, WheelsetTrace]:
     return traces
 
 
-def _figure_series(series, truth: Truth, ws: int = _FIG_WHEELSET) -> dict[str, np.ndarray]:
-    """Estimated and true M_FF of one wheelset on the pipeline's tick times (for Figures 2 and 3)."""
-    if not series or ws not in series:
+def _figure_series(series, truth: Truth, cfg: EdgeConfig, ws: int = _FIG_WHEELSET) -> dict[str, np.ndarray]:
+    """Estimated and true M_FF of one wheelset on the pipeline's tick times (for Figures 2 and 3).
+
+    ``yaw_moment_true_w`` is the truth passed through the conditioning filter W that every estimator
+    input goes through (``edge.conditioning.reference_filter``): the estimator estimates W-filtered
+    forces, so that is the like-for-like comparison; the raw truth is kept beside it.
+    """
+    if not series or ws not in series or ws not in truth.yaw_moment:
         return {}
     s = series[ws]
     t = np.asarray(s["t"], dtype=float)
     est = np.asarray(s["yaw_moment"], dtype=float)
-    true = np.interp(t, truth.t, truth.yaw_moment[ws]) if ws in truth.yaw_moment else np.full(t.shape, np.nan)
-    return {"t": t, "yaw_moment_est": est, "yaw_moment_true": true}
+    true = np.interp(t, truth.t, truth.yaw_moment[ws])
+    out = {"t": t, "yaw_moment_est": est, "yaw_moment_true": true}
+    try:
+        from scipy.signal import sosfilt
+
+        from edge.conditioning import reference_filter
+
+        out["yaw_moment_true_w"] = sosfilt(reference_filter(cfg.conditioning, 1.0 / cfg.align.step), true)
+    except (ImportError, ValueError):  # no conditioning filter to mirror: compare with the raw truth
+        out["yaw_moment_true_w"] = true
+    return out
 
 
 def run_scenario(
@@ -350,7 +364,7 @@ def _outcome(path: Path, scenario, kind: str, v: Variant, cfg: EdgeConfig, truth
         changes=changes,
         patches=patches,
         vehicle_overrides=bool(getattr(scenario, "vehicle_overrides", None)),
-        fig=_figure_series(rr.series, truth),
+        fig=_figure_series(rr.series, truth, cfg),
         stats=_small_stats(rr.stats),
         events={
             "service": service_events(rr.estimates, cfg),
@@ -373,10 +387,13 @@ def service_events(estimates, cfg: EdgeConfig, combine: str | None = None) -> li
         return _fallback_events(estimates, cfg)
     det = EventDetector(cfg)
     msgs = det.push(estimates) + det.finish()
+    # The detector publishes start/end moved back by its assessment-delay offset (so positions sit at the
+    # patch ends); the harness scores the instants the estimate itself was low, so it adds it back.
+    off = float(getattr(det, "offset", 0.0) or 0.0)
     return [
         Event(
-            float(d["start_time"]),
-            float(d["end_time"]),
+            float(d["start_time"]) + off,
+            float(d["end_time"]) + off,
             str(d["adhesion_class"]),
             d.get("close_reason") != "end_of_data",
         )
