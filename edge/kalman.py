@@ -112,7 +112,7 @@ class ConstantGainFilter:
             return np.zeros((0, self.dm.n))
         u_prev = u[0] if self.u_prev is None else self.u_prev
         b = drive(self.dm, self.K, u_prev, u, z)
-        beta = b @ self.Vinv.T  # modal inputs (N, n) complex
+        beta = (b @ self.Vinv.T).astype(complex)  # modal inputs (N, n)
         xi = np.empty_like(beta)
         for i, lam in enumerate(self.lam):
             # xi[k] = lam xi[k-1] + beta[k]; the initial condition is zi = lam * xi[-1]

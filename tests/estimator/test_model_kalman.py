@@ -96,11 +96,27 @@ def test_van_loan_q_small_dt_limit(cfg):
 
 def test_discrete_model_validates_shapes():
     with pytest.raises(ValueError):
-        DiscreteModel(F=np.eye(3), G=np.zeros((2, 1)), H=np.eye(3), D=np.zeros((3, 1)), Q=np.eye(3),
-                      R=np.eye(3), dt=0.01, state_names=("a", "b", "c"))
+        DiscreteModel(
+            F=np.eye(3),
+            G=np.zeros((2, 1)),
+            H=np.eye(3),
+            D=np.zeros((3, 1)),
+            Q=np.eye(3),
+            R=np.eye(3),
+            dt=0.01,
+            state_names=("a", "b", "c"),
+        )
     with pytest.raises(ValueError):
-        DiscreteModel(F=np.eye(3), G=np.zeros((3, 1)), H=np.eye(3), D=np.zeros((3, 1)), Q=np.eye(3),
-                      R=np.eye(3), dt=-1.0, state_names=("a", "b", "c"))
+        DiscreteModel(
+            F=np.eye(3),
+            G=np.zeros((3, 1)),
+            H=np.eye(3),
+            D=np.zeros((3, 1)),
+            Q=np.eye(3),
+            R=np.eye(3),
+            dt=-1.0,
+            state_names=("a", "b", "c"),
+        )
 
 
 def test_steady_state_gain_is_stable_and_a_fixed_point(cfg):

@@ -1,0 +1,171 @@
+"""Windows, creep-slope measure, creepage track cancellation, calibrated look-up, classification."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from edge.assess import Assessor, Classifier, MovingMean
+from edge.calibration import Lookup, fit_lookup, load_lookup
+from edge.conditioning import Conditioner
+from edge.config import load_config
+from edge.errors import ConfigError
+from edge.records import Quality
+
+FS = 200.0
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config()
+
+
+def test_boxcar_moving_mean_matches_direct_sum_and_is_chunk_invariant():
+    rng = np.random.default_rng(2)
+    x = rng.normal(size=(500, 2))
+    L = 37
+    ref = np.array([x[max(0, i - L + 1) : i + 1].mean(axis=0) for i in range(500)])
+    mm = MovingMean(L, 2, "boxcar")
+    got = np.vstack([mm(x[a:b])[0] for a, b in [(0, 5), (5, 300), (300, 301), (301, 500)]])
+    assert np.allclose(got, ref, rtol=1e-12, atol=1e-13)
+
+
+def test_ewm_moving_mean_definition():
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(300, 1))
+    L = 19
+    a = 2 / (L + 1)
+    num = den = 0.0
+    ref = []
+    for v in x[:, 0]:
+        num = (1 - a) * num + a * v
+        den = (1 - a) * den + a
+        ref.append(num / den)
+    mm = MovingMean(L, 1, "ewm")
+    got = np.concatenate([mm(x[:100])[0][:, 0], mm(x[100:])[0][:, 0]])
+    assert np.allclose(got, ref, rtol=1e-12)
+
+
+def test_creep_slope_recovers_known_coefficient(cfg):
+    """F = -k xi + independent noise: the windowed least-squares slope is k."""
+    rng = np.random.default_rng(4)
+    n = int(30 * FS)
+    V = 50.0
+    psi = np.convolve(rng.normal(size=n), np.ones(20) / 20, mode="same") * 1e-3
+    vy = np.zeros(n)
+    xi = -psi  # vy = 0
+    k = 3.0e6
+    F = -k * xi + rng.normal(size=n) * 50.0
+    a = Assessor(cfg.assessment, FS)
+    m = a.moments(F, np.zeros(n), vy, psi, np.zeros(n), np.full(n, V))
+    c = Classifier(cfg.assessment, FS, None)
+    measure, spread = c.measure(m.mm)
+    assert np.median(measure[int(10 * FS) :]) == pytest.approx(k, rel=0.03)
+    assert np.all(spread[int(10 * FS) :] < 0.1)
+
+
+def test_lateral_creepage_of_a_wheelset_following_the_track_is_zero(cfg):
+    """xi = y'/V - psi: a wheelset that rides the track's alignment kinematically has no lateral creepage.
+
+    Track alignment y_t(x) at speed V: the wheelset lateral motion y_t(Vt) and yaw dy_t/dx. Box signals are
+    generated from that motion and pass the real conditioning chain; the creepage must vanish to the
+    accuracy of the numerical differentiation used to make the test signals.
+    """
+    V = 55.0
+    t = np.arange(0, 20, 1 / FS)
+    x = V * t
+    wl = np.array([12.0, 25.0, 40.0])
+    amp = np.array([1.0e-3, 2.0e-3, 3.0e-3])
+    y = sum(a * np.sin(2 * np.pi * x / w) for a, w in zip(amp, wl, strict=True))
+    psi = sum(a * 2 * np.pi / w * np.cos(2 * np.pi * x / w) for a, w in zip(amp, wl, strict=True))
+    dt = 1 / FS
+    box = np.zeros((t.size, 6))
+    box[:, 1] = np.gradient(np.gradient(y, dt), dt)
+    box[:, 5] = np.gradient(psi, dt)
+    n = cfg.node("WS1")
+    c = Conditioner(cfg, FS, [n])
+    f = c.filter(c.vehicle_axes({"WS1": box}))
+    sig = c.wheelset(f, "WS1", "WS1")
+    xi = sig.vy_w / V - sig.z[:, 3]
+    sl = slice(1000, None)
+    assert np.std(xi[sl]) < 0.01 * np.std(sig.z[sl, 3])
+
+
+def test_lookup_interpolates_in_log_space_and_clamps():
+    lk = Lookup(method="creep_slope", points=((1e6, 0.04), (4e6, 0.16), (1.6e7, 0.64)))
+    assert lk(1e6) == pytest.approx(0.04)
+    assert lk(2e6) == pytest.approx(0.08)  # geometric midpoint -> geometric midpoint
+    assert lk(1e3) == pytest.approx(0.04)  # clamped
+    assert lk(1e9) == pytest.approx(0.64)
+    assert np.isnan(lk(-1.0)) and np.isnan(lk(np.nan))
+    assert lk.log_slope(2e6) == pytest.approx(1.0)
+
+
+def test_lookup_validation():
+    with pytest.raises(ValueError):
+        Lookup(method="creep_slope", points=((1.0, 0.1),))
+    with pytest.raises(ValueError):
+        Lookup(method="creep_slope", points=((1.0, 0.1), (2.0, 0.3), (3.0, 0.2)))
+    with pytest.raises(ValueError):
+        Lookup(method="nope", points=((1.0, 0.1), (2.0, 0.3)))
+    with pytest.raises(ValueError):
+        Lookup(method="paper", points=((1.0, 0.1), (2.0, 1.5)))
+
+
+def test_fit_lookup_statistics_and_roundtrip(tmp_path):
+    rng = np.random.default_rng(5)
+    data = {0.04: rng.lognormal(np.log(1e6), 0.2, 4000), 0.56: rng.lognormal(np.log(1.2e7), 0.1, 4000)}
+    lk = fit_lookup(data, statistic="median")
+    assert lk.points[0][0] == pytest.approx(1e6, rel=0.02)
+    safe = fit_lookup(data, statistic="safe", quantile=0.9)
+    # the low level's point sits at its 90th percentile, the dry level's at its 10th
+    assert safe.points[0][0] == pytest.approx(np.quantile(data[0.04], 0.9))
+    assert safe.points[1][0] == pytest.approx(np.quantile(data[0.56], 0.1))
+    p = tmp_path / "cal.yaml"
+    safe.save(p)
+    back = Lookup.load(p)
+    assert back.method == "creep_slope"
+    assert np.allclose(back.measures, safe.measures, rtol=1e-6)
+    assert back.provenance["statistic"] == "safe"
+
+
+def test_fit_lookup_pools_non_monotone_levels():
+    data = {0.1: np.full(10, 3.0), 0.15: np.full(10, 2.0), 0.56: np.full(10, 12.0)}
+    lk = fit_lookup(data)
+    m = lk.measures
+    assert np.all(np.diff(m) > 0)
+    # pooled in log space: the geometric mean of the two violating levels
+    assert m[0] == pytest.approx(np.sqrt(6.0), rel=1e-5) and m[1] == pytest.approx(np.sqrt(6.0), rel=1e-5)
+    with pytest.raises(ValueError):
+        fit_lookup({0.1: np.array([np.nan])})
+
+
+def test_load_lookup_missing_invalid_and_mismatched(cfg, tmp_path):
+    a = dataclasses.replace(cfg.assessment, calibration_file=str(tmp_path / "none.yaml"))
+    assert load_lookup(dataclasses.replace(cfg, assessment=a)) is None
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("method: creep_slope\npoints: [[1, 2, 3]]\n")
+    a = dataclasses.replace(cfg.assessment, calibration_file=str(bad))
+    with pytest.raises(ConfigError):
+        load_lookup(dataclasses.replace(cfg, assessment=a))
+    other = tmp_path / "paper.yaml"
+    Lookup(method="paper", points=((1.0, 0.04), (2.0, 0.56))).save(other)
+    a = dataclasses.replace(cfg.assessment, calibration_file=str(other))
+    assert load_lookup(dataclasses.replace(cfg, assessment=a)) is None  # creep_slope config, paper table
+
+
+def test_classifier_classes_and_uncalibrated(cfg):
+    lk = Lookup(method="creep_slope", points=((1.0, 0.03), (10.0, 0.6)))
+    c = Classifier(cfg.assessment, FS, lk)
+    measure = np.array([1.0, 10.0 ** (np.log10(0.1 / 0.03) / np.log10(0.6 / 0.03)), 10.0])
+    res = c.classify(measure, np.full(3, 0.05), np.full(3, 10**6), np.zeros(3, dtype=np.int64))
+    assert res.mu == pytest.approx([0.03, 0.1, 0.6])
+    assert res.cls.tolist() == [2, 1, 0]  # very_low, low, dry with thresholds 0.05 / 0.15
+    assert np.all((res.confidence > 0.5) & (res.confidence <= 1.0))
+    res = Classifier(cfg.assessment, FS, None).classify(
+        measure, np.full(3, 0.05), np.full(3, 10), np.zeros(3, int)
+    )
+    assert np.all(np.isnan(res.mu)) and np.all(res.cls == 3)
+    assert np.all(res.quality & int(Quality.UNCALIBRATED))
