@@ -87,3 +87,51 @@ def test_leaf_patches_one_event_each_ends_within_50m(tmp_path):
         matched.append(e["event_id"])
     # nothing on the dry stretches
     assert sorted(matched) == sorted(e["event_id"] for e in events)
+
+
+@pytest.mark.slow
+def test_gnss_outage_on_can_is_flagged_through_the_real_pipeline(tmp_path):
+    """gps-outage scenario (GNSS frames report no fix from 12 s to 18 s) through the service with
+    the real decoder/pipeline: the position tag says no_fix/stale with a growing age and the last
+    good fix; it never moves during the outage."""
+    import threading
+
+    from wayside_support import ListSource, free_port, zenoh_listen
+
+    from edge.service import EdgeService
+    from edge.sim.run import simulate
+    from edge.sim.scenario import load_scenario
+
+    cfg = load_config(None, ["gps.source=can", "gps.stale_after=1.0", "can.interface=virtual",
+                             "can.channel=outage-test"])
+    result = simulate(load_scenario(SCENARIO_DIR / "gps-outage.yaml"), cfg)
+    t0 = result.frames[0].timestamp
+    port = free_port()
+    svc = EdgeService(cfg, frame_source=ListSource(result.frames), zenoh_overrides=zenoh_listen(port),
+                      store_path=tmp_path / "ev.sqlite")
+    tags = []
+    orig = svc.handle_estimates
+
+    def capture(estimates):
+        orig(estimates)
+        tags.append((estimates[-1].t - t0, svc.tracker.tag()))
+
+    svc.handle_estimates = capture
+    svc.start()
+    svc.run(threading.Event(), idle_exit=0.3)
+    svc.close()
+    assert tags, "no estimates"
+    before = [tg for t, tg in tags if 5.0 < t < 11.5]
+    during = [(t, tg) for t, tg in tags if 13.5 < t < 17.5]
+    after = [tg for t, tg in tags if t > 20.0]
+    assert before and during and after
+    assert all(tg["fix"] in ("3d", "2d") for tg in before)
+    assert all(tg["fix"] in ("no_fix", "stale") for _, tg in during)
+    last_good = before[-1]
+    assert len({(tg["lat"], tg["lon"]) for _, tg in during}) == 1  # frozen at the last good fix
+    assert during[0][1]["lat"] == pytest.approx(last_good["lat"], abs=1e-3)
+    ages = [tg["fix_age"] for _, tg in during]
+    assert ages == sorted(ages) and ages[-1] > 4.0
+    # distance since the fix: about speed x age (55.6 m/s)
+    assert during[-1][1]["distance_since_fix"] == pytest.approx(55.556 * ages[-1], rel=0.1)
+    assert all(tg["fix"] in ("3d", "2d") for tg in after)
