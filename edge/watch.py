@@ -391,6 +391,15 @@ def export_map(db: WatchDB, path: str | Path, title: str = "adhesion-edge: low-a
         mu = e.get("worst_mu")
         ax.annotate(f"{e.get('adhesion_class')} μ={'-' if mu is None else f'{mu:.2f}'}",
                     (sp["lon"], sp["lat"]), textcoords="offset points", xytext=(6, 6), fontsize=8)
+    lats_all = [p[0] for pts in db.route().values() for p in pts]
+    if lats_all:
+        import math
+
+        # metres per degree of longitude shrink with cos(lat): keep the route's true shape
+        ax.set_aspect(1.0 / max(0.05, math.cos(math.radians(sum(lats_all) / len(lats_all)))),
+                      adjustable="datalim")
+    for cls, col in colors.items():
+        ax.plot([], [], "-", color=col, lw=6, label=f"{cls} adhesion event")
     ax.set_xlabel("longitude (deg)")
     ax.set_ylabel("latitude (deg)")
     ax.set_title(title)
