@@ -50,6 +50,7 @@ can:
   ignore_config: true
   kernel_filters: true
   receive_queue: 20000
+  idle_reopen: 0              # s of silence before the bus is re-opened (e.g. 5 for socketcand); 0 = never
 
 dbc:
   files: [../dbc/adhesion_sensors.dbc]

@@ -107,7 +107,14 @@ class LiveFrameSource:
         self._queue: queue.Queue[can.Message] = queue.Queue(maxsize=can_cfg.receive_queue)
         self._stop = threading.Event()
         self._lock = threading.Lock()
-        self.counters = {"received": 0, "dropped": 0, "bus_errors": 0, "reopens": 0, "reopen_failures": 0}
+        self.counters = {
+            "received": 0,
+            "dropped": 0,
+            "bus_errors": 0,
+            "reopens": 0,
+            "reopen_failures": 0,
+            "idle_reopens": 0,
+        }
         self.last_error: str | None = None
         self._last_drop_log = 0.0
         self._thread = threading.Thread(target=self._run, name="adhesion-can-rx", daemon=True)
@@ -117,12 +124,23 @@ class LiveFrameSource:
 
     def _run(self) -> None:
         delay = self.backoff[0]
+        last_rx = time.monotonic()
+        idle = self.can_cfg.idle_reopen
         while not self._stop.is_set():
             bus = self._bus
+            if idle > 0 and bus is not None and self._own_bus and time.monotonic() - last_rx > idle:
+                self.counters["idle_reopens"] += 1
+                log.warning("no CAN frame for %.1f s: re-opening the bus", idle)
+                self._shutdown_bus()
+                last_rx = time.monotonic()
+                continue
             if bus is None:
                 try:
                     self._bus = open_bus(self.can_cfg, self.frame_ids)
                     self.counters["reopens"] += 1
+                    if self._stop.is_set():  # close() gave up waiting while we were connecting
+                        self._shutdown_bus()
+                        break
                     log.warning("CAN bus re-opened after an error")
                 except SourceError as exc:
                     self.counters["reopen_failures"] += 1
@@ -146,6 +164,7 @@ class LiveFrameSource:
                 continue
             if msg is None:
                 continue
+            last_rx = time.monotonic()
             delay = self.backoff[0]
             try:
                 self._queue.put_nowait(msg)

@@ -327,6 +327,9 @@ class CanBusConfig:
     ignore_config: bool = True  # never let ~/.canrc or CAN_* env redirect the service's bus
     kernel_filters: bool = True  # pass the DBC's frame ids as can_filters (kernel filters on SocketCAN)
     receive_queue: int = field(default=20_000, metadata={"min": 1})  # bounded; overflow is counted
+    # s without any frame after which the reader re-opens the bus (0 = never): python-can's socketcand
+    # driver does not notice a dropped TCP connection, it just goes quiet
+    idle_reopen: float = field(default=0.0, metadata={"min": 0.0})
     extra: dict[str, Any] = field(default_factory=dict)  # more python-can kwargs (host, port, ...)
 
 
