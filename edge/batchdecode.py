@@ -491,6 +491,10 @@ class BatchDecoder:
         if not ok.all():
             ref.count(node, "dlc", int((~ok).sum()), detail=f"({m.name})")
             idx = idx[ok]
+        fin = np.isfinite(fa.ts[idx])
+        if not fin.all():
+            ref.count(node, "bad_timestamp", int((~fin).sum()), detail=f"({m.name})")
+            idx = idx[fin]
         t = fa.ts[idx]
         tok, reb = _time_mask(t)
         if not tok.all():

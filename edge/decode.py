@@ -10,7 +10,7 @@ the same order, so both give the same counts and values):
 
 1. error / remote frames (counted, dropped);
 2. unknown frame id;
-3. DLC (payload length != the DBC length);
+3. DLC (payload length != the DBC length), then a non-finite timestamp (``bad_timestamp``);
 4. time order per frame id: a frame older than the previous one of its id is rejected
    (``time_backwards``); after :data:`REBASE_AFTER` such frames in a row the decoder accepts the
    new time base (``time_rebase``) -- a sender's clock was reset, waiting for ever would lose it;
@@ -53,6 +53,7 @@ LOG_INTERVAL = 10.0  # s of wall time between repeated log lines for one (node, 
 REASONS = (
     "accepted",
     "dlc",
+    "bad_timestamp",
     "time_backwards",
     "time_rebase",
     "crc",
@@ -374,6 +375,9 @@ class FrameDecoder:
                 "dlc",
                 detail=f"({spec.message.name}: {len(data)} bytes, DBC says {spec.message.length})",
             )
+            return None
+        if not math.isfinite(ts):
+            self.count(node, "bad_timestamp", detail=f"({spec.message.name}: {ts})")
             return None
         st = self._ids.get(key)
         if st is None:

@@ -404,3 +404,16 @@ def test_fast_candump_reader_on_unusual_lines_matches_python_can(tmp_path):
         ref = arrays_from_messages(list(read_log(path)))
         for k in ("ts", "key", "length", "data", "remote"):
             np.testing.assert_array_equal(getattr(got, k), getattr(ref, k), err_msg=k)
+
+
+def test_non_finite_timestamp_is_rejected(cfg, clean_frames, clean):
+    frames = [copy.copy(m) for m in clean_frames]
+    i = nth(frames, 0x115, 40)
+    frames[i].timestamp = float("nan")
+    block, stats, _ = run_both(cfg, frames)
+    assert bad_counts(stats) == {
+        ("BG1", "bad_timestamp"): 1,
+        ("BG1", "counter_jump"): 1,
+        ("BG1", "lost_frames"): 1,
+    }
+    assert_clean_after(block, clean[0], clean_frames[i].timestamp + 0.1)
