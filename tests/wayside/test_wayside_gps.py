@@ -263,4 +263,5 @@ def test_real_gpsd_replaying_a_regression_log(tmp_path):
     for f in good:
         # every position gpsd reports is one of the log's fixes (gpsd rounds to ~1e-9 deg)
         assert min(abs(f.lat - a) + abs(f.lon - b) for a, b in expected) < 1e-6
-    assert {round(f.lat, 6) for f in good} >= {round(-(37 + 47.0875 / 60), 6)}
+    # and they are several different fixes of the log, not one repeated report
+    assert len({(round(f.lat, 7), round(f.lon, 7)) for f in good}) >= 3
