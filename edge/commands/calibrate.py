@@ -44,6 +44,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--quantile", type=float, default=0.95, help="quantile of the 'safe' statistic")
     parser.add_argument("--jobs", type=int, default=1, help="scenarios simulated in parallel (processes)")
+    parser.add_argument(
+        "--logs",
+        default=None,
+        metavar="DIR",
+        help="keep each run's CAN log and truth CSV here and replay them when present (as in verify)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -84,7 +90,13 @@ def run(args: argparse.Namespace) -> int:
         return tqdm(it, total=len(files), desc="calibrate", unit="scenario", disable=args.no_progress)
 
     outcomes = run_suite(
-        args.runs, [variant], config_path=args.config, overrides=args.set, jobs=args.jobs, progress=progress
+        args.runs,
+        [variant],
+        config_path=args.config,
+        overrides=args.set,
+        jobs=args.jobs,
+        logs=args.logs,
+        progress=progress,
     )
     measures, runs = collect_measures(outcomes)
     try:

@@ -450,8 +450,7 @@ def steady_mask(trace: WheelsetTrace) -> np.ndarray:
 
 
 def _worker(args) -> list[RunOutcome]:
-    path, variants, cfg_path, cfg_overrides, logs = args
-    cfg = load_config(cfg_path, list(cfg_overrides))
+    path, variants, cfg, logs = args
     return run_scenario(path, variants, cfg, logs=logs)
 
 
@@ -467,8 +466,10 @@ def run_suite(
 ) -> list[RunOutcome]:
     """Every scenario of ``suite`` under every variant, in file order (whatever ``jobs`` is)."""
     files = scenario_files(suite)
-    load_config(config_path, list(overrides))  # fail early on a bad config, before any simulation
-    tasks = [(str(p), tuple(variants), config_path, tuple(overrides), logs) for p in files]
+    # Loaded once and shipped to the workers: every scenario sees the same config, and a bad config
+    # fails here, before any simulation.
+    cfg = load_config(config_path, list(overrides))
+    tasks = [(str(p), tuple(variants), cfg, logs) for p in files]
     jobs = max(1, min(int(jobs), len(tasks), os.cpu_count() or 1))
     outcomes: list[RunOutcome] = []
     if jobs == 1:
