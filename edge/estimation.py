@@ -257,18 +257,25 @@ class VehicleEstimator:
         diverged = np.zeros(n, dtype=bool)
         k = 0
         limit = self.cfg.estimator.divergence_limit
+        span = n  # after a divergence, look ahead in short spans first (keeps repeated resets linear)
         while k < n:
-            xs = kf.run(sig.u[k:], sig.z[k:])
+            e = min(n, k + span)
+            xs = kf.run(sig.u[k:e], sig.z[k:e])
             forces = xs[:, [I_F, I_M]]
             bad = ~np.all(np.isfinite(forces), axis=1) | np.any(np.abs(forces) > limit, axis=1)
-            j = int(np.argmax(bad)) if bad.any() else -1
-            if j < 0:
-                x[k:] = xs
-                break
-            x[k : k + j + 1] = np.where(np.isfinite(xs[: j + 1]), xs[: j + 1], 0.0)
+            if not bad.any():
+                x[k:e] = xs
+                k = e
+                span = min(2 * span, n)
+                continue
+            j = int(np.argmax(bad))
+            x[k : k + j] = xs[:j]
+            x[k + j] = 0.0  # the diverged state is not reported; the filter restarts from zero
             diverged[k + j] = True
+            # the filter ran past the bad tick: restart it there (state after the bad tick discarded)
             kf.reset(u0=sig.u[k + j])
             k = k + j + 1
+            span = 64
         if diverged.any():
             self.divergences[ws] += int(diverged.sum())
             log.warning(
