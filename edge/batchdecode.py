@@ -314,12 +314,22 @@ def _field(sig: Any) -> _Field | None:
 
 
 def _vectorisable(spec: MessageSpec) -> bool:
-    if spec.kind != "sample" or spec.message.length != 8 or spec.message.is_multiplexed():
+    m = spec.message
+    if m.length != 8 or m.is_multiplexed():
         return False
-    names = [c.signal for c in spec.channels]
-    if spec.counter is not None:
-        names.append(spec.message.get_signal_by_name(spec.counter))
-    return all(_field(s) is not None for s in names)
+    if spec.kind == "sample":
+        sigs = [c.signal for c in spec.channels]
+        if spec.counter is not None:
+            sigs.append(m.get_signal_by_name(spec.counter))
+    else:
+        sigs = list(m.signals)
+        names = {s.name for s in sigs}
+        if spec.kind == "gnss_position" and not {"Latitude", "Longitude"} <= names:
+            return False
+    return all(_field(s) is not None for s in sigs)
+
+
+GNSS_MOTION_FIELDS = ("FixMode", "Speed", "Heading", "HDOP", "Satellites")
 
 
 def _raw(words: np.ndarray, f: _Field) -> np.ndarray:
@@ -395,25 +405,40 @@ class BatchDecoder:
         else:
             order = np.argsort(ukeys, kind="stable")
         skeys = ukeys[order]
+        # gather once, in id order: every id is then a contiguous slice
+        s_idx = usable_idx[order]
+        s_ts = fa.ts[s_idx]
+        s_len = fa.length[s_idx]
+        s_words = np.ascontiguousarray(fa.data[:, :8]).view("<u8")[:, 0][s_idx]
         cuts = np.flatnonzero(skeys[1:] != skeys[:-1]) + 1
         starts = np.concatenate([[0], cuts]).tolist()
         ends = np.concatenate([cuts, [skeys.shape[0]]]).tolist()
         pieces: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         rare: list[np.ndarray] = []
+        deferred: list[tuple] = []
+        self._positions: tuple[np.ndarray, ...] | None = None
         unknown_order = []
         for b, e in zip(starts, ends, strict=True):
             if b >= e:
                 continue
             key = int(skeys[b])
-            idx = usable_idx[order[b:e]]
+            idx = s_idx[b:e]
             spec = ref.specs.get(key)
             if spec is None:
                 unknown_order.append((int(idx[0]), key, idx.shape[0]))
                 continue
             if key in self.vector_keys:
-                pieces.append(self._decode_id(spec, fa, idx))
+                args = (spec, idx, s_ts[b:e], s_len[b:e], s_words[b:e])
+                if spec.kind == "gnss_motion":
+                    deferred.append(args)  # pairs with the positions: decode those first
+                else:
+                    piece = self._decode_id(*args)
+                    if piece is not None:
+                        pieces.append(piece)
             else:
                 rare.append(idx)
+        for args in deferred:
+            pieces.append(self._decode_id(*args))
         for _, key, cnt in sorted(unknown_order):
             ref.totals["unknown_id"] += cnt
             hid = f"0x{key & ~EXTENDED_FLAG:X}"
@@ -425,23 +450,26 @@ class BatchDecoder:
         if not pieces:
             z = np.zeros(0)
             return DecodedArrays(z, np.zeros(0, dtype=np.int64), np.zeros((0, 6)), z)
-        order_idx = np.concatenate([p[0] for p in pieces])
-        # arrival indices are unique in [0, n): place them instead of sorting
-        where = np.empty(n, dtype=np.int64)
-        where[order_idx] = np.arange(order_idx.shape[0])
+        # arrival indices are unique in [0, n): scatter every piece into place instead of sorting
         present = np.zeros(n, dtype=bool)
-        present[order_idx] = True
-        arrival = np.flatnonzero(present)
-        o = where[arrival]
-        ts = np.concatenate([p[1] for p in pieces])[o]
-        node_idx = np.concatenate([p[2] for p in pieces])[o]
-        values = np.concatenate([p[3] for p in pieces])[o]
-        speed = np.concatenate([p[4] for p in pieces])[o]
-        self._staleness(arrival, ts, node_idx)
-        del arrival
+        o_ts = np.empty(n)
+        o_node = np.empty(n, dtype=np.int64)
+        o_vals = np.empty((n, 6))
+        o_speed = np.empty(n)
+        for p_idx, p_ts, p_node, p_vals, p_speed in pieces:
+            present[p_idx] = True
+            o_ts[p_idx] = p_ts
+            o_node[p_idx] = p_node
+            o_vals[p_idx] = p_vals
+            o_speed[p_idx] = p_speed
+        if present.all():
+            ts, node_idx, values, speed = o_ts, o_node, o_vals, o_speed
+        else:
+            ts, node_idx, values, speed = o_ts[present], o_node[present], o_vals[present], o_speed[present]
+        self._staleness(ts, node_idx)
         return DecodedArrays(ts, node_idx, values, speed)
 
-    def _staleness(self, arrival: np.ndarray, ts: np.ndarray, node_idx: np.ndarray) -> None:
+    def _staleness(self, ts: np.ndarray, node_idx: np.ndarray) -> None:
         ref = self.ref
         for name, ni in self.node_index.items():
             t = ts[node_idx == ni]
@@ -483,39 +511,35 @@ class BatchDecoder:
             np.array(out_s, dtype=float),
         )
 
-    def _decode_id(self, spec: MessageSpec, fa: FrameArrays, idx: np.ndarray) -> tuple:
+    def _decode_id(
+        self, spec: MessageSpec, idx: np.ndarray, t: np.ndarray, length: np.ndarray, words: np.ndarray
+    ) -> tuple | None:
+        """One id's frames (arrival order): ``words`` are the 8-byte payloads as little-endian u64."""
         ref = self.ref
         node = spec.node
         m = spec.message
-        ok = fa.length[idx] == m.length
+        ok = length == m.length
         if not ok.all():
             ref.count(node, "dlc", int((~ok).sum()), detail=f"({m.name})")
-            idx = idx[ok]
-        fin = np.isfinite(fa.ts[idx])
+            idx, t, words = idx[ok], t[ok], words[ok]
+        fin = np.isfinite(t)
         if not fin.all():
             ref.count(node, "bad_timestamp", int((~fin).sum()), detail=f"({m.name})")
-            idx = idx[fin]
-        t = fa.ts[idx]
+            idx, t, words = idx[fin], t[fin], words[fin]
         tok, reb = _time_mask(t)
         if not tok.all():
             ref.count(node, "time_backwards", int((~tok).sum()), detail=f"({m.name})")
+            idx, t, words, reb = idx[tok], t[tok], words[tok], reb[tok]
         if reb.any():
             ref.count(node, "time_rebase", int(reb.sum()), detail=f"({m.name})")
-        idx, t, reb = idx[tok], t[tok], reb[tok]
-        payload = np.ascontiguousarray(fa.data[idx, :8])
-        if spec.crc:
+        reb_pass = np.cumsum(reb)
+        if spec.crc and t.shape[0]:
+            payload = np.ascontiguousarray(words).view(np.uint8).reshape(-1, 8)
             good = frame_crc_batch(spec.frame_id, payload) == payload[:, 7]
             if not good.all():
                 ref.count(node, "crc", int((~good).sum()), detail=f"({m.name})")
                 # a rebase on a frame that then fails its CRC still clears the counter state
-                reb_cum = np.cumsum(reb)
-                idx, t, payload = idx[good], t[good], payload[good]
-                reb_pass = reb_cum[good]
-            else:
-                reb_pass = np.cumsum(reb)
-        else:
-            reb_pass = np.cumsum(reb)
-        words = payload.view("<u8")[:, 0] if payload.shape[0] else np.zeros(0, dtype=np.uint64)
+                idx, t, words, reb_pass = idx[good], t[good], words[good], reb_pass[good]
         if spec.counter is not None and t.shape[0]:
             f = _field(m.get_signal_by_name(spec.counter))
             c = _raw(words, f)
@@ -537,6 +561,8 @@ class BatchDecoder:
             tmax = float(t.max())
             if ref.now is None or tmax > ref.now:
                 ref.now = tmax
+        if spec.kind != "sample":
+            return self._decode_other(spec, idx, t, words)
         vals = np.full((t.shape[0], 6), np.nan)
         any_ok = np.zeros(t.shape[0], dtype=bool)
         for ch in spec.channels:
@@ -565,4 +591,99 @@ class BatchDecoder:
             np.full(n_ok, self.node_index[node], dtype=np.int64),
             vals[any_ok],
             np.full(n_ok, np.nan),
+        )
+
+    def _decode_other(
+        self, spec: MessageSpec, idx: np.ndarray, t: np.ndarray, words: np.ndarray
+    ) -> tuple | None:
+        """Status and GNSS frames, vectorised with the per-frame decoder's rules."""
+        ref = self.ref
+        m = spec.message
+        node = spec.node
+        n = t.shape[0]
+
+        def phys(name: str) -> np.ndarray:
+            f = _field(m.get_signal_by_name(name))
+            return _raw(words, f) * f.scale + f.offset
+
+        if spec.kind == "status":
+            if n:
+                ref.count(node, "accepted", n)
+                health: dict[str, Any] = {}
+                for sig in m.signals:
+                    if sig.name in (spec.counter, "CRC"):
+                        continue
+                    raw = int(_raw(words[-1:], _field(sig))[0])
+                    v = sig.conversion.raw_to_scaled(raw, False)  # the exact cantools value and type
+                    health[sig.name] = float(v) if isinstance(v, float) else int(v)
+                health["t"] = float(t[-1])
+                ref.health[node] = health
+            return None
+        names = (
+            [f for f in GNSS_MOTION_FIELDS if f in spec.limits]
+            if spec.kind == "gnss_motion"
+            else [
+                "Latitude",
+                "Longitude",
+            ]
+        )
+        cols = {}
+        bad = np.zeros(n, dtype=bool)
+        for name in names:
+            v = phys(name)
+            lo, hi = spec.limits[name]
+            b = np.isnan(v)
+            if lo is not None:
+                b |= v < lo
+            if hi is not None:
+                b |= v > hi
+            bad |= b
+            cols[name] = v
+        if bad.any():
+            ref.count(node, "out_of_range", int(bad.sum()), detail=f"({m.name})")
+        ok = ~bad
+        idx, t = idx[ok], t[ok]
+        cols = {k: v[ok] for k, v in cols.items()}
+        if t.shape[0]:
+            ref.count(node, "accepted", int(t.shape[0]))
+        if spec.kind == "gnss_position":
+            self._positions = (idx, t, cols["Latitude"], cols["Longitude"])
+            if t.shape[0]:
+                ref._position = (float(t[-1]), float(cols["Latitude"][-1]), float(cols["Longitude"][-1]))
+            return None
+        mode = cols["FixMode"].astype(np.int64) if "FixMode" in cols else np.zeros(t.shape[0], dtype=np.int64)
+        speed = np.where(mode >= 2, cols["Speed"], np.nan) if "Speed" in cols else np.full(t.shape[0], np.nan)
+        if t.shape[0]:
+            ref.latest_fix = self._last_fix(t, idx, mode, cols)
+        return (idx, t, np.full(t.shape[0], -1, dtype=np.int64), np.full((t.shape[0], 6), np.nan), speed)
+
+    def _last_fix(self, t: np.ndarray, idx: np.ndarray, mode: np.ndarray, cols: dict) -> GnssFix:
+        from edge.decode import POSITION_MAX_AGE
+
+        ts = float(t[-1])
+        lat = lon = None
+        if self._positions is not None and self._positions[0].shape[0]:
+            pidx, pt, plat, plon = self._positions
+            j = int(np.searchsorted(pidx, idx[-1])) - 1  # the last position that arrived before it
+            if j >= 0 and 0.0 <= ts - float(pt[j]) <= POSITION_MAX_AGE:
+                lat, lon = float(plat[j]), float(plon[j])
+        else:
+            pos = self.ref._position
+            if pos is not None and 0.0 <= ts - pos[0] <= POSITION_MAX_AGE:
+                _, lat, lon = pos
+        md = int(mode[-1])
+
+        def last(name: str) -> float | None:
+            return float(cols[name][-1]) if name in cols else None
+
+        sats = last("Satellites")
+        return GnssFix(
+            timestamp=ts,
+            lat=lat,
+            lon=lon,
+            mode=md,
+            speed=last("Speed") if md >= 2 else None,
+            heading=last("Heading") if md >= 2 else None,
+            hdop=last("HDOP"),
+            satellites=int(sats) if sats is not None else None,
         )
