@@ -157,3 +157,19 @@ def test_live_virtual_bus_gives_the_same_ticks(cfg, frames, reference):
     assert not source.alive
     assert_same_blocks(concat_blocks(blocks), reference[0])
     assert_same_estimates(est, reference[1])
+
+
+def test_gnss_fix_and_health_agree_between_paths(cfg, frames):
+    from edge.decode import FrameDecoder
+
+    ref = FrameDecoder(cfg)
+    for m in frames:
+        ref.decode(m)
+    dec = BatchDecoder(cfg)
+    dec.decode(arrays_from_messages(frames))
+    assert dec.ref.latest_fix == ref.latest_fix
+    fix = ref.latest_fix
+    # the last GNSS epoch of make_frames(3.0): j = 29 (independent of both decoders)
+    assert fix.mode == 3 and fix.satellites == 9
+    assert fix.speed == pytest.approx(30.29, abs=0.005) and fix.lat == pytest.approx(53.4 + 29e-5, abs=1e-7)
+    assert dec.ref.health == ref.health and ref.health["BG2"]["Uptime"] == 103
