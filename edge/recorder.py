@@ -19,8 +19,12 @@ Why this shape:
   non-empty file from a previous run rotates it first, so one run never appends to another.
 * **Never stops the service.** A failing disk is counted (``write_errors``) and logged once; the
   frame is dropped from the recording but the caller carries on.
-* The timestamp written is ``msg.timestamp`` (frame time, µs resolution), the time the service
-  itself used for the frame; replaying the recording therefore reproduces the service's input.
+* **Replaying the recording reproduces the service's input exactly.** The format holds µs, but
+  SocketCAN stamps frames in ns. So :meth:`FrameRecorder.record` sets ``msg.timestamp`` to the
+  value it wrote (rounded to the µs, as ``float()`` of the text reads it back); the service records
+  a frame *before* its pipeline sees it, so the estimator works on exactly the timestamps on file,
+  and ``adhesion-edge replay`` of the black box gives the same estimates, bit for bit. (A shift of
+  at most 0.5 µs, far below any sensor's timing jitter.)
 """
 
 from __future__ import annotations
@@ -135,8 +139,14 @@ class FrameRecorder:
     # -- public ----------------------------------------------------------------------------
 
     def record(self, msg: can.Message) -> None:
-        """Append one frame; rotates first if this line would exceed ``max_bytes``."""
+        """Append one frame; rotates first if this line would exceed ``max_bytes``.
+
+        Side effect, on purpose: ``msg.timestamp`` becomes the µs value written (see the module
+        docstring), so whatever processes ``msg`` next sees exactly what a replay will see.
+        """
         line = format_candump(msg, self.channel)
+        if msg.timestamp is not None:
+            msg.timestamp = float(line[1 : line.index(")")])
         with self._lock:
             if self._closed:
                 self.dropped += 1

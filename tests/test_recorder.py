@@ -76,6 +76,21 @@ def test_roundtrip_with_logreader(tmp_path):
     assert rec.stats()["write_errors"] == 0
 
 
+def test_record_normalises_timestamp_to_what_is_on_file(tmp_path):
+    # SocketCAN gives ns; the file holds µs. After record() the message carries exactly the value
+    # a replay reads back, so live processing and replay of the recording see identical input.
+    rec = FrameRecorder(RecorderConfig(enabled=True, path=str(tmp_path / "f.log")))
+    stamps = [1797269529.1614034, 1797269529.1614036, 1797269529.9999996, 1700000000.0000004]
+    msgs = [can.Message(timestamp=t, arbitration_id=0x101, is_extended_id=False, data=b"\x01" * 8)
+            for t in stamps]
+    for m in msgs:
+        rec.record(m)
+    rec.close()
+    back = _read([tmp_path / "f.log"])
+    assert [m.timestamp for m in msgs] == [b.timestamp for b in back]  # float-exact
+    assert [m.timestamp for m in msgs] == [1797269529.161403, 1797269529.161404, 1797269530.0, 1700000000.0]
+
+
 def test_file_is_complete_while_open_without_close(tmp_path):
     # line buffering: everything recorded so far is on disk before close()
     rec = FrameRecorder(RecorderConfig(enabled=True, path=str(tmp_path / "f.log")))

@@ -12,6 +12,7 @@ The host-side assertions on the files written here live in test_vcan_guest.py.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import subprocess
 import sys
@@ -55,6 +56,10 @@ def write_log(frames: list[can.Message], path: Path) -> None:
     """Plain candump -L (no python-can ' R' suffix), channel can0: what canplayer maps to vcan0."""
     with open(path, "w", encoding="ascii") as f:
         for m in frames:
+            # the source channel name is dropped: canplayer skips lines whose interface has no
+            # assignment, and the harness assigns exactly "can0"
+            m = copy.copy(m)
+            m.channel = None
             f.write(format_candump(m, "can0"))
 
 
@@ -62,11 +67,11 @@ def write_log(frames: list[can.Message], path: Path) -> None:
 # log is the paper's irregular-dry scenario cut to GUEST_DURATION s at 100 Hz per sensor instead
 # of 200 Hz (6 nodes x 2 frames x 100 Hz + GNSS + heartbeats, about 1230 frames/s).
 SCENARIO = "config/scenarios/irregular-dry.yaml"
-GUEST_DURATION = 10.0
+GUEST_DURATION = 7.0
 GUEST_RATE = 100
-PART1_END = 3.0  # s into the log: part 1 is played, then the malformed burst, then part 2
+PART1_END = 2.0  # s into the log: part 1 is played, then the malformed burst, then part 2
 SILENT_NODE = "WS3"
-SILENT_WINDOW = (5.0, 7.0)  # s into the log: the silent node's frames are removed here
+SILENT_WINDOW = (3.5, 5.5)  # s into the log: the silent node's frames are removed here
 ZENOH_SINK = "tcp/127.0.0.1:17501"  # helper E's port range 17500-17599
 ZENOH_SERVICE = "tcp/127.0.0.1:17502"
 

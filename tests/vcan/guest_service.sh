@@ -6,7 +6,9 @@
 #   zenoh sink (Zenoh peer, guest loopback)      -> OUT/zenoh.jsonl
 #   candump -L vcan0 for the whole run           -> OUT/svc-candump.log
 #   adhesion-edge run (socketcan vcan0, kernel filters, recorder on, Zenoh to the sink)
-#        estimates -> OUT/live-estimates.jsonl, black box -> OUT/blackbox/frames.log,
+#        estimates and black box written to the guest's /tmp (a 9p write per recorded line would
+#        slow the service under TCG), copied to OUT/live-estimates.jsonl and OUT/blackbox/
+#        after it exited;
 #        log -> OUT/service.log, exit status -> OUT/service.rc
 #   canplayer play1.log; cansend burst (inject.txt); canplayer play2.log (one node silent 2 s)
 #   SIGTERM to the service once its recorder holds every frame the kernel filter lets through.
@@ -33,9 +35,9 @@ dump=$!
 step "adhesion-edge run on socketcan vcan0"
 adhesion-edge run \
   --set can.interface=socketcan --set can.channel=vcan0 --set can.kernel_filters=true \
-  --set recorder.enabled=true --set "recorder.path=$OUT/blackbox/frames.log" \
+  --set recorder.enabled=true --set "recorder.path=/tmp/blackbox/frames.log" \
   --set zenoh.status_interval=0.5 --set service.watchdog=false \
-  --store /tmp/events.sqlite --estimates-out "$OUT/live-estimates.jsonl" \
+  --store /tmp/events.sqlite --estimates-out /tmp/live-estimates.jsonl \
   --zenoh "connect/endpoints=[\"$SINK\"]" --zenoh "listen/endpoints=[\"$LISTEN\"]" \
   >"$OUT/service.log" 2>&1 &
 svc=$!
@@ -63,11 +65,11 @@ alive "$svc" || die "service died during the replay"
 # Wait (bounded) for the service to drain its socket: the recorder holds every filtered frame.
 step "waiting for the recorder to hold $EXPECTED frames"
 i=0
-while [ "$(lines "$OUT/blackbox/frames.log")" -lt "$EXPECTED" ]; do
-  i=$((i + 1)); [ $i -le 240 ] || break
-  sleep 0.5
+while [ "$(lines /tmp/blackbox/frames.log)" -lt "$EXPECTED" ]; do
+  i=$((i + 1)); [ $i -le 120 ] || break
+  sleep 1
 done
-step "recorder has $(lines "$OUT/blackbox/frames.log") lines; status settles"
+step "recorder has $(lines /tmp/blackbox/frames.log) lines; status settles"
 sleep 1.5  # one more status message (interval 0.5 s) after the last frame
 alive "$svc" || die "service died before SIGTERM"
 
@@ -81,6 +83,10 @@ done
 wait "$svc"; rc=$?
 echo "$rc" >"$OUT/service.rc"
 step "service exit status $rc"
+# copied only now: the files are exactly what the service left behind when it exited
+mkdir -p "$OUT/blackbox"
+cp /tmp/blackbox/* "$OUT/blackbox/" 2>/dev/null
+cp /tmp/live-estimates.jsonl "$OUT/" 2>/dev/null
 
 sleep 0.5
 kill -INT "$dump"; wait "$dump"

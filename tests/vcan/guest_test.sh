@@ -24,23 +24,41 @@ fi
 echo 16777216 >/proc/sys/net/core/rmem_max
 echo 8388608 >/proc/sys/net/core/rmem_default
 
-step "deploy/vcan-setup.sh vcan0 (twice: idempotent)"
+# By hand: VCAN_GUEST_MODE=probe runs WORKDIR/out/probe.sh (copied from $VCAN_PROBE) instead.
+if [ "$MODE" = probe ]; then
+  sh "$REPO/deploy/vcan-setup.sh" vcan0
+  sh "$OUT/probe.sh" "$REPO" "$OUT"
+  exit $?
+fi
+
+step "deploy/vcan-setup.sh vcan0 (twice: idempotent) and vcan1"
 sh "$REPO/deploy/vcan-setup.sh" vcan0; rc1=$?
 sh "$REPO/deploy/vcan-setup.sh" vcan0; rc2=$?
-echo "$rc1 $rc2" >"$OUT/vcan-setup.rc"
-[ "$rc1" = 0 ] && [ "$rc2" = 0 ] || die "vcan-setup.sh exit codes $rc1 $rc2"
+sh "$REPO/deploy/vcan-setup.sh" vcan1; rc3=$?
+echo "$rc1 $rc2 $rc3" >"$OUT/vcan-setup.rc"
+[ "$rc1" = 0 ] && [ "$rc2" = 0 ] && [ "$rc3" = 0 ] || die "vcan-setup.sh exit codes $rc1 $rc2 $rc3"
 ip -d link show vcan0 >"$OUT/vcan0.link" 2>&1 || die "vcan0 not there"
+ip -d link show vcan1 >>"$OUT/vcan0.link" 2>&1 || die "vcan1 not there"
 
-step "python-can socketcan checks"
-python "$REPO/tests/vcan/guest_checks.py" socketcan --out "$OUT" || die "python-can socketcan checks"
+# The service's start-up (Python imports + pipeline set-up: a minute or more under TCG) is the
+# long pole, so the service part starts first, on vcan0, and the SocketCAN smoke checks run
+# meanwhile on vcan1, where their frames cannot reach the service.
+if [ "$MODE" = full ]; then
+  sh "$REPO/tests/vcan/guest_service.sh" "$REPO" "$OUT" &
+  svcpart=$!
+fi
 
-step "can-utils: canplayer -> vcan0, candump -L"
-candump -L vcan0 >"$OUT/smoke-candump.log" 2>"$OUT/smoke-candump.err" &
+step "python-can socketcan checks (vcan1)"
+python "$REPO/tests/vcan/guest_checks.py" socketcan --out "$OUT" --channel vcan1 \
+  || die "python-can socketcan checks"
+
+step "can-utils: canplayer -> vcan1, candump -L"
+candump -L vcan1 >"$OUT/smoke-candump.log" 2>"$OUT/smoke-candump.err" &
 dump=$!
 sleep 1  # candump must have its socket bound before the first frame
-# the log was recorded on "can0": map it onto vcan0; the log's own timestamps pace the replay
-canplayer -I "$OUT/smoke.log" vcan0=can0 || die "canplayer exit $?"
-cansend vcan0 7FF#DEADBEEF || die "cansend"
+# the log was recorded on "can0": map it onto vcan1; the log's own timestamps pace the replay
+canplayer -I "$OUT/smoke.log" vcan1=can0 || die "canplayer exit $?"
+cansend vcan1 7FF#DEADBEEF || die "cansend"
 sleep 1
 kill -INT "$dump"; wait "$dump"
 [ -s "$OUT/smoke-candump.log" ] || die "candump recorded nothing"
@@ -49,7 +67,7 @@ step "smoke part done"
 # The service part's outcome goes to service-part.rc, so a broken service shows up as failing
 # service tests while the SocketCAN checks above still report on their own.
 if [ "$MODE" = full ]; then
-  sh "$REPO/tests/vcan/guest_service.sh" "$REPO" "$OUT"
+  wait "$svcpart"
   src=$?
   echo "$src" >"$OUT/service-part.rc"
   [ "$src" = 0 ] || echo "guest: FAIL service part (guest_service.sh exit $src)"

@@ -21,7 +21,8 @@
 # WORKDIR/out/service-part.rc, asserted by the pytest file); 77 SKIP (something not installable: the
 # reason is printed and written to WORKDIR/out/skip-reason); anything else FAILS: the guest did
 # not boot or finish (see WORKDIR/out/console.log), or a check inside it failed.
-# Environment: VCAN_GUEST_TIMEOUT (s, default 280), VCAN_GUEST_MODE (smoke|full, default full),
+# Environment: VCAN_GUEST_TIMEOUT (s, default 280), VCAN_GUEST_MODE (smoke|full|probe, default full;
+# probe runs the script VCAN_PROBE in the guest instead of the checks, for measurements),
 # VCAN_OMIT_MODULES (e.g. "vcan": self-test of the FAIL path), VCAN_KERNEL_DEB (use this .deb instead of downloading), VCAN_VENV (venv with the package;
 # default REPO/.venv; the guest runs this same venv through the read-only host root).
 set -euo pipefail
@@ -156,9 +157,14 @@ done
 say "initrd $(du -k "$WORK/initrd.cpio.gz" | cut -f1) KiB, kernel $KVER ($(elapsed) s)"
 
 # --- inputs the guest needs, made on the host (fast here, slow under TCG) ------------------------
-"$PY" "$HERE/guest_checks.py" prepare --out "$OUT" --mode "$MODE" >"$OUT/prepare.log" 2>&1 \
+"$PY" "$HERE/guest_checks.py" prepare --out "$OUT" --mode "${MODE/probe/smoke}" >"$OUT/prepare.log" 2>&1 \
   || { cat "$OUT/prepare.log" >&2; fail "preparing the guest inputs failed"; }
 say "inputs prepared ($(elapsed) s)"
+
+if [ "$MODE" = probe ]; then
+  [ -f "${VCAN_PROBE:-}" ] || fail "VCAN_GUEST_MODE=probe needs VCAN_PROBE=script.sh"
+  cp "$VCAN_PROBE" "$OUT/probe.sh"
+fi
 
 # --- 4. boot ------------------------------------------------------------------------------------
 # The guest reads these from /proc/cmdline; paths are the same inside (the chroot is the host root).

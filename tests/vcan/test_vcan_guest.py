@@ -4,7 +4,8 @@ The harness boots the guest once for this module (about 25 s for the smoke part 
 with the service part); the guest writes its results into tests/vcan/work/out/ and the tests here
 assert on them. SKIPS (with the reason printed) only when something cannot be installed: QEMU,
 busybox-static, can-utils or Debian's kernel package. If the guest boots but vcan or python-can's
-socketcan interface fails, the tests FAIL. Set ADHESION_SKIP_VCAN=1 to skip on purpose.
+socketcan interface fails, the tests FAIL. Set ADHESION_SKIP_VCAN=1 to skip on purpose;
+VCAN_REUSE_OUT=1 asserts on the last run's results without booting again (development).
 """
 
 from __future__ import annotations
@@ -40,6 +41,10 @@ def guest() -> Path:
         pytest.skip("ADHESION_SKIP_VCAN is set")
     if sys.platform != "linux":
         pytest.skip(f"the QEMU vcan guest needs a Linux host (this is {sys.platform})")
+    if os.environ.get("VCAN_REUSE_OUT") and (OUT / "guest.rc").exists():
+        # development aid: assert on the results of the last guest run without booting again
+        assert (OUT / "guest.rc").read_text().strip() == "0", "last guest run failed"
+        return OUT
     env = dict(os.environ, VCAN_VENV=sys.prefix)
     proc = subprocess.run(
         ["bash", str(HERE / "run-guest.sh"), str(WORK)], env=env, capture_output=True, text=True, timeout=420
@@ -68,9 +73,12 @@ def test_guest_run_time_recorded(guest: Path) -> None:
 
 
 def test_vcan_setup_creates_and_is_idempotent(guest: Path) -> None:
-    assert (guest / "vcan-setup.rc").read_text().split() == ["0", "0"]
+    assert (guest / "vcan-setup.rc").read_text().split() == ["0", "0", "0"]  # vcan0, again, vcan1
     link = (guest / "vcan0.link").read_text()
-    assert "vcan0" in link and "vcan" in link.split("link/can")[-1] and "UP" in link
+    for dev in ("vcan0", "vcan1"):
+        block = link.split(f": {dev}:")[1].split("\n")
+        assert "UP" in block[0] and "mtu 72" in block[0], block[0]
+        assert any(ln.strip().startswith("vcan") for ln in block[1:3]), block  # ip -d: link kind
 
 
 def test_python_can_socketcan_in_guest(guest: Path) -> None:
@@ -85,7 +93,7 @@ def test_canplayer_candump_reproduce_the_log(guest: Path) -> None:
     dumped = _frames(guest / "smoke-candump.log")
     # the one extra frame is the cansend 7FF#DEADBEEF after the replay
     assert _seq(dumped) == [*_seq(played), (0x7FF, bytes.fromhex("DEADBEEF"))]
-    assert all(m.channel == "vcan0" for m in dumped)
+    assert all(m.channel == "vcan1" for m in dumped)
     # canplayer paces by the log's own timestamps, so the bus span cannot be shorter than the log's
     span_log = played[-1].timestamp - played[0].timestamp
     span_bus = dumped[len(played) - 1].timestamp - dumped[0].timestamp
@@ -171,7 +179,10 @@ def test_recorder_file_closed_and_valid(service: Path) -> None:
     text = path.read_text()
     assert text.endswith("\n")
     frames = _frames(path)  # can.LogReader reads it fully
-    assert len(frames) == text.count("\n") == plan["expected_recorded"]
+    # every frame the service received (the DBC ids, plus the unknown ones if the kernel filter
+    # let them through: that is asserted separately below)
+    assert len(frames) == text.count("\n")
+    assert plan["expected_recorded"] <= len(frames) <= plan["expected_recorded"] + 2
     assert all(m.channel == "vcan0" for m in frames)
     status = _final_status(service)
     assert status["recorder"]["frames"] == len(frames)
@@ -185,32 +196,73 @@ def test_candump_and_recording_match_the_played_log(service: Path) -> None:
     bus = _frames(service / "svc-candump.log")
     # candump saw exactly: part 1, the burst, part 2 (ids and data, in order)
     assert _seq(bus) == played[: plan["part1"]] + inject + played[plan["part1"]:]
-    # the recorder saw the same minus what the kernel filter (DBC ids only) kept from the socket
+    # the recorder saw the same frames with the same kernel timestamps (one skb per frame on
+    # vcan: candump's socket and the service's get the same stamp). candump truncates the ns
+    # stamp to µs, the recorder rounds it: they may differ by 1 µs, never more.
     rec = _frames(service / "blackbox" / "frames.log")
     unknown = {0x7AB, 0x18DA00F1}
-    assert _seq(rec) == [f for f in _seq(bus) if f[0] not in unknown]
-    assert not any(m.arbitration_id in unknown for m in rec)
-    # one skb per frame on vcan: candump's and the service's kernel timestamps are the same
-    bus_known = [m for m in bus if m.arbitration_id not in unknown]
-    assert [round(m.timestamp * 1e6) for m in rec] == [round(m.timestamp * 1e6) for m in bus_known]
+    known_bus = [m for m in bus if m.arbitration_id not in unknown]
+    known_rec = [m for m in rec if m.arbitration_id not in unknown]
+    assert _seq(known_rec) == _seq(known_bus)
+    dt = [abs(round(a.timestamp * 1e6) - round(b.timestamp * 1e6)) for a, b in zip(known_rec, known_bus,
+                                                                                     strict=True)]
+    assert max(dt) <= 1
 
 
-def test_live_estimates_equal_replay_of_the_recording(service: Path) -> None:
-    from edge.config import load_config
-    from edge.pipeline import replay
-    from edge.publish import jsonable
+def test_kernel_filters_keep_unknown_ids_from_the_service(service: Path) -> None:
+    # the service opens vcan0 with can.kernel_filters=true: frames whose id is not in the DBC
+    # (7AB, 18DA00F1 from the burst) are on the bus (candump) but never reach its socket
+    unknown = {0x7AB, 0x18DA00F1}
+    bus = _frames(service / "svc-candump.log")
+    assert {m.arbitration_id for m in bus} & unknown == unknown
+    rec = _frames(service / "blackbox" / "frames.log")
+    assert [hex(m.arbitration_id) for m in rec if m.arbitration_id in unknown] == []
+    dec = _final_status(service)["decoder"]
+    assert dec.get("decoder", dec)["unknown_id"] == 0
 
-    live = _live_estimates(service)
-    assert len(live) > 100
-    cfg = load_config(None, [])
-    result = replay(service / "blackbox" / "frames.log", cfg)
-    ref = [json.loads(json.dumps(jsonable(e.as_dict()))) for e in result.estimates]
+
+def _replay(log: Path, tmp_path: Path, *extra: str) -> list[dict]:
+    out = tmp_path / f"replay{'-'.join(extra)}.jsonl"
+    proc = subprocess.run(
+        [sys.executable, "-m", "edge", "replay", str(log), "--out", str(out.with_suffix(".csv")),
+         "--jsonl", str(out), *extra],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return [json.loads(ln) for ln in out.read_text().splitlines() if ln.strip()]
+
+
+def _assert_prefix(live: list[dict], ref: list[dict]) -> None:
     # the live service stops on SIGTERM without flushing the aligner's last ticks; replay flushes
     # at the end of the file, so it may have a few more estimates at the very end, nothing else
-    assert len(ref) >= len(live)
-    assert ref[: len(live)] == live
+    assert len(live) > 100
+    assert len(live) <= len(ref) <= len(live) + 40
     t_last = max(e["t"] for e in live)
     assert all(e["t"] >= t_last - 0.5 for e in ref[len(live):])
+
+
+def test_live_estimates_equal_replay_of_the_recording(service: Path, tmp_path: Path) -> None:
+    """`adhesion-edge replay --per-frame` (the per-frame path the live service runs) of the
+    service's own black box gives exactly the live estimates: every field, bit for bit."""
+    live = _live_estimates(service)
+    ref = _replay(service / "blackbox" / "frames.log", tmp_path, "--per-frame")
+    _assert_prefix(live, ref)
+    assert ref[: len(live)] == live
+
+
+def test_live_estimates_match_batch_replay(service: Path, tmp_path: Path) -> None:
+    """The default (batch-decoded) replay agrees to floating-point rounding (contract: the batch
+    path equals the per-frame one to fp rounding); everything discrete is identical."""
+    live = _live_estimates(service)
+    ref = _replay(service / "blackbox" / "frames.log", tmp_path)
+    _assert_prefix(live, ref)
+    for a, b in zip(live, ref, strict=False):
+        assert a.keys() == b.keys()
+        for k, v in a.items():
+            if isinstance(v, float) and isinstance(b[k], float):
+                assert b[k] == pytest.approx(v, rel=1e-9, abs=1e-9), (k, a["t"], a["wheelset"])
+            else:
+                assert b[k] == v, (k, a["t"], a["wheelset"])
 
 
 def test_malformed_burst_counted_and_service_kept_running(service: Path) -> None:
@@ -237,19 +289,28 @@ def test_silent_node_flagged(service: Path) -> None:
     plan = _plan(service)
     node = plan["silent_node"]
     nodes = _node_stats(_final_status(service))
-    assert nodes[node]["stale"] >= 1
-    # where the node went silent on the bus (receive time): the recording's largest gap of its ids
-    rec = [m for m in _frames(service / "blackbox" / "frames.log") if m.arbitration_id in plan["silent_ids"]]
-    gaps = [(b.timestamp - a.timestamp, a.timestamp, b.timestamp) for a, b in zip(rec, rec[1:], strict=False)]
-    gap, a, b = max(gaps)
-    assert gap > 1.5
+    assert nodes[node]["stale"] >= 1  # the decoder logged and counted the silence
+    # where the node went silent on the bus (receive time): its largest gap in part 2 of the play
+    all_rec = _frames(service / "blackbox" / "frames.log")
+    t_part2 = all_rec[plan["part1"] + len(plan["inject"])].timestamp
+    rec = [m for m in all_rec if m.arbitration_id in plan["silent_ids"] and m.timestamp >= t_part2]
+    gap, a, b = max((q.timestamp - p.timestamp, p.timestamp, q.timestamp) for p, q in zip(rec, rec[1:],
+                                                                                            strict=False))
+    assert 1.9 < gap < 2.5  # the 2 s removed from the log (TCG adds scheduling jitter, not time)
     from edge.config import load_config
     from edge.records import Quality
 
-    ws = load_config(None, []).node(node).index
-    inside = [e for e in _live_estimates(service) if e["wheelset"] == ws and a + 0.3 < e["t"] < b]
-    assert inside, "no estimates for the silent node's wheelset during its silence"
-    assert all(int(e["quality"]) & (Quality.MISSING | Quality.RESET) for e in inside)
+    cfg = load_config(None, [])
+    ws = cfg.node(node).index
+    hold = cfg.align.hold_limit + cfg.align.latency
+    live = _live_estimates(service)
+    inside = [e for e in live if e["wheelset"] == ws and a + hold + 0.1 < e["t"] < b]
+    assert len(inside) >= 10, "no estimates for the silent node's wheelset during its silence"
+    assert all(int(e["quality"]) & Quality.MISSING for e in inside)
+    # ... and only that wheelset: the others are not marked missing for the whole silence
+    for other in {n.index for n in cfg.nodes if n.role == "wheelset"} - {ws}:
+        others = [e for e in live if e["wheelset"] == other and a + hold + 0.1 < e["t"] < b]
+        assert sum(bool(int(e["quality"]) & Quality.MISSING) for e in others) < len(others) / 2, other
 
 
 def test_zenoh_peer_on_guest_loopback_got_estimates(service: Path) -> None:
