@@ -17,7 +17,9 @@ Key space (``cfg.zenoh``; ``P = key_prefix`` = ``rail/<fleet>/<vehicle>`` by def
 Payloads are JSON (``Encoding.APPLICATION_JSON``) with ``schema`` and ``schema_version`` fields, each
 described by a JSON Schema in ``config/schemas/``. If the session cannot be opened (client mode and
 an unreachable router), the service keeps running: :meth:`ZenohPublisher.tick` retries with back-off,
-and the store re-offers every event that did not go out while the link was down.
+and the store re-offers every event that did not reach anyone: a never-put wildcard publisher on
+``P/events/low-adhesion/*`` tells, by its matching status, whether a subscriber or a storage (local
+or behind a router) takes event keys right now.
 """
 
 from __future__ import annotations
@@ -117,6 +119,7 @@ class ZenohPublisher:
         self._last_est: dict[int, float] = {}
         self._status_pub = None
         self._queryable = None
+        self._ev_probe = None
         self._token = None
         self._next_try = 0.0
         self._backoff = 1.0
@@ -160,6 +163,9 @@ class ZenohPublisher:
         s = self.session
         self._token = s.liveliness().declare_token(f"{self.prefix}/{self.cfg.zenoh.liveliness_key}")
         self._queryable = s.declare_queryable(f"{self.prefix}/events/**", self._on_query, complete=True)
+        # never put on: its matching status says whether anyone (a subscriber, a router with a storage
+        # or a subscriber behind it) takes event keys, i.e. whether an event put is delivered now
+        self._ev_probe = s.declare_publisher(f"{self.events_base}/*")
         self._status_pub = ze.declare_advanced_publisher(
             s,
             self.status_key,
@@ -197,13 +203,22 @@ class ZenohPublisher:
         except Exception:
             return False
 
+    def events_matched(self) -> bool:
+        """True when some subscriber or storage matches the event keys (a put is delivered now)."""
+        if self.session is None or self._ev_probe is None:
+            return False
+        try:
+            return bool(self._ev_probe.matching_status.matching)
+        except Exception:
+            return self.link_up()
+
     def tick(self) -> None:
         """Periodic housekeeping from the service loop: reconnect, re-offer deferred events."""
         if self.session is None:
             if time.monotonic() >= self._next_try:
                 self.start()
             return
-        if self.counters["events_deferred"] and self.link_up():
+        if self.counters["events_deferred"] and self.events_matched():
             self.reoffer()
 
     # ------------------------------------------------------------------ publishing
@@ -235,13 +250,13 @@ class ZenohPublisher:
         return n
 
     def publish_event(self, doc: dict) -> bool:
-        """Put one event state (already in the store). True if it went out with the link up."""
+        """Put one event state (already in the store). True if a subscriber or storage matched it."""
         import zenoh
 
         if self.session is None:
             self.counters["events_deferred"] += 1
             return False
-        up = self.link_up()
+        up = self.events_matched()
         try:
             self.session.put(
                 f"{self.events_base}/{doc['event_id']}",
@@ -264,8 +279,8 @@ class ZenohPublisher:
         return True
 
     def reoffer(self) -> int:
-        """Put again every stored event state that has not gone out with the link up."""
-        if self.store is None or self.session is None or not self.link_up():
+        """Put again every stored event state that went out while nobody matched the event keys."""
+        if self.store is None or self.session is None or not self.events_matched():
             return 0
         docs = self.store.unpublished()
         self.counters["events_deferred"] = 0
@@ -318,6 +333,7 @@ class ZenohPublisher:
         return {
             "connected": self.session is not None,
             "link_up": self.link_up(),
+            "events_matched": self.events_matched(),
             "zid": str(self.session.zid()) if self.session is not None else None,
             "last_error": self.last_error,
             **self.counters,
@@ -330,14 +346,15 @@ class ZenohPublisher:
             s, self.session = self.session, None
             if s is None:
                 return
-            for ent in [self._status_pub, self._queryable, *self._est_pubs.values(), self._token]:
+            for ent in [self._status_pub, self._queryable, self._ev_probe, *self._est_pubs.values(),
+                        self._token]:
                 if ent is None:
                     continue
                 try:
                     ent.undeclare()
                 except Exception as exc:
                     log.debug("undeclare: %s", exc)
-            self._status_pub = self._queryable = self._token = None
+            self._status_pub = self._queryable = self._token = self._ev_probe = None
             self._est_pubs.clear()
             try:
                 s.close()

@@ -2,7 +2,8 @@
 
 The service writes every event state here *before* publishing it (:meth:`EventStore.put`, committed
 with ``synchronous=FULL``, so it survives ``kill -9`` and power loss), marks it published when the
-put went out while the link was up, and re-offers whatever is unpublished when the link returns.
+put went out while a subscriber or storage matched the event keys, and re-offers whatever is
+unpublished when the link returns.
 The Zenoh queryable answers history queries from :meth:`EventStore.query`, so a late-joining
 watcher gets every event even if the service restarted in between. Open events are recovered from
 :meth:`open_events` on restart.

@@ -242,3 +242,39 @@ def test_malformed_zenoh_config_is_a_clear_error(tmp_path):
                         str(tmp_path / "s.sqlite"), "--duration", "1"], cwd=tmp_path, env=ENV,
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 1 and "malformed Zenoh config" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_link_drop_events_are_stored_then_reoffered_when_it_returns(tmp_path):
+    port = ws.free_port()
+    cfg = ws.make_config(tmp_path, port)
+    src = ws.QueueSource()
+    svc, stop, th = start_service_thread(cfg, port, src, tmp_path)
+    conf = ws.peer_config_json(connect_port=port)
+    try:
+        s1 = zenoh.open(zenoh.Config.from_json5(conf))
+        got1 = []
+        sub1 = s1.declare_subscriber("rail/**/events/**",
+                                      lambda s: got1.append(json.loads(s.payload.to_string())))
+        assert ws.wait_for(svc.publisher.events_matched, 10.0)
+        src.push(ws.low_stretch(1.8e9))
+        assert ws.wait_for(lambda: any(d["state"] == "closed" for d in got1), 10.0)
+        assert svc.store.unpublished() == []
+        sub1.undeclare()
+        s1.close()  # the radio link goes down
+        assert ws.wait_for(lambda: not svc.publisher.events_matched(), 10.0)
+        src.push(ws.low_stretch(1.8e9 + 10))
+        assert ws.wait_for(lambda: svc.detector.counters["closed"] == 2, 10.0)
+        pending = [d["event_id"] for d in svc.store.unpublished()]
+        assert len(pending) == 1  # stored, not yet delivered
+        # the link comes back: the service re-offers the stored state by itself
+        s2 = zenoh.open(zenoh.Config.from_json5(conf))
+        got2 = []
+        sub2 = s2.declare_subscriber("rail/**/events/**",
+                                      lambda s: got2.append(json.loads(s.payload.to_string())))
+        assert ws.wait_for(lambda: any(d["event_id"] == pending[0] for d in got2), 10.0)
+        assert ws.wait_for(lambda: svc.store.unpublished() == [], 5.0)
+        assert svc.publisher.counters["events_reoffered"] >= 1
+        sub2.undeclare()
+        s2.close()
+    finally:
+        stop_service(svc, stop, th)
