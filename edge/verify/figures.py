@@ -117,7 +117,8 @@ def figure4(outcomes: Sequence[RunOutcome], out_dir: Path, variants: Sequence[st
     # One run per distinct lowest μ (the paper's two cases: dry->low, dry->very low), lowest first.
     by_file = {f: [o for o in steps if o.file == f] for f in files}
     first_by_low: dict[float, str] = {}
-    for f in files:
+    # per level prefer the run that also steps back up (most changes), then the file name
+    for f in sorted(files, key=lambda f: (-len(by_file[f][0].changes), f)):
         lo = round(min((c.mu_after for c in by_file[f][0].changes), default=1.0), 6)
         first_by_low.setdefault(lo, f)
     picked = [first_by_low[lo] for lo in sorted(first_by_low, reverse=True)][-2:]

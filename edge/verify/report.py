@@ -117,6 +117,21 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
             "mae": float(err.mean()) if err.size else float("nan"),
         }
     confusion = m.confusion_matrix(true_cls_all, [str(c) for c in est_cls_all])
+    # The paper's own three levels (Table 1 rows), from the rows at exactly those μ.
+    paper_levels = {}
+    for lv, (mu_p, _pct_p) in PAPER_TABLE1.items():
+        row = next((r for r in levels if abs(r["mu"] - mu_p) < 1e-9), None)
+        paper_levels[lv] = (
+            {
+                "mu": mu_p,
+                "instants": row["instants"],
+                "runs": row["runs"],
+                "time_in_region": row["time_in_region"],
+                "mae": row["mae"],
+            }
+            if row
+            else {"mu": mu_p, "instants": 0, "runs": 0, "time_in_region": float("nan"), "mae": float("nan")}
+        )
 
     # --- Step response ---------------------------------------------------------------------------
     steps = []
@@ -234,9 +249,9 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
                 "peak_est": float(np.max(np.abs(est[ok]))),
             }
 
-    targets = _targets(by_class, step_groups, steps, false_alarms, patches)
+    targets = _targets(paper_levels, by_class, steps, false_alarms, patches)
     return {
-        "table1": {"levels": levels, "by_class": by_class},
+        "table1": {"levels": levels, "paper_levels": paper_levels, "by_class": by_class},
         "confusion": confusion,
         "steps": steps,
         "step_summary": step_groups,
@@ -254,15 +269,16 @@ def _t0(out: RunOutcome) -> float:
     return 0.0
 
 
-def _targets(by_class, step_groups, steps, false_alarms, patches) -> dict:
+def _targets(paper_levels, by_class, steps, false_alarms, patches) -> dict:
     t = {}
     for lv, floor in TARGETS["time_in_region"].items():
-        v = by_class[lv]["time_in_region"]
-        t[f"time_in_region_{lv}"] = {
-            "target": floor,
-            "value": v,
-            "met": bool(v == v and v >= floor) if by_class[lv]["instants"] else None,
-        }
+        for key, src in ((f"time_in_region_{lv}", paper_levels), (f"time_in_region_{lv}_pooled", by_class)):
+            v = src[lv]["time_in_region"]
+            t[key] = {
+                "target": floor,
+                "value": v,
+                "met": bool(v == v and v >= floor) if src[lv]["instants"] else None,
+            }
     down = [s for s in steps if s["from"] == m.DRY and s["to"] in (m.LOW, m.VERY_LOW)]
     worst = [s["settle_s"] for s in down]
     t["steps_within_3s"] = {
@@ -271,6 +287,14 @@ def _targets(by_class, step_groups, steps, false_alarms, patches) -> dict:
         "not_settled": sum(v is None for v in worst),
         "count": len(worst),
         "met": (all(v is not None and v <= TARGETS["step_s"] for v in worst)) if worst else None,
+    }
+    det = [s["detect_s"] for s in down]
+    t["steps_detected_within_3s"] = {
+        "target": TARGETS["step_s"],
+        "value": (None if any(v is None for v in det) else max(det)) if det else None,
+        "not_settled": sum(v is None for v in det),
+        "count": len(det),
+        "met": (all(v is not None and v <= TARGETS["step_s"] for v in det)) if det else None,
     }
     t["no_false_event_dry"] = {
         "target": 0,
@@ -378,9 +402,20 @@ def write_report(
     lines += [head, "|" + "---|" * (3 + len(variants))]
     for lv in m.LEVELS:
         mu, paper = PAPER_TABLE1[lv]
+        cells = [_pct(doc["variants"][v]["table1"]["paper_levels"][lv]["time_in_region"]) for v in variants]
+        lines.append(
+            f"| {lv} (μ = {mu}) | {paper:.0f} % | "
+            + " | ".join(cells)
+            + f" | ≥ {100 * TARGETS['time_in_region'][lv]:.0f} % |"
+        )
+    for lv in m.LEVELS:
+        mus = sorted(
+            {r["mu"] for v in variants for r in doc["variants"][v]["table1"]["levels"] if r["level"] == lv},
+            reverse=True,
+        )
         cells = [_pct(doc["variants"][v]["table1"]["by_class"][lv]["time_in_region"]) for v in variants]
         lines.append(
-            f"| {lv} | {paper:.0f} % (μ = {mu}) | "
+            f"| {lv}, all held-out μ ({', '.join(f'{x:g}' for x in mus)}) | – | "
             + " | ".join(cells)
             + f" | ≥ {100 * TARGETS['time_in_region'][lv]:.0f} % |"
         )
@@ -403,10 +438,14 @@ def write_report(
         "|---|" + "---|" * len(variants),
     ]
     names = {
-        "time_in_region_dry": "time in region, dry ≥ 90 %",
-        "time_in_region_low": "time in region, low ≥ 90 %",
-        "time_in_region_very_low": "time in region, very low ≥ 99 %",
-        "steps_within_3s": "every dry→low / dry→very low step settled within 3 s (worst)",
+        "time_in_region_dry": "time in region, dry (μ 0.56) ≥ 90 %",
+        "time_in_region_low": "time in region, low (μ 0.072) ≥ 90 %",
+        "time_in_region_very_low": "time in region, very low (μ 0.038) ≥ 99 %",
+        "time_in_region_dry_pooled": "time in region, every dry-class μ ≥ 90 %",
+        "time_in_region_low_pooled": "time in region, every low-class μ ≥ 90 %",
+        "time_in_region_very_low_pooled": "time in region, every very-low-class μ ≥ 99 %",
+        "steps_within_3s": "every dry→low / dry→very low step: new class within 3 s, every wheelset (worst)",
+        "steps_detected_within_3s": "same, estimate leaves 'dry' for good within 3 s (worst)",
         "no_false_event_dry": "no low-adhesion event on dry runs (events)",
         "every_patch_found": "every leaf patch found (found)",
     }
@@ -417,7 +456,7 @@ def write_report(
             val = tg["value"]
             if key.startswith("time_in_region"):
                 txt = _pct(val)
-            elif key == "steps_within_3s":
+            elif key.startswith("steps_"):
                 txt = (
                     f"{tg['not_settled']} of {tg['count']} not settled"
                     if tg.get("not_settled")

@@ -81,6 +81,9 @@ def test_table1_confusion_and_false_alarms():
     assert v["targets"]["no_false_event_dry"]["met"] is False
     assert v["targets"]["time_in_region_very_low"]["met"] is False
     assert v["targets"]["time_in_region_low"]["met"] is None
+    # The paper's level rows are the runs at exactly 0.56 / 0.072 / 0.038.
+    assert v["table1"]["paper_levels"]["dry"]["time_in_region"] == pytest.approx(0.75)
+    assert v["table1"]["paper_levels"]["low"]["instants"] == 0
 
 
 def test_steps_and_patches(tmp_path):
@@ -108,7 +111,7 @@ def test_steps_and_patches(tmp_path):
     assert json.loads((tmp_path / "metrics.json").read_text())["variants"]["paper"]["patches"]["found"] == 1
     write_report(doc, tmp_path / "report.md")
     text = (tmp_path / "report.md").read_text()
-    assert "| dry | 69 % (μ = 0.56)" in text and "not met" in text
+    assert "| dry (μ = 0.56) | 69 % |" in text and "not met" in text
 
 
 def test_truth_changes_and_patch_intervals():
