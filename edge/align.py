@@ -21,8 +21,8 @@ Rules (both paths):
 * A silence of every source longer than ``reset_gap``, or time going backwards by more than
   ``reset_gap``, ends the segment: the remaining ticks are flushed and a new timeline starts at the
   new time with ``reset`` set on its first tick.
-* ``reset`` is also set on the first tick at which a node is back after being MISSING for longer
-  than ``reset_gap``.
+* A single node falling silent does *not* set ``reset``: its MISSING flags already tell the
+  estimator which wheelsets must restart, and the others carry on untouched.
 * Speed per tick: the last GNSS speed at or before ``t_k``, NaN when none or older than
   ``cfg.gps.stale_after``.
 """
@@ -95,7 +95,6 @@ class Aligner:
         }
         self.speed_s: list[float] = []
         self.speed_v: list[float] = []
-        self.miss_run = dict.fromkeys(p.nodes, 0)
         self.first_tick = True
         self.active = True
         self.counters["segments"] += 1
@@ -151,12 +150,6 @@ class Aligner:
                 for c, (s, v) in self.samples[n].items():
                     row[c], f = _value_at(s, v, t, p.latency, p.hold)
                     q |= f
-                if q & MISSING:
-                    self.miss_run[n] += 1
-                else:
-                    if self.miss_run[n] * p.dt > p.reset_gap:
-                        reset = True
-                    self.miss_run[n] = 0
                 per_node[n] = (row, q)
             j = bisect_right(self.speed_s, t)
             speed = self.speed_v[j - 1] if j > 0 and t - self.speed_s[j - 1] <= p.stale_after else math.nan
@@ -361,8 +354,6 @@ def align_arrays(
                 q |= f
             data[name] = arr
             quality[name] = q
-            if nt and p.cols[name]:
-                _mark_returns(q & MISSING != 0, dt, p.reset_gap, reset)
         sp_ok = keep & (seg_nodes < 0) & np.isfinite(speed[b:e])
         ss, sv = seg_ts[sp_ok], speed[b:e][sp_ok]
         if ss.shape[0] > 1:
@@ -381,22 +372,6 @@ def align_arrays(
         if nt:
             blocks.append(AlignedBlock(t=t, data=data, quality=quality, speed=spd, reset=reset))
     return blocks, counters
-
-
-def _mark_returns(missing: np.ndarray, dt: float, reset_gap: float, reset: np.ndarray) -> None:
-    """Set ``reset`` where a node is back after a MISSING run longer than ``reset_gap``."""
-    if not missing.any():
-        return
-    d = np.diff(missing.astype(np.int8), prepend=0)
-    run_starts = np.flatnonzero(d == 1)
-    run_ends = np.flatnonzero(d == -1)  # first non-missing tick after a run
-    for s0 in run_starts:
-        after = run_ends[run_ends > s0]
-        if after.shape[0] == 0:
-            break
-        e0 = int(after[0])
-        if (e0 - int(s0)) * dt > reset_gap:
-            reset[e0] = True
 
 
 def block_equal(a: AlignedBlock | None, b: AlignedBlock | None) -> dict[str, Any]:

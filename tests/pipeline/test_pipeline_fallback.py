@@ -79,4 +79,6 @@ def test_float_and_big_endian_signals():
     # float AccY: 1.5 sin(k/25) as float32, interpolated (error << 1e-3 at this step)
     ky = (per.t - T0 - 0.0011) / 0.005
     np.testing.assert_allclose(per.data["WS1"][good, 1], 1.5 * np.sin(ky[good] / 25), atol=1e-3)
-    assert per.reset.sum() == 2  # start, and back after 0.8 s of silence
+    # the only box is silent for 0.8 s > reset_gap: that is a silence of every source, so the
+    # timeline restarts (a new segment, reset on its first tick)
+    assert per.reset.sum() == 2

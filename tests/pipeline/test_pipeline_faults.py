@@ -182,12 +182,11 @@ def test_node_silent_for_two_seconds_and_returning(cfg, clean):
     # the other nodes are untouched
     for n in ("WS1", "WS3", "WS4", "BG1", "BG2"):
         assert not block.quality[n].any()
-    # reset exactly once more (besides the first tick), when WS2 is back
-    resets = np.flatnonzero(block.reset)
-    assert resets[0] == 0 and len(resets) == 2
-    t_reset = block.t[resets[1]]
-    assert t_on - cfg.align.hold_limit <= t_reset <= t_on + 0.01
-    assert al["resets"] == 2
+    # one silent box does not reset the whole timeline (only the first tick carries reset): its
+    # MISSING flags tell the estimator which wheelsets restart, the others carry on
+    assert np.flatnonzero(block.reset).tolist() == [0] and al["resets"] == 1
+    back = np.flatnonzero((block.t > t_on - 0.01) & (q == 0))[0]
+    assert t_on - cfg.align.hold_limit <= block.t[back] <= t_on + 0.01
     # clean data again after the return
     after = block.t > t_on + 0.05
     assert not q[after].any()
