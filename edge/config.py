@@ -448,8 +448,9 @@ class AssessmentConfig:
     min_speed: float = field(default=8.0, **_nonneg())  # m/s; below this no adhesion estimate
     window_kind: Literal["boxcar", "ewm"] = "boxcar"  # moving window shape (ewm: same mean age)
     # creep_slope only: whose creep slope a wheelset reports: its own, its bogie's trailing wheelset
-    # (less flange contact, a cleaner creep force), or both wheelsets of the bogie pooled
-    combine: Literal["own", "trailing", "bogie"] = "trailing"
+    # (less flange contact, a cleaner creep force), both wheelsets of the bogie pooled, or the trailing
+    # wheelsets of all bogies pooled (vehicle_trailing)
+    combine: Literal["own", "trailing", "bogie", "vehicle_trailing"] = "trailing"
 
 
 # --------------------------------------------------------------------------------------------
