@@ -44,6 +44,11 @@ def start_service_thread(cfg, port, source, tmp_path, **kw):
     return svc, stop, th
 
 
+def n_closed(svc) -> int:
+    """Closed events stored and handed to Zenoh (events_emitted is appended after both)."""
+    return sum(d["state"] == "closed" for d in svc.events_emitted)
+
+
 def stop_service(svc, stop, th):
     stop.set()
     th.join(5)
@@ -62,7 +67,7 @@ def test_subscriber_in_another_process_validates_against_schemas(tmp_path):
         assert ws.wait_for(svc.publisher.link_up, 5.0)
         time.sleep(0.3)  # the subscriber's declaration reaches the service's session
         src.push(ws.low_stretch(1.8e9, dry=1.0, low=1.5, dry_after=1.0))
-        assert ws.wait_for(lambda: svc.detector.counters["closed"] == 1, 10.0)
+        assert ws.wait_for(lambda: n_closed(svc) == 1, 10.0)
         time.sleep(0.6)  # a few status periods
     finally:
         stop_service(svc, stop, th)
@@ -108,7 +113,7 @@ def test_restarted_watcher_receives_every_missed_event_exactly_once(tmp_path):
         time.sleep(0.3)
         t0 = 1.8e9
         src.push(ws.low_stretch(t0))
-        assert ws.wait_for(lambda: svc.detector.counters["closed"] == 1, 10.0)
+        assert ws.wait_for(lambda: n_closed(svc) == 1, 10.0)
         first = svc.events_emitted[-1]["event_id"]
 
         def seen_live():
@@ -124,7 +129,7 @@ def test_restarted_watcher_receives_every_missed_event_exactly_once(tmp_path):
         # while nobody watches: two more events open and close
         src.push(ws.low_stretch(t0 + 10))
         src.push(ws.low_stretch(t0 + 20))
-        assert ws.wait_for(lambda: svc.detector.counters["closed"] == 3, 10.0)
+        assert ws.wait_for(lambda: n_closed(svc) == 3, 10.0)
         missed = [d["event_id"] for d in svc.events_emitted if d["state"] == "closed"][1:]
         w2 = subprocess.run(watch_cmd(port, db, 3), cwd=tmp_path, env=ENV, capture_output=True, text=True,
                             timeout=30)
@@ -205,7 +210,7 @@ def test_unreachable_router_keeps_estimating_storing_then_reoffers(tmp_path):
     router = None
     try:
         src.push(ws.low_stretch(1.8e9))
-        assert ws.wait_for(lambda: svc.detector.counters["closed"] == 1, 10.0)
+        assert ws.wait_for(lambda: n_closed(svc) == 1, 10.0)
         assert svc.publisher.session is None and svc.publisher.counters["open_failures"] >= 1
         assert svc.estimates >= 4 * 100
         stored = svc.store.query()
@@ -263,7 +268,7 @@ def test_link_drop_events_are_stored_then_reoffered_when_it_returns(tmp_path):
         s1.close()  # the radio link goes down
         assert ws.wait_for(lambda: not svc.publisher.events_matched(), 10.0)
         src.push(ws.low_stretch(1.8e9 + 10))
-        assert ws.wait_for(lambda: svc.detector.counters["closed"] == 2, 10.0)
+        assert ws.wait_for(lambda: n_closed(svc) == 2, 10.0)
         pending = [d["event_id"] for d in svc.store.unpublished()]
         assert len(pending) == 1  # stored, not yet delivered
         # the link comes back: the service re-offers the stored state by itself
