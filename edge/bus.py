@@ -296,7 +296,13 @@ def paced(
     if pace not in ("fast", "recorded"):
         raise ValueError(f"pace must be 'fast' or 'recorded', got {pace!r}")
     if pace == "fast":
-        yield from frames
+        if stop is None:
+            yield from frames
+            return
+        for msg in frames:
+            if stop.is_set():
+                return
+            yield msg
         return
     t_start = time.monotonic()
     ts0: float | None = None

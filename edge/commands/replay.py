@@ -15,10 +15,13 @@ decoder's counters (accepted and every rejection reason per node) are printed.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 import math
+import signal
 import sys
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -108,7 +111,18 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.set)
     if not Path(args.log).is_file():
         raise SourceError(f"{args.log}: log file not found")
-    result = replay(args.log, cfg, batch=not args.per_frame, pace=args.pace)
+    # SIGINT/SIGTERM stop a per-frame or paced replay cleanly: what was estimated so far is written
+    stop = threading.Event()
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        # not in the main thread (e.g. called from a test harness) there are no handlers
+        with contextlib.suppress(ValueError):
+            previous[sig] = signal.signal(sig, lambda *_: stop.set())
+    try:
+        result = replay(args.log, cfg, batch=not args.per_frame, pace=args.pace, stop=stop)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     write_csv(result.estimates, args.out)
     if args.jsonl:
         write_jsonl(result.estimates, args.jsonl)
@@ -117,5 +131,7 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {len(result.estimates)} estimates to {args.out}"
         + (f" and {args.jsonl}" if args.jsonl else "")
     )
+    if stop.is_set():
+        print("interrupted: the output covers the frames replayed before the signal")
     sys.stdout.flush()
-    return 0
+    return 130 if stop.is_set() else 0

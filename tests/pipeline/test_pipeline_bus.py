@@ -6,6 +6,7 @@ import csv
 import json
 import threading
 import time
+from pathlib import Path
 
 import can
 import pytest
@@ -194,3 +195,31 @@ def test_replay_command_reports_bad_input(tmp_path, capsys):
     bad.write_text("can: {bitrate: fast}\n")
     assert cli_main(["replay", str(tmp_path / "missing.log"), "--config", str(bad)]) == 1
     assert "bad.yaml" in capsys.readouterr().err
+
+
+def test_replay_command_stops_cleanly_on_sigterm(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    log = tmp_path / "long.log"
+    write_log(make_frames(20.0, status=False), log)
+    out = tmp_path / "est.csv"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    here = str(Path(__file__).parent)
+    code = (
+        "import edge.pipeline as p, sys\n"
+        f"sys.path.insert(0, {here!r})\n"
+        "from conftest import StandInEstimator\n"
+        "p.make_estimator = lambda cfg, keep_series=False: StandInEstimator()\n"
+        "from edge.cli import main\n"
+        f"raise SystemExit(main(['replay', {str(log)!r}, '--out', {str(out)!r}, '--pace', 'recorded']))\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, text=True)
+    time.sleep(1.5)  # let it replay ~1 s of the 20 s at the recorded pace (not a timing assertion)
+    proc.send_signal(15)
+    stdout, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 130
+    assert "interrupted" in stdout
+    rows = out.read_text().splitlines()
+    assert rows[0].startswith("t,wheelset") and 1 < len(rows) < 20 * 20
