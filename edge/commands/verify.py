@@ -92,11 +92,26 @@ def run(args: argparse.Namespace) -> int:
     outcomes = run_suite(
         args.suite, variants, config_path=args.config, overrides=args.set, jobs=args.jobs, progress=progress
     )
-    doc = report.build_metrics(outcomes, cfg, suite=_suite_label(args.suite), variants=labels)
+    doc = report.build_metrics(
+        outcomes,
+        cfg,
+        suite=_suite_label(args.suite),
+        variants=labels,
+        overrides={v.label: [_repo_relative_text(o) for o in v.overrides] for v in variants},
+    )
     report.write_metrics(doc, out_dir / "metrics.json")
     figs = [] if args.no_figures else figures.draw_all(outcomes, out_dir, labels, cfg.assessment.window)
     elapsed = time.perf_counter() - started
-    report.write_report(doc, out_dir / "report.md", figs, runtime_s=elapsed)
+    import shlex
+    import sys
+
+    argv = sys.argv[1:]  # the command line as typed (None when called from a test)
+    command = (
+        "adhesion-edge " + " ".join(shlex.quote(_repo_relative_text(a)) for a in argv)
+        if "verify" in argv
+        else None
+    )
+    report.write_report(doc, out_dir / "report.md", figs, runtime_s=elapsed, command=command)
     # Wall-clock figures stay out of metrics.json (which must be identical run to run).
     (out_dir / "timing.json").write_text(
         json.dumps({"seconds": round(elapsed, 1), "jobs": args.jobs, "scenarios": n, "variants": labels})
@@ -133,6 +148,13 @@ def method_calibrations(cfg, specs: list[str]) -> dict[str, str]:
 
 def _pct(v) -> str:
     return "n/a" if v is None else f"{100 * v:.1f} %"
+
+
+def _repo_relative_text(text: str) -> str:
+    """An override with any absolute path inside the repo written relative to it (portable record)."""
+    from edge.paths import REPO_ROOT
+
+    return text.replace(str(REPO_ROOT) + "/", "")
 
 
 def _suite_label(path: str) -> str:

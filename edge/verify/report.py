@@ -310,9 +310,13 @@ def _targets(paper_levels, by_class, steps, false_alarms, patches) -> dict:
 
 
 def build_metrics(
-    outcomes: Sequence[RunOutcome], cfg: EdgeConfig, suite: str, variants: Sequence[str]
+    outcomes: Sequence[RunOutcome],
+    cfg: EdgeConfig,
+    suite: str,
+    variants: Sequence[str],
+    overrides: dict[str, Sequence[str]] | None = None,
 ) -> dict:
-    """The whole ``metrics.json`` document."""
+    """The whole ``metrics.json`` document (``overrides``: each variant's config overrides, recorded)."""
     runs, seen = [], set()
     for out in outcomes:
         if out.file in seen:
@@ -355,6 +359,7 @@ def build_metrics(
         "paper": {"table1_percent": {k: v[1] for k, v in PAPER_TABLE1.items()}, "step_s": PAPER_STEP_S},
         "targets": TARGETS,
         "runs": runs,
+        "variant_overrides": {k: list(v) for k, v in (overrides or {}).items()},
         "variants": {},
     }
     for label in variants:
@@ -384,7 +389,11 @@ def _met(v) -> str:
 
 
 def write_report(
-    doc: dict, path: str | Path, figures: Sequence[str] = (), runtime_s: float | None = None
+    doc: dict,
+    path: str | Path,
+    figures: Sequence[str] = (),
+    runtime_s: float | None = None,
+    command: str | None = None,
 ) -> None:
     """``report.md``: headline table beside the paper, per-level detail, steps, events, figures."""
     variants = list(doc["variants"])
@@ -415,7 +424,7 @@ def write_report(
         )
         cells = [_pct(doc["variants"][v]["table1"]["by_class"][lv]["time_in_region"]) for v in variants]
         lines.append(
-            f"| {lv}, all held-out μ ({', '.join(f'{x:g}' for x in mus)}) | – | "
+            f"| {lv}, every μ of the suite in this class ({', '.join(f'{x:g}' for x in mus)}) | – | "
             + " | ".join(cells)
             + f" | ≥ {100 * TARGETS['time_in_region'][lv]:.0f} % |"
         )
@@ -586,6 +595,14 @@ def write_report(
             f"| {r['seed']} | {_num(r['distance_km'])} | {'yes' if r['vehicle_overrides'] else 'no'} |"
         )
     lines += ["", "## Definitions", ""] + [f"- **{k}**: {v}" for k, v in doc["definitions"].items()]
+    if doc.get("variant_overrides"):
+        lines += ["", "## Variants (config overrides on top of the service config)", ""]
+        lines += [
+            f"- `{k}`: " + (", ".join(f"`{o}`" for o in v) or "none")
+            for k, v in doc["variant_overrides"].items()
+        ]
+    if command:
+        lines += ["", "## Reproduce", "", "```", command, "```"]
     if runtime_s is not None:
         lines += ["", f"Run time of this verification: {runtime_s:.0f} s."]
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
