@@ -7,9 +7,10 @@ Key space (``cfg.zenoh``; ``P = key_prefix`` = ``rail/<fleet>/<vehicle>`` by def
 * ``P/events/low-adhesion/<event_id>`` — every event state (opened, updated, closed); one key per
   event, so a zenohd storage keeps every event (storages hold the latest value per key).
   ``CongestionControl.BLOCK``, ``Priority.INTERACTIVE_HIGH``.
-* ``P/events/**`` queryable — answers from the local SQLite store: the latest state of every event
-  still in retention (selector parameters ``since=<epoch s>``, ``limit=<n>``). Late joiners and
-  restarted watchers use it; it works across service restarts, unlike an in-memory cache.
+* ``P/events/**`` queryable — answers from the local SQLite store: the latest state of the newest
+  ``zenoh.history`` events in retention (selector parameters ``since=<epoch s>``, ``limit=<n>``).
+  Late joiners and restarted watchers use it; it works across service restarts, unlike an
+  in-memory cache.
 * ``P/status`` — health; a ``zenoh.ext`` advanced publisher with a one-sample cache, so a watcher
   that joins late gets the latest status at once (``HistoryConfig(detect_late_publishers=True)``).
 * ``P/alive`` — liveliness token of the vehicle.
@@ -314,7 +315,9 @@ class ZenohPublisher:
         params = _parse_params(str(query.parameters))
         try:
             since = float(params["since"]) if "since" in params else None
-            limit = int(params["limit"]) if "limit" in params else None
+            # zenoh.history bounds one answer (the newest events); a query may ask for fewer
+            limit = min(int(params["limit"]), self.cfg.zenoh.history) if "limit" in params \
+                else self.cfg.zenoh.history
         except ValueError:
             query.reply_err("bad parameters: since=<epoch s>, limit=<n>")
             return

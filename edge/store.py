@@ -123,13 +123,14 @@ class EventStore:
         return self._docs("SELECT doc FROM events WHERE published_seq < seq ORDER BY start_time")
 
     def query(self, *, since: float | None = None, limit: int | None = None) -> list[dict]:
-        """Latest state of every stored event (start_time >= since), oldest first."""
-        sql = "SELECT doc FROM events WHERE start_time >= ? ORDER BY start_time"
+        """Latest state of every stored event (start_time >= since), oldest first; with ``limit``,
+        only the newest ``limit`` of them (still oldest first)."""
+        sql = "SELECT doc FROM events WHERE start_time >= ? ORDER BY start_time DESC"
         args: tuple = (since if since is not None else float("-inf"),)
         if limit is not None:
             sql += " LIMIT ?"
             args += (int(limit),)
-        return self._docs(sql, args)
+        return self._docs(sql, args)[::-1]
 
     def count(self) -> int:
         with self._lock:

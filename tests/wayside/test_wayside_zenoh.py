@@ -283,3 +283,32 @@ def test_link_drop_events_are_stored_then_reoffered_when_it_returns(tmp_path):
         s2.close()
     finally:
         stop_service(svc, stop, th)
+
+
+def test_history_queryable_parameters(tmp_path):
+    port = ws.free_port()
+    cfg = ws.make_config(tmp_path, port, extra=["zenoh.history=3"])
+    store = EventStore(tmp_path / "h.sqlite")
+    for i in range(5):
+        store.put({"event_id": f"unit-001-{i}", "seq": 0, "state": "closed", "start_time": 100.0 + i,
+                   "end_time": 101.0 + i})
+    pub = ZenohPublisher(cfg, store, overrides=ws.zenoh_listen(port))
+    assert pub.start()
+    s = zenoh.open(zenoh.Config.from_json5(ws.peer_config_json(connect_port=port)))
+    try:
+        assert ws.wait_for(lambda: bool(s.info.peers_zid()), 5.0)
+
+        def ids(selector):
+            return [json.loads(r.ok.payload.to_string())["event_id"] for r in s.get(selector, timeout=3)
+                    if r.ok is not None]
+
+        assert ids("rail/**/events/**") == ["unit-001-2", "unit-001-3", "unit-001-4"]  # newest 3
+        assert ids("rail/**/events/**?limit=1") == ["unit-001-4"]
+        assert ids("rail/**/events/**?since=103.5") == ["unit-001-4"]
+        assert ids("rail/demo-fleet/unit-001/events/low-adhesion/unit-001-3") == ["unit-001-3"]
+        errs = [r.err for r in s.get("rail/**/events/**?since=soon", timeout=3) if r.err is not None]
+        assert len(errs) == 1 and "since" in errs[0].payload.to_string()
+    finally:
+        s.close()
+        pub.close()
+        store.close()
