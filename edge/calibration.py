@@ -71,11 +71,15 @@ class Lookup:
         return np.array([p[1] for p in self.points])
 
     def __call__(self, measure: np.ndarray | float) -> np.ndarray:
-        """mu for ``measure`` (NaN where the measure is not a positive finite number)."""
+        """mu for ``measure`` (NaN where it is not finite).
+
+        A measure at or below zero lies below the calibrated range and maps to the first point's mu, like
+        any other measure below it (for ``creep_slope``, a force that does not follow the creepage at all).
+        """
         x = np.asarray(measure, dtype=float)
-        ok = np.isfinite(x) & (x > 0)
+        ok = np.isfinite(x)
         out = np.full(x.shape, np.nan)
-        lx = np.log(np.where(ok, x, 1.0))
+        lx = np.log(np.clip(np.where(ok, x, 1.0), self.measures[0], None))
         out[ok] = np.exp(np.interp(lx[ok], np.log(self.measures), np.log(self.mus)))
         return out
 

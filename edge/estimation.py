@@ -107,6 +107,9 @@ class VehicleEstimator:
                 out[ws] = (ws,)
             elif a.combine == "bogie":
                 out[ws] = mates
+            elif a.combine == "vehicle_trailing":
+                trailing = tuple(w for w in self.pairs if w % 2 == 0)
+                out[ws] = trailing if trailing else (ws,)
             else:  # trailing: the even wheelset of the bogie, if instrumented
                 trailing = [w for w in mates if w % 2 == 0]
                 out[ws] = (trailing[0],) if trailing else (ws,)

@@ -99,7 +99,8 @@ def test_lookup_interpolates_in_log_space_and_clamps():
     assert lk(2e6) == pytest.approx(0.08)  # geometric midpoint -> geometric midpoint
     assert lk(1e3) == pytest.approx(0.04)  # clamped
     assert lk(1e9) == pytest.approx(0.64)
-    assert np.isnan(lk(-1.0)) and np.isnan(lk(np.nan))
+    assert lk(-1.0) == pytest.approx(0.04)  # below the range (no creep-force response at all)
+    assert np.isnan(lk(np.nan))
     assert lk.log_slope(2e6) == pytest.approx(1.0)
 
 

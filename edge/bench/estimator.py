@@ -1,0 +1,117 @@
+"""Estimator figures (``python -m edge.bench estimator``): speed, force tracking, adhesion separation.
+
+1. Speed: :class:`~edge.estimation.VehicleEstimator` alone (4 wheelsets, 6 boxes, 200 Hz) over a 60 s
+   block in one call and in 10-tick blocks (what the live aligner hands over), x real time.
+2. Force tracking on the simulator's 60 s irregular-track runs at mu 0.56 / 0.072 / 0.038
+   (``config/scenarios/irregular-*.yaml``): correlation and RMS error / truth RMS of the estimated F_FF
+   and M_FF per wheelset, both in the stated band (Butterworth 2nd-order band-pass) after passing the
+   truth through the conditioning filter W (the estimator estimates W-filtered forces, see
+   :mod:`edge.conditioning`); the first 8 s (start-up and window warm-up) are skipped.
+3. Adhesion: the median and 5-95 % range of the creep-slope measure per level, and the Table 1
+   time-in-region with the committed calibration.
+
+Sensor streams are turned into blocks directly (no CAN), so this measures the numerics only.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+from scipy.signal import butter, sosfilt
+
+from edge.conditioning import reference_filter
+from edge.config import load_config
+from edge.estimation import VehicleEstimator, block_from_streams
+from edge.records import AlignedBlock, Quality
+
+BAND = (2.0, 15.0)
+LEVELS = {"irregular-dry": 0.56, "irregular-low": 0.072, "irregular-verylow": 0.038}
+
+
+def _chunks(block: AlignedBlock, size: int):
+    for a in range(0, len(block), size):
+        b = min(len(block), a + size)
+        yield AlignedBlock(
+            t=block.t[a:b],
+            data={k: v[a:b] for k, v in block.data.items()},
+            quality={k: v[a:b] for k, v in block.quality.items()},
+            speed=block.speed[a:b],
+            reset=block.reset[a:b],
+        )
+
+
+def _tracking(cfg, series, res, ws, key, skip=8.0):
+    fs = 1.0 / cfg.align.step
+    band = butter(2, BAND, "bandpass", fs=fs, output="sos")
+    W = reference_filter(cfg.conditioning, fs)
+    s = series[ws]
+    true = np.interp(s["t"], res.truth.t, res.truth.column(ws, key))
+    e = sosfilt(band, s[key])
+    g = sosfilt(band, sosfilt(W, true))
+    sl = s["t"] >= s["t"][0] + skip
+    return float(np.corrcoef(e[sl], g[sl])[0, 1]), float(np.sqrt(np.mean((e - g)[sl] ** 2)) / np.std(g[sl]))
+
+
+def main() -> dict:
+    from edge.sim.run import simulate
+    from edge.sim.scenario import load_scenario
+
+    logging.getLogger("edge").setLevel(logging.ERROR)
+    cfg = load_config()
+    out: dict = {"band_hz": list(BAND)}
+    sims = {name: simulate(load_scenario(name), frames=False) for name in LEVELS}
+
+    blk = block_from_streams(cfg, sims["irregular-dry"].sensors, speed=sims["irregular-dry"].scenario.speed)
+    duration = len(blk) * cfg.align.step
+    for label, size in (("one_block", len(blk)), ("blocks_of_10_ticks", 10)):
+        est = VehicleEstimator(cfg)
+        t0 = time.perf_counter()
+        for part in _chunks(blk, size):
+            est.process(part)
+        wall = time.perf_counter() - t0
+        out[f"speed_{label}_x_realtime"] = round(duration / wall, 1)
+        print(
+            f"estimator, {label}: {duration:.0f} s of data in {wall:.3f} s = {duration / wall:.0f}x real time"
+        )
+
+    for name, mu in LEVELS.items():
+        res = sims[name]
+        est = VehicleEstimator(cfg, keep_series=True)
+        estimates = est.process(block_from_streams(cfg, res.sensors, speed=res.scenario.speed))
+        row = {}
+        for ws in est.wheelsets:
+            cf, ef = _tracking(cfg, est.series, res, ws, "lateral_force")
+            cm, em = _tracking(cfg, est.series, res, ws, "yaw_moment")
+            row[ws] = {
+                "F_corr": round(cf, 3),
+                "F_err": round(ef, 3),
+                "M_corr": round(cm, 3),
+                "M_err": round(em, 3),
+            }
+        steady = [e for e in estimates if not e.quality & int(Quality.WARMUP)]
+        meas = np.array([e.measure for e in steady])
+        mus = np.array([e.mu for e in steady])
+        region = np.mean(mus > 0.8 * mu) if mu > 0.3 else np.mean(mus < 1.2 * mu)
+        out[name] = {
+            "mu": mu,
+            "tracking": row,
+            "measure_p5_median_p95": [float(np.percentile(meas, q)) for q in (5, 50, 95)],
+            "time_in_region_pct": round(100 * float(region), 1),
+        }
+        print(f"{name} (mu {mu}):")
+        for ws, r in row.items():
+            print(
+                f"  ws{ws}: F corr {r['F_corr']:.3f} err {r['F_err']:.3f} |"
+                f" M corr {r['M_corr']:.3f} err {r['M_err']:.3f}"
+            )
+        p = out[name]["measure_p5_median_p95"]
+        print(
+            f"  measure 5/50/95 %: {p[0]:.3g} / {p[1]:.3g} / {p[2]:.3g}; time in region {100 * region:.1f} %"
+        )
+    return out
+
+
+if __name__ == "__main__":
+    main()
