@@ -145,3 +145,21 @@ def test_fast_filter_equals_per_step_reference(cfg):
     assert np.max(np.abs(fast - ref) / scale) < 1e-9
     ref_k, _ = run_reference(dm, u, z, K=f.K)
     assert np.max(np.abs(fast - ref_k) / scale) < 1e-9
+
+
+def test_time_varying_filter_converges_to_steady_state(cfg):
+    from edge.kalman import TimeVaryingFilter
+
+    dm = wheelset_model(cfg.vehicle, 1, cfg.estimator.tuning, cfg.align.step)
+    rng = np.random.default_rng(8)
+    N = 800
+    u = np.cumsum(rng.normal(size=(N, 4)), axis=0) * 1e-5
+    z = rng.normal(size=(N, 4)) * np.array([0.5, 1e-3, 1e-3, 1e-4])
+    tv = TimeVaryingFilter(dm)
+    x_tv = np.vstack([tv.run(u[:300], z[:300]), tv.run(u[300:], z[300:])])
+    P_ss, _ = steady_state(dm)
+    assert np.allclose(tv.P, P_ss, rtol=1e-6, atol=1e-12 * np.max(np.abs(P_ss)))
+    x_ss = ConstantGainFilter(dm).run(u, z)
+    scale = np.max(np.abs(x_ss), axis=0)
+    # different starts (broad prior vs steady state) forget each other through the stable error dynamics
+    assert np.max(np.abs(x_tv[-200:] - x_ss[-200:]) / scale) < 1e-6
