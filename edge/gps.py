@@ -308,6 +308,7 @@ class NmeaSource(_FixKeeper):
         self._stop = threading.Event()
         self._last_warn = 0.0
         self._eof = threading.Event()
+        self.opened = threading.Event()  # set once the port/file is open (pyserial flushes input on open)
         self._follow = follow
         self._baudrate = baudrate
         self.counters["garbage"] = 0
@@ -334,12 +335,14 @@ class NmeaSource(_FixKeeper):
             import serial  # pyserial, only for real receivers
 
             with serial.Serial(self.path, self._baudrate, timeout=0.5) as port:
+                self.opened.set()
                 while not self._stop.is_set():
                     raw = port.readline()
                     if raw:
                         yield raw.decode("ascii", errors="replace")
         else:
             with open(self.path, encoding="ascii", errors="replace", newline="") as fh:
+                self.opened.set()
                 while not self._stop.is_set():
                     line = fh.readline()
                     if line:

@@ -265,3 +265,23 @@ def test_real_gpsd_replaying_a_regression_log(tmp_path):
         assert min(abs(f.lat - a) + abs(f.lon - b) for a, b in expected) < 1e-6
     # and they are several different fixes of the log, not one repeated report
     assert len({(round(f.lat, 7), round(f.lon, 7)) for f in good}) >= 3
+
+
+def test_nmea_from_a_serial_port_pty():
+    import os
+
+    master, slave = os.openpty()
+    path = os.ttyname(slave)
+    src = NmeaSource(path, baudrate=9600)
+    try:
+        assert src.opened.wait(5.0)
+        lines = log_lines("bt451.log")
+        for ln in lines[:200] + ["$GPGGA,garbage*00"]:
+            os.write(master, ln.encode() + b"\r\n")
+        assert wait_for(lambda: src.last_good() is not None and src.counters["garbage"] >= 1, 5.0)
+        assert src.last_good().lat == pytest.approx(55.79, abs=0.02)  # Lithuania, 55.8N
+        assert src.state()["source"] == "nmea"
+    finally:
+        src.close()
+        os.close(master)
+        os.close(slave)
