@@ -302,6 +302,7 @@ def align_arrays(
     if m == 0:
         return [], counters
     starts, prev_max = _segments(ts, p.reset_gap)
+    vals_t = np.ascontiguousarray(np.asarray(values, dtype=float).T)
     bounds = np.flatnonzero(starts).tolist() + [m]
     blocks = []
     for b, e in zip(bounds[:-1], bounds[1:], strict=True):
@@ -322,24 +323,25 @@ def align_arrays(
         t = k * dt
         nt = t.shape[0]
         seg_nodes = node_idx[b:e]
-        seg_vals = values[b:e]
         data, quality = {}, {}
         reset = np.zeros(nt, dtype=bool)
         if nt:
             reset[0] = True
         kept = np.flatnonzero(keep)
         kn = seg_nodes[kept]
-        order = np.argsort(kn, kind="stable")  # group the kept items by node, arrival order kept
+        # group the kept items by node, arrival order kept (int16 keys: numpy's radix sort)
+        order = np.argsort(kn.astype(np.int16), kind="stable")
         kn_sorted = kn[order]
+        seg_vals_t = vals_t[:, b:e]
         for ni, name in enumerate(p.nodes):
             arr = np.zeros((nt, 6))
             q = np.zeros(nt, dtype=np.uint8)
             lo, hi = np.searchsorted(kn_sorted, [ni, ni + 1])
             rows = kept[order[lo:hi]]
             node_ts = seg_ts[rows]
-            node_vals = seg_vals[rows]
+            node_vals = seg_vals_t[:, rows]  # (6, n): each channel contiguous
             for c in p.cols[name]:
-                col = node_vals[:, c]
+                col = node_vals[c]
                 ok = ~np.isnan(col)
                 s = node_ts[ok]
                 v = col[ok]
