@@ -302,7 +302,8 @@ def test_history_queryable_parameters(tmp_path):
             return [json.loads(r.ok.payload.to_string())["event_id"] for r in s.get(selector, timeout=3)
                     if r.ok is not None]
 
-        assert ids("rail/**/events/**") == ["unit-001-2", "unit-001-3", "unit-001-4"]  # newest 3
+        # newest 3 (Zenoh's reply consolidation does not keep the reply order)
+        assert sorted(ids("rail/**/events/**")) == ["unit-001-2", "unit-001-3", "unit-001-4"]
         assert ids("rail/**/events/**?limit=1") == ["unit-001-4"]
         assert ids("rail/**/events/**?since=103.5") == ["unit-001-4"]
         assert ids("rail/demo-fleet/unit-001/events/low-adhesion/unit-001-3") == ["unit-001-3"]
