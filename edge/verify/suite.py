@@ -49,11 +49,13 @@ class Variant:
 
     @classmethod
     def parse(cls, text: str) -> Variant:
-        """``paper`` | ``creep_slope`` | ``LABEL:key=value,key=value`` (values parsed as YAML)."""
+        """``paper`` | ``creep_slope`` | ``LABEL:key=value,key=value`` (values parsed as YAML; separate
+        with ``;`` instead when a value holds a comma, e.g. ``w:assessment.band_hz=[1, 30];...``)."""
         if ":" not in text:
             return cls(text, (f"assessment.method={text}",))
         label, rest = text.split(":", 1)
-        parts = tuple(p.strip() for p in rest.split(",") if p.strip())
+        sep = ";" if ";" in rest else ","
+        parts = tuple(p.strip() for p in rest.split(sep) if p.strip())
         if not label or not parts:
             raise ConfigError(f"variant {text!r}: expected LABEL:key=value[,key=value]", key="--variant")
         return cls(label.strip(), parts)

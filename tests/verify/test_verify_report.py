@@ -130,3 +130,5 @@ def test_variant_parse():
     assert Variant.parse("paper").overrides == ("assessment.method=paper",)
     v = Variant.parse("w3:assessment.method=creep_slope, assessment.window=3")
     assert v.label == "w3" and v.overrides == ("assessment.method=creep_slope", "assessment.window=3")
+    v = Variant.parse("b:assessment.band_hz=[1.0, 30.0];assessment.window=3")
+    assert v.overrides == ("assessment.band_hz=[1.0, 30.0]", "assessment.window=3")

@@ -1,0 +1,91 @@
+"""The committed verification study: calibrate every assessment variant, then verify them side by side.
+
+``python -m edge.verify.study --report tests/report [--jobs 2] [--logs DIR] [--skip-calibration]``
+
+1. For each variant below, ``adhesion-edge calibrate`` on ``config/suites/calibration`` (only that suite)
+   with the variant's overrides, writing ``<report>/calibration/<label>.yaml``. A look-up is only valid
+   for the measure it was fitted on, so every variant gets its own; the two methods' shipped look-ups
+   (``config/calibration.yaml``, ``config/calibration-paper.yaml``) are fitted the same way.
+2. ``adhesion-edge verify`` on ``config/suites/heldout`` with every variant, each using its own look-up.
+
+The 'paper' variant is the paper's method exactly (5 s boxcar RMS of M_FF over 5 s RMS of wheelset yaw
+acceleration, own wheelset, linear look-up on the per-level mean); the others are helper C's
+``creep_slope`` assessment with one setting changed from the service default, so each row measures
+one design choice against the paper on the same logs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from edge.paths import CONFIG_DIR
+
+# label -> (method, overrides beyond the method). The default creep_slope settings are config/default.yaml's.
+VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "paper": ("paper", ()),
+    "creep_slope": ("creep_slope", ()),
+    "cs-own-wheelset": ("creep_slope", ("assessment.combine=own",)),
+    "cs-bogie-pooled": ("creep_slope", ("assessment.combine=bogie",)),
+    "cs-boxcar-5s": ("creep_slope", ("assessment.window_kind=boxcar", "assessment.window=5.0")),
+    "cs-wide-band": ("creep_slope", ("assessment.band_hz=[1.0, 30.0]",)),
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    from edge.cli import main as cli
+
+    p = argparse.ArgumentParser(prog="python -m edge.verify.study", description=__doc__.splitlines()[0])
+    p.add_argument("--report", default="tests/report")
+    p.add_argument("--jobs", default="2")
+    p.add_argument("--logs", default=None, help="cache folder for logs + truth (calibration and held-out)")
+    p.add_argument("--skip-calibration", action="store_true", help="reuse <report>/calibration/*.yaml")
+    p.add_argument("--only", action="append", default=None, help="variant labels to run (repeatable)")
+    args = p.parse_args(argv)
+    report = Path(args.report)
+    cal_dir = report / "calibration"
+    cal_dir.mkdir(parents=True, exist_ok=True)
+    labels = ["paper", *[x for x in args.only if x != "paper"]] if args.only else list(VARIANTS)
+    common = ["--jobs", str(args.jobs), "--no-progress"]
+    for label in labels:
+        method, extra = VARIANTS[label]
+        if args.skip_calibration and (cal_dir / f"{label}.yaml").is_file():
+            continue
+        argv_c = [
+            "calibrate",
+            "--runs",
+            str(CONFIG_DIR / "suites" / "calibration"),
+            "--method",
+            method,
+            "--out",
+            str(cal_dir / f"{label}.yaml"),
+            *common,
+        ]
+        argv_c += [x for o in extra for x in ("--set", o)]
+        if args.logs:
+            argv_c += ["--logs", str(Path(args.logs) / "calibration")]
+        print("study:", " ".join(argv_c), flush=True)
+        if cli(argv_c) != 0:
+            return 1
+    argv_v = ["verify", "--suite", str(CONFIG_DIR / "suites" / "heldout"), "--report", str(report), *common]
+    argv_v += ["--method", "paper"]  # the baseline is always scored
+    for label in labels:
+        method, extra = VARIANTS[label]
+        if label == "paper":
+            argv_v += ["--calibration", f"paper={(cal_dir / 'paper.yaml').resolve()}"]
+            continue
+        over = [
+            f"assessment.method={method}",
+            *extra,
+            f"assessment.calibration_file={(cal_dir / f'{label}.yaml').resolve()}",
+        ]
+        argv_v += ["--variant", f"{label}:" + ";".join(over)]
+    if args.logs:
+        argv_v += ["--logs", str(Path(args.logs) / "heldout")]
+    print("study:", " ".join(argv_v), flush=True)
+    return cli(argv_v)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
