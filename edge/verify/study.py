@@ -27,9 +27,9 @@ VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "paper": ("paper", ()),
     "creep_slope": ("creep_slope", ()),
     "cs-own-wheelset": ("creep_slope", ("assessment.combine=own",)),
-    "cs-bogie-pooled": ("creep_slope", ("assessment.combine=bogie",)),
+    "cs-bogie-trailing": ("creep_slope", ("assessment.combine=trailing",)),
     "cs-boxcar-5s": ("creep_slope", ("assessment.window_kind=boxcar", "assessment.window=5.0")),
-    "cs-wide-band": ("creep_slope", ("assessment.band_hz=[1.0, 30.0]",)),
+    "cs-band-1-10hz": ("creep_slope", ("assessment.band_hz=[1.0, 10.0]",)),
 }
 
 
