@@ -3,6 +3,7 @@
     python tests/vcan/guest_checks.py prepare --out DIR [--mode smoke|full]   (host, before boot)
     python tests/vcan/guest_checks.py socketcan --out DIR                     (guest, needs vcan0)
     python tests/vcan/guest_checks.py zenoh-sink --out DIR                    (guest, records Zenoh)
+    python tests/vcan/guest_checks.py replay-when-ready --out DIR             (guest, after the service)
 
 Every check inside the guest raises (exit 1, message on the console) on failure: the harness must
 fail loudly when the guest boots but SocketCAN or python-can's socketcan interface does not work.
@@ -244,9 +245,35 @@ def socketcan_checks(out: Path, channel: str = "vcan0") -> None:
     (out / "socketcan.json").write_text(json.dumps(results, indent=1))
 
 
+def replay_when_ready(out: Path, timeout: float = 600.0) -> None:
+    """`adhesion-edge replay --per-frame --jsonl` of the service's black box, inside the guest.
+
+    Same code as the CLI (edge.pipeline.replay with batch=False, the CLI's JSONL writer), but the
+    imports and set-up (a minute under TCG) happen while the service runs; the replay itself
+    starts once guest_service.sh writes OUT/replay.go (the service has exited, its recording is
+    complete). Running it on the guest's CPU matters: numpy/BLAS pick SIMD paths by CPU, so
+    only the same CPU can reproduce the live numbers bit for bit.
+    """
+    from edge.commands.replay import write_jsonl
+    from edge.config import load_config
+    from edge.pipeline import replay
+
+    cfg = load_config(None, [])
+    (out / "replay.ready").write_text("")
+    t_end = time.monotonic() + timeout
+    while not (out / "replay.go").exists():
+        if time.monotonic() > t_end:
+            raise SystemExit("guest: FAIL replay-when-ready: no replay.go")
+        time.sleep(0.2)
+    log = Path((out / "replay.go").read_text().strip())
+    result = replay(log, cfg, batch=False)
+    write_jsonl(result.estimates, out / "guest-replay.jsonl")
+    print(f"guest: replay of {log}: {len(result.estimates)} estimates", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("what", choices=["prepare", "socketcan", "zenoh-sink"])
+    p.add_argument("what", choices=["prepare", "socketcan", "zenoh-sink", "replay-when-ready"])
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--mode", default="full", choices=["smoke", "full"])
     p.add_argument("--channel", default="vcan0")
@@ -255,6 +282,8 @@ def main(argv: list[str] | None = None) -> int:
         prepare(args.out, args.mode)
     elif args.what == "zenoh-sink":
         zenoh_sink(args.out)
+    elif args.what == "replay-when-ready":
+        replay_when_ready(args.out)
     else:
         socketcan_checks(args.out, args.channel)
     return 0

@@ -11,7 +11,9 @@
 #        after it exited;
 #        log -> OUT/service.log, exit status -> OUT/service.rc
 #   canplayer play1.log; cansend burst (inject.txt); canplayer play2.log (one node silent 2 s)
-#   SIGTERM to the service once its recorder holds every frame the kernel filter lets through.
+#   SIGTERM to the service once its recorder holds every frame the kernel filter lets through;
+#   then `replay --per-frame` (edge.pipeline.replay) of its recording, in the guest
+#        -> OUT/guest-replay.jsonl
 set -u
 REPO=$1
 OUT=$2
@@ -28,6 +30,10 @@ alive() { st=$(sed 's/.*) //' "/proc/$1/stat" 2>/dev/null | cut -c1); [ -n "$st"
 step "zenoh sink on $SINK"
 python "$REPO/tests/vcan/guest_checks.py" zenoh-sink --out "$OUT" >"$OUT/zenoh-sink.log" 2>&1 &
 sink=$!
+
+# the reference replay, on this same (emulated) CPU: imports now, replays after the service
+python "$REPO/tests/vcan/guest_checks.py" replay-when-ready --out "$OUT" >"$OUT/guest-replay.log" 2>&1 &
+replayer=$!
 
 candump -L vcan0 >"$OUT/svc-candump.log" 2>"$OUT/svc-candump.err" &
 dump=$!
@@ -91,5 +97,9 @@ cp /tmp/live-estimates.jsonl "$OUT/" 2>/dev/null
 sleep 0.5
 kill -INT "$dump"; wait "$dump"
 kill -TERM "$sink"; wait "$sink"
+
+step "replay --per-frame of the black box in the guest"
+echo /tmp/blackbox/frames.log >"$OUT/replay.go"
+wait "$replayer" || die "guest replay failed: $(tail -n 5 "$OUT/guest-replay.log")"
 step "service part done"
 exit 0
