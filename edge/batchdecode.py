@@ -272,6 +272,100 @@ def _read_candump_fast(path: Path) -> FrameArrays | None:
     )
 
 
+def _read_blf_fast(path: Path) -> FrameArrays | None:
+    """Vectorised BLF reader for the common layout (zlib containers of classic CAN_MESSAGE objects
+    with v1 headers, as python-can writes them); None for anything else (python-can reads it).
+
+    The container walk and the start time come from python-can's own BLFReader, so the result is
+    the same as iterating it (tested), only without a Python object per frame.
+    """
+    import struct
+    import zlib
+
+    from can.io import blf
+
+    try:
+        reader = can.BLFReader(str(path))
+    except Exception:  # a damaged header: the careful path reports it
+        return None
+    try:
+        start = reader.start_timestamp
+        f = reader.file
+        parts = []
+        head = blf.OBJ_HEADER_BASE_STRUCT
+        while True:
+            hdr = f.read(head.size)
+            if not hdr:
+                break
+            if len(hdr) < head.size:
+                return None
+            sig, _, _, obj_size, obj_type = head.unpack(hdr)
+            body = f.read(obj_size - head.size)
+            f.read(obj_size % 4)
+            if sig != b"LOBJ" or len(body) != obj_size - head.size:
+                return None
+            if obj_type != blf.LOG_CONTAINER:
+                return None
+            method, _ = blf.LOG_CONTAINER_STRUCT.unpack_from(body)
+            payload = body[blf.LOG_CONTAINER_STRUCT.size :]
+            if method == blf.ZLIB_DEFLATE:
+                payload = zlib.decompress(payload)
+            elif method != blf.NO_COMPRESSION:
+                return None
+            parts.append(payload)
+    except (OSError, zlib.error, struct.error):
+        return None
+    finally:
+        reader.stop()
+    blob = b"".join(parts)
+    size = 48  # base header 16 + v1 header 16 + CAN_MSG 16, no padding
+    if not blob or len(blob) % size:
+        return None
+    rec = np.frombuffer(blob, dtype=np.uint8).reshape(-1, size)
+    head16 = (
+        rec[:, :16]
+        .copy()
+        .view(
+            np.dtype([("sig", "S4"), ("hsize", "<u2"), ("hver", "<u2"), ("osize", "<u4"), ("otype", "<u4")])
+        )[:, 0]
+    )
+    if not (
+        np.all(head16["sig"] == b"LOBJ")
+        and np.all(head16["hver"] == 1)
+        and np.all(head16["osize"] == size)
+        and np.all(np.isin(head16["otype"], (blf.CAN_MESSAGE, blf.CAN_MESSAGE2)))
+    ):
+        return None
+    v1 = (
+        rec[:, 16:32]
+        .copy()
+        .view(np.dtype([("flags", "<u4"), ("c", "<u2"), ("v", "<u2"), ("ts", "<u8")]))[:, 0]
+    )
+    msg = (
+        rec[:, 32:40].copy().view(np.dtype([("ch", "<u2"), ("fl", "u1"), ("dlc", "u1"), ("id", "<u4")]))[:, 0]
+    )
+    if np.any(msg["fl"] & blf.REMOTE_FLAG) or np.any(msg["dlc"] > 8):
+        return None  # remote frames: rare, leave them to python-can
+    factor = np.where(v1["flags"] == blf.TIME_TEN_MICS, 1e-5, 1e-9)
+    ts = v1["ts"].astype(np.float64) * factor + start
+    arb = msg["id"].astype(np.int64)
+    ext = (arb & blf.CAN_MSG_EXT) != 0
+    key = np.where(ext, (arb & 0x1FFFFFFF) | EXTENDED_FLAG, arb & 0x1FFFFFFF)
+    lengths = msg["dlc"].astype(np.int64)
+    data = rec[:, 40:48].copy()
+    data[np.arange(8)[None, :] >= lengths[:, None]] = 0  # bytes beyond the DLC are not frame data
+    n = rec.shape[0]
+    return FrameArrays(
+        ts=np.round(ts * 1e6) / 1e6,  # the same normalisation as edge.bus.read_log
+        key=key,
+        length=lengths,
+        data=data,
+        error=np.zeros(n, dtype=bool),
+        remote=np.zeros(n, dtype=bool),
+        read_stats={"frames": n, "read_errors": 0, "error": None, "fast_reader": True},
+    )
+
+
 def read_frames(path: str | Path) -> FrameArrays:
     """Read a ``.log``/``.asc``/``.blf`` log into arrays (absolute, microsecond timestamps)."""
     path = Path(path)
@@ -280,6 +374,10 @@ def read_frames(path: str | Path) -> FrameArrays:
             fast = _read_candump_fast(path)
         except (OSError, ValueError) as exc:
             raise SourceError(f"{path}: cannot read log: {exc}") from exc
+        if fast is not None:
+            return fast
+    if path.suffix.lower() == ".blf" and path.is_file():
+        fast = _read_blf_fast(path)
         if fast is not None:
             return fast
     frames = read_log(path)

@@ -173,3 +173,41 @@ def test_gnss_fix_and_health_agree_between_paths(cfg, frames):
     assert fix.mode == 3 and fix.satellites == 9
     assert fix.speed == pytest.approx(30.29, abs=0.005) and fix.lat == pytest.approx(53.4 + 29e-5, abs=1e-7)
     assert dec.ref.health == ref.health and ref.health["BG2"]["Uptime"] == 103
+
+
+def test_fast_blf_reader_matches_python_can(frames, tmp_path):
+    path = tmp_path / "f.blf"
+    extra = [
+        can.Message(
+            timestamp=frames[-1].timestamp + 0.001,
+            arbitration_id=0x18FF0001,
+            data=b"\x01\x02",
+            is_extended_id=True,
+        ),
+        can.Message(
+            timestamp=frames[-1].timestamp + 0.002, arbitration_id=0x7, data=b"", is_extended_id=False
+        ),
+    ]
+    write_log(frames + extra, path)
+    fast = read_frames(path)
+    assert fast.read_stats.get("fast_reader")
+    slow = arrays_from_messages(list(read_log(path)))
+    for k in ("ts", "key", "length", "data", "error", "remote"):
+        np.testing.assert_array_equal(getattr(fast, k), getattr(slow, k), err_msg=k)
+    # a remote frame is not in the fast layout: python-can reads that file, with the same result
+    remote = tmp_path / "r.blf"
+    write_log(
+        [
+            *frames[:50],
+            can.Message(
+                timestamp=frames[50].timestamp,
+                arbitration_id=0x101,
+                is_remote_frame=True,
+                dlc=8,
+                is_extended_id=False,
+            ),
+        ],
+        remote,
+    )
+    got = read_frames(remote)
+    assert not got.read_stats.get("fast_reader") and got.remote.sum() == 1
