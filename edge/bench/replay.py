@@ -131,6 +131,20 @@ def bench_replay(path: Path, cfg: EdgeConfig, duration: float) -> dict[str, Any]
     out["batch_x_realtime"] = round(duration / wall, 1)
     out["batch_x_realtime_cpu"] = round(duration / cpu, 1)
     out["estimates"] = len(r.estimates)
+    # the same frames as .blf (vectorised BLF reader)
+    from edge.bus import read_log
+
+    with tempfile.TemporaryDirectory() as tmp:
+        blf = Path(tmp) / "bench.blf"
+        with can.Logger(str(blf)) as logger:
+            for m in read_log(path):
+                logger.on_message_received(m)
+        est, _ = _estimator(cfg)
+        c0, p0 = time.perf_counter(), time.process_time()
+        replay(blf, cfg, batch=True, estimator=est)
+        wall, cpu = time.perf_counter() - c0, time.process_time() - p0
+        out["batch_blf_x_realtime"] = round(duration / wall, 1)
+        out["batch_blf_x_realtime_cpu"] = round(duration / cpu, 1)
     # per-frame path on the first PER_FRAME_SECONDS of the log
     with tempfile.TemporaryDirectory() as tmp:
         lines = path.read_text().splitlines(keepends=True)
@@ -293,6 +307,10 @@ def main() -> dict:
         f"{fig['batch_input_wall_s']:.3f} s = {fig['batch_input_x_realtime']}x; "
         f"estimator ({fig['estimator']}) "
         f"{fig['batch_estimator_wall_s']:.3f} s"
+    )
+    print(
+        f"batch replay of the same log as .blf: {fig['batch_blf_x_realtime']}x real time "
+        f"({fig['batch_blf_x_realtime_cpu']}x on CPU time)"
     )
     print(
         f"per-frame replay (first {PER_FRAME_SECONDS:g} s): {fig['per_frame_x_realtime']}x real time; "
