@@ -11,7 +11,10 @@
 * :func:`read_log` iterates a ``.log`` (candump -L), ``.asc`` or ``.blf`` file with absolute
   timestamps; a truncated or corrupt file yields the frames before the damage and a counted error.
   Timestamps are normalised to whole microseconds, the resolution of the text formats, so the same
-  frames read from any of the three formats carry bit-identical timestamps.
+  frames read from any of the three formats carry bit-identical timestamps. Caveat: python-can's
+  ASC writer stores the measurement start ("Begin Triggerblock") to the millisecond only, so an
+  ``.asc`` it wrote is absolute-exact only when its first frame sits on a whole millisecond;
+  otherwise every timestamp is early by the first frame's sub-millisecond part (< 1 ms).
 * :func:`paced` replays frames either as fast as possible (``fast``: frame time only) or at the
   recorded pace (``recorded``: sleeps on the monotonic clock, like ``can.MessageSync``).
 """
