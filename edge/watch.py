@@ -249,6 +249,9 @@ class Watcher:
                 self.vehicles.setdefault(veh, {})["alive"] = item[2]
                 print(f"VEHICLE {veh} {'online' if item[2] else 'offline'} ({item[1]})", file=self.out,
                       flush=True)
+                if item[2] and self.session is not None:
+                    # a vehicle (re)appeared, possibly behind a router: ask for what we missed
+                    self.fetch_history()
             else:
                 self._handle(*item)
 

@@ -313,3 +313,34 @@ def test_history_queryable_parameters(tmp_path):
         s.close()
         pub.close()
         store.close()
+
+
+def test_vehicle_client_router_watcher_topology(tmp_path):
+    """The deployment shape: vehicle in client mode -> router <- watcher. Events that happened
+    before the watcher existed reach it (queryable through the router, and the re-offer)."""
+    rport = ws.free_port()
+    router = zenoh.open(zenoh.Config.from_json5(ws.peer_config_json(listen_port=rport, mode="router")))
+    cfg = ws.make_config(tmp_path, rport)
+    overrides = {"mode": '"client"', "connect/endpoints": json.dumps([f"tcp/127.0.0.1:{rport}"]),
+                 "listen/endpoints": "[]"}
+    src = ws.QueueSource()
+    svc, stop, th = start_service_thread(cfg, rport, src, tmp_path, overrides=overrides)
+    db = tmp_path / "watch.sqlite"
+    try:
+        assert svc.publisher.session is not None and svc.publisher.link_up()
+        src.push(ws.low_stretch(1.8e9))
+        src.push(ws.low_stretch(1.8e9 + 10))
+        assert ws.wait_for(lambda: n_closed(svc) == 2, 10.0)
+        ids = [d["event_id"] for d in svc.events_emitted if d["state"] == "closed"]
+        assert len(svc.store.unpublished()) == 2  # nobody took them yet
+        w = subprocess.run(watch_cmd(rport, db, 3), cwd=tmp_path, env=ENV, capture_output=True,
+                           text=True, timeout=30)
+        assert w.returncode == 0, w.stderr
+    finally:
+        stop_service(svc, stop, th)
+        router.close()
+    with sqlite3.connect(db) as c:
+        rows = c.execute("SELECT event_id, state FROM events ORDER BY start_time").fetchall()
+    assert rows == [(i, "closed") for i in ids]
+    printed = [ln for ln in w.stdout.splitlines() if ln.startswith("EVENT")]
+    assert all(sum(i in ln for ln in printed) == 1 for i in ids), printed
