@@ -14,7 +14,8 @@
   frames read from any of the three formats carry bit-identical timestamps. Caveat: python-can's
   ASC writer stores the measurement start ("Begin Triggerblock") to the millisecond only, so an
   ``.asc`` it wrote is absolute-exact only when its first frame sits on a whole millisecond;
-  otherwise every timestamp is early by the first frame's sub-millisecond part (< 1 ms).
+  otherwise every timestamp is early by the first frame's sub-millisecond part (< 1 ms). (It also
+  writes those milliseconds unpadded, which its reader misreads by up to 0.9 s: corrected here.)
 * :func:`paced` replays frames either as fast as possible (``fast``: frame time only) or at the
   recorded pace (``recorded``: sleeps on the monotonic clock, like ``can.MessageSync``).
 """
@@ -24,6 +25,7 @@ from __future__ import annotations
 import errno
 import logging
 import queue
+import re
 import threading
 import time
 from collections.abc import Iterable, Iterator
@@ -223,6 +225,24 @@ class LiveFrameSource:
         self.close()
 
 
+class _AscReader(can.ASCReader):
+    """ASCReader that reads python-can's own header dates right.
+
+    python-can's ASCWriter prints the milliseconds of "Begin Triggerblock" without zero padding
+    (1 ms -> "40.1"), which its reader then takes for 100 ms: absolute times come out up to 0.9 s
+    late. CANoe always writes three digits, so a 1- or 2-digit fraction can only be such a file.
+    """
+
+    @staticmethod
+    def _datetime_to_timestamp(datetime_string: str) -> float:
+        fixed = re.sub(
+            r"(\d{1,2}:\d{2}:\d{2})\.(\d{1,2})(?=\D|$)",
+            lambda m: f"{m.group(1)}.{int(m.group(2)):03d}",
+            datetime_string,
+        )
+        return can.ASCReader._datetime_to_timestamp(fixed)
+
+
 class LogFrames:
     """Iterator over a recorded log's frames; ``stats`` counts frames and read errors."""
 
@@ -240,7 +260,7 @@ class LogFrames:
         try:
             if suffix == ".asc":
                 # python-can's ASCReader makes timestamps relative to the first one by default.
-                self._reader: Any = can.ASCReader(str(self.path), relative_timestamp=not absolute_timestamps)
+                self._reader: Any = _AscReader(str(self.path), relative_timestamp=not absolute_timestamps)
             else:
                 self._reader = can.LogReader(str(self.path))
         except Exception as exc:  # unreadable header etc.

@@ -211,3 +211,23 @@ def test_fast_blf_reader_matches_python_can(frames, tmp_path):
     )
     got = read_frames(remote)
     assert not got.read_stats.get("fast_reader") and got.remote.sum() == 1
+
+
+def test_asc_absolute_time_with_python_cans_unpadded_milliseconds(tmp_path):
+    # first frame 1.234 ms after a whole second: python-can's writer prints "...:40.1" for 1 ms,
+    # which its own reader takes for 100 ms; read_log corrects that, leaving only the sub-ms
+    # truncation of the ASC header (0.234 ms, the same for every frame)
+    from conftest import T0
+
+    msgs = [
+        can.Message(
+            timestamp=T0 + 0.001234 + 0.005 * i, arbitration_id=0x101, data=bytes(8), is_extended_id=False
+        )
+        for i in range(5)
+    ]
+    path = tmp_path / "ms.asc"
+    write_log(msgs, path)
+    assert ":40.1 " in path.read_text() or ".1 20" in path.read_text()
+    back = [m.timestamp for m in read_log(path)]
+    err = np.array(back) - np.array([m.timestamp for m in msgs])
+    np.testing.assert_allclose(err, -0.000234, atol=2e-6)
