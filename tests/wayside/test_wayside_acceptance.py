@@ -104,7 +104,8 @@ def test_gnss_outage_on_can_is_flagged_through_the_real_pipeline(tmp_path):
 
     cfg = load_config(None, ["gps.source=can", "gps.stale_after=1.0", "can.interface=virtual",
                              "can.channel=outage-test"])
-    result = simulate(load_scenario(SCENARIO_DIR / "gps-outage.yaml"), cfg)
+    # the first 22 s are enough: the outage is 12-18 s
+    result = simulate(load_scenario(SCENARIO_DIR / "gps-outage.yaml", {"duration": 22.0}), cfg)
     t0 = result.frames[0].timestamp
     port = free_port()
     svc = EdgeService(cfg, frame_source=ListSource(result.frames), zenoh_overrides=zenoh_listen(port),
