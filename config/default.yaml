@@ -178,8 +178,8 @@ assessment:
   method: creep_slope          # or: paper (5 s RMS of M_FF / RMS of wheelset yaw acceleration)
   window: 4.0                  # creep_slope: 4 s exponentially weighted (mean age 2 s); paper: use 5 s boxcar
   window_kind: ewm
-  combine: trailing            # a bogie's trailing wheelset gives the creep slope (less flange contact)
-  band_hz: [2.0, 10.0]
+  combine: vehicle_trailing    # the trailing wheelsets (less flange contact) of both bogies, pooled
+  band_hz: [1.5, 6.0]          # creep_slope: the wheelsets' kinematic band (paper: 'below 10 Hz')
   output_rate: 10.0
   calibration_file: calibration.yaml
   classes: {low: 0.15, very_low: 0.05}

@@ -207,14 +207,24 @@ class VehicleEstimator:
         results = {}
         for ws in self.pairs:
             src = self.sources[ws]
-            mm = sum(parts[w]["mm"] for w in src)
-            count = np.min([parts[w]["count"] for w in src], axis=0)
             q = parts[ws]["quality"].copy()
             badw = parts[ws]["bad"].copy()
-            for w in src:
-                if w != ws:
-                    q |= parts[w]["quality"] & ~int(Quality.HELD)
-                    badw |= parts[w]["bad"]
+            if src == (ws,):
+                mm, count = parts[ws]["mm"], parts[ws]["count"]
+            else:
+                # pool the sources that have data at this tick (a silent or missing box drops out of the
+                # pool instead of corrupting it); with none left the tick has no measure
+                use = np.column_stack([~parts[w]["bad"] for w in src]).astype(float)
+                mm = sum(parts[w]["mm"] * use[:, i, None] for i, w in enumerate(src))
+                counts = np.column_stack([parts[w]["count"] for w in src])
+                count = np.max(np.where(use > 0, counts, 0), axis=1)
+                none = use.sum(axis=1) == 0
+                badw |= none
+                reset_any = np.zeros_like(q)
+                for i, w in enumerate(src):
+                    reset_any |= np.where(use[:, i] > 0, parts[w]["quality"] & int(Quality.RESET), 0)
+                q |= reset_any
+                q[count < self.window_len] |= int(Quality.WARMUP)
             measure, spread = self.classifier.measure(mm)
             res = self.classifier.classify(measure, spread, count, q)
             r = dict(parts[ws])
