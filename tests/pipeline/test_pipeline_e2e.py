@@ -52,10 +52,11 @@ def test_all_sources_and_paths_give_the_same_estimates(sim_frames, tmp_path, cap
     caplog.set_level(logging.ERROR)
     cfg, frames = sim_frames
     ref = None
-    for suffix in (".log", ".asc", ".blf"):
+    # per-frame path once (the tick-level tests cover it on every format), batch on every format
+    for suffix, paths in ((".log", (True, False)), (".asc", (True,)), (".blf", (True,))):
         path = tmp_path / f"run{suffix}"
         write_log(frames, path)
-        for batch in (True, False):
+        for batch in paths:
             r = replay(path, cfg, batch=batch)
             assert r.stats["decoder"]["unknown_id"] == 1  # the marker frame only
             assert r.stats["read"]["read_errors"] == 0
