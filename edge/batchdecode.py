@@ -1,20 +1,25 @@
 """Vectorised decoding of a whole log, per frame id, generated from the DBC.
 
 The per-frame :class:`~edge.decode.FrameDecoder` (cantools) costs ~10 us a frame; replaying a
-6-node 200 Hz log 200x faster than real time leaves ~2 us. So for every sample message whose
-signals are little-endian integers within 8 bytes (every message of the sensor DBC and the Bosch
-MM5.10 ones), the payloads of one id are joined into an (N, 8) uint8 array, viewed as one ``<u8``
-per frame, and each signal is extracted with a shift and a mask, scaled exactly as cantools does
-(``raw * scale + offset`` in float64). The checks are vectorised too and applied in the
-per-frame decoder's order (DLC, time order, CRC via ``frame_crc_batch``, counter via differences
-mod 16, NaN/range), so counts and values are identical; anything else (status and GNSS frames,
-big-endian, float or multiplexed signals) goes through the per-frame decoder itself, in arrival
-order. The per-frame path stays the reference: tests check batch == per-frame.
+6-node 200 Hz log 200x faster than real time leaves ~2 us. So for every message whose signals are
+little-endian integers within 8 bytes (every message of the sensor DBC -- samples, status, GNSS --
+and the Bosch MM5.10 ones), the payloads of one id are viewed as one ``<u8`` per frame and each
+signal is extracted with a shift and a mask, scaled exactly as cantools does (``raw * scale +
+offset`` in float64). The checks are vectorised too and applied in the per-frame decoder's order
+(DLC, timestamp, time order, CRC via ``frame_crc_batch``, counter via differences mod 16,
+NaN/range), so counts and values are identical; anything else (big-endian, float or multiplexed
+signals) goes through the per-frame decoder itself, in arrival order. The per-frame path stays
+the reference: tests check batch == per-frame (counts, ticks, estimates).
 
-:func:`read_frames` reads a log into :class:`FrameArrays`; for candump ``.log`` files written in
-the usual form it parses the text directly with one regular expression (python-can's LogReader
-reads ~100 k frames/s, too slow for the target); any line it does not recognise sends the whole
-file through :func:`edge.bus.read_log` instead.
+:func:`read_frames` reads a log into :class:`FrameArrays`. candump ``.log`` text is parsed by
+columns (lines of one length share a layout) or, failing that, by one regular expression; ``.blf``
+files in python-can's layout are unpacked with numpy after python-can's own container walk
+(python-can's readers make one Python object per frame: ~100-400 k frames/s, too slow for the
+target). Anything unusual (remote or error frames, FD, a truncated file) sends the whole file
+through :func:`edge.bus.read_log` instead, which counts the damage.
+
+Memory: the whole log is held as arrays (~150 B per frame, ~1.3 GB per hour of the default
+6-node bus); for longer logs on a small machine use the per-frame path, which streams.
 """
 
 from __future__ import annotations
