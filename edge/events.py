@@ -25,11 +25,15 @@ from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
-from edge.records import AdhesionClass, AdhesionEstimate
+from edge.records import AdhesionClass, AdhesionEstimate, Quality
 
 EVENT_SCHEMA = "adhesion-edge/event"
 EVENT_SCHEMA_VERSION = 1
 _LOW = (AdhesionClass.LOW, AdhesionClass.VERY_LOW)
+# estimates the assessment itself does not vouch for (window filling, just reset, diverged, too slow,
+# no calibration, sensor missing) count as 'unknown': they neither open nor close an event
+UNTRUSTED = (Quality.WARMUP | Quality.RESET | Quality.DIVERGED | Quality.LOW_SPEED | Quality.UNCALIBRATED
+             | Quality.MISSING)
 
 
 def _finite(x: float | None) -> bool:
@@ -74,10 +78,13 @@ class EventDetector:
         self._open: _Open | None = None
         self._positions: deque[tuple[float, dict]] = deque(maxlen=4096)
         self._t_prev: float | None = None
+        self._t_trusted: float | None = None  # first instant of the current run of usable estimates
         self.counters = {"opened": 0, "closed": 0, "updated": 0, "recovered": 0}
 
     # -------------------------------------------------------------- vehicle-level view
     def _is_low(self, e: AdhesionEstimate) -> bool | None:
+        if int(e.quality) & int(UNTRUSTED):
+            return None
         if e.adhesion_class in _LOW:
             return True
         if e.adhesion_class is AdhesionClass.DRY:
@@ -139,10 +146,15 @@ class EventDetector:
         dt = 0.0 if self._t_prev is None or t <= self._t_prev else min(t - self._t_prev, 5.0)
         self._t_prev = t
         low, recovered, contrib = self.view()
+        if low is None:
+            self._t_trusted = None  # nothing usable now: the next trusted stretch starts afresh
+        elif self._t_trusted is None:
+            self._t_trusted = t
         if self._open is None:
             if low:
                 if self._pending_since is None:
-                    t0 = t - self.offset
+                    # never before the first trusted estimate (the offset must not reach into no data)
+                    t0 = max(t - self.offset, self._t_trusted if self._t_trusted is not None else t)
                     self._pending_since, self._pending_pos = t0, self._position_at(t0)
                     self._pending_ws = set()
                 self._pending_ws.update(e.wheelset for e in contrib)

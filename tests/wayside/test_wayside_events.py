@@ -189,3 +189,34 @@ def test_time_offset_moves_ends_and_positions_back(tmp_path):
     # default: half the assessment window
     cfg = make_config(tmp_path, 17400, extra=["events.time_offset=null", "assessment.window=3.0"])
     assert EventDetector(cfg).offset == pytest.approx(1.5)
+
+
+def test_untrusted_estimates_neither_open_nor_close(tmp_path):
+    from dataclasses import replace
+
+    from edge.records import Quality
+
+    cfg = make_config(tmp_path, 17400, extra=["events.time_offset=2.0", "events.open_after=1.0",
+                                              "events.close_after=1.0"])
+    det = EventDetector(cfg)
+    out = []
+    for k in range(300):
+        t = 1000.0 + k * DT
+        e = est(t, 1, 0.03 if k < 50 or 150 <= k < 200 else 0.3)
+        if k < 50:  # warm-up: the window is not full, the 'very low' reading is not to be trusted
+            e = replace(e, quality=int(Quality.WARMUP))
+        if 170 <= k < 190:  # a reset inside the event: held, not closed
+            e = replace(e, quality=int(Quality.RESET), mu=0.4, adhesion_class=AdhesionClass.DRY)
+        out += det.push([e], {"fix": "3d", "lat": 50.0 + k * 1e-5, "lon": 1.0, "fix_age": 0.0})
+    states = [m["state"] for m in out if m["state"] != "updated"]
+    assert states == ["opened", "closed"]
+    ev = out[-1]
+    # the offset moves the start back 2 s, to 1013 s; the end to 1018 s
+    assert ev["start_time"] == pytest.approx(1013.0) and ev["end_time"] == pytest.approx(1018.0)
+
+
+def test_offset_never_reaches_before_the_first_trusted_estimate(tmp_path):
+    cfg = make_config(tmp_path, 17400, extra=["events.time_offset=2.0", "events.open_after=0.5"])
+    det = EventDetector(cfg)
+    out = run(det, lambda t, ws: 0.08 if t < 5 else 0.3, 20.0)
+    assert out[0]["state"] == "opened" and out[0]["start_time"] == pytest.approx(1000.0)
