@@ -101,9 +101,10 @@ def run(args: argparse.Namespace) -> int:
                  "--export-geojson", str(out / "demo-events.geojson"), "--map", str(out / "demo-map.png"),
                  "--export-csv", str(out / "demo-events.csv")])
             t_wait = time.monotonic() + 15.0
-            while time.monotonic() < t_wait and not service.publisher.link_up():
+            # wait until the watcher's subscriptions have reached the service (matching status)
+            while time.monotonic() < t_wait and not service.publisher.events_matched():
                 time.sleep(0.05)
-            time.sleep(0.5)  # let the watcher's subscriptions reach the service
+            time.sleep(0.2)
         sender = threading.Thread(target=send_realtime, args=(frames, tx),
                                   kwargs={"speedup": args.speedup, "stop_event": stop}, daemon=True)
         sender.start()
