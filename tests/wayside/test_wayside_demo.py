@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from wayside_support import load_schema, validate
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -27,6 +28,11 @@ def test_demo_runs_end_to_end_and_the_watcher_receives(tmp_path):
         n_est = c.execute("SELECT COUNT(*) FROM estimates").fetchone()[0]
         n_pos = c.execute("SELECT COUNT(*) FROM estimates WHERE lat IS NOT NULL").fetchone()[0]
         n_status = c.execute("SELECT COUNT(*) FROM status").fetchone()[0]
+        status = json.loads(c.execute("SELECT doc FROM status").fetchone()[0])
+    # the real decoder/aligner/bus counters and the CAN GNSS state fit the shipped schema
+    assert validate(status, load_schema("status")) == []
+    assert status["gps"]["source"] == "can" and status["gps"]["position"]["fix"] == "3d"
+    assert status["decoder"]["frames"] > 0
     # 8 s at 2 estimates/s per wheelset, 4 wheelsets (minus the first output instants)
     assert n_est >= 4 * 2 * 5 and n_pos == n_est and n_status == 1
     assert (out / "demo-map.png").read_bytes()[:4] == b"\x89PNG"
