@@ -102,7 +102,7 @@ class Moments:
 
     lateral_force: np.ndarray  # band-limited F_FF (N,)
     yaw_moment: np.ndarray  # band-limited M_FF (N,)
-    mm: np.ndarray  # (N, 5) windowed means of F^2, M^2, F xi, xi^2, yaw_acc^2
+    mm: np.ndarray  # (N, 5) windowed means of F^2, M^2, F xi, xi^2, yaw_acc^2 (N, 10 with a fast window)
     count: np.ndarray  # (N,) samples in the window so far
     quality: np.ndarray  # (N,) Quality bits: NO_SPEED, LOW_SPEED, WARMUP
     speed: np.ndarray  # (N,) m/s used
@@ -132,12 +132,15 @@ class Assessor:
         self.sos = butter(2, [lo, hi], "bandpass", fs=fs, output="sos")
         window, self.window_kind = window_of(cfg)
         self.window_len = max(1, int(round(window * fs)))
+        fast = cfg.fast_window if cfg.method == "creep_slope" else None
+        self.fast_len = None if fast is None else max(1, int(round(fast * fs)))
         self.reset()
 
     def reset(self) -> None:
         self.zi = np.zeros((self.sos.shape[0], 2, 4))
-        # columns: F^2, M^2, F xi, xi^2, yaw_acc^2
+        # columns: F^2, M^2, F xi, xi^2, yaw_acc^2 (then the same over the fast window, if any)
         self.mean = MovingMean(self.window_len, 5, self.window_kind)
+        self.fast = None if self.fast_len is None else MovingMean(self.fast_len, 5, self.window_kind)
 
     def moments(
         self,
@@ -165,6 +168,8 @@ class Assessor:
             # the paper's RMS is of the moment estimate as it comes out of the filter (no band-limit)
             prods[:, 1] = M * M
         mm, counts = self.mean(prods)
+        if self.fast is not None:
+            mm = np.hstack([mm, self.fast(prods)[0]])
         q[counts < self.window_len] |= int(Quality.WARMUP)
         return Moments(lateral_force=Fb, yaw_moment=Mb, mm=mm, count=counts, quality=q, speed=vel)
 
@@ -180,9 +185,17 @@ class Classifier:
         self.window_len = max(1, int(round(window * fs)))
         # effective number of independent samples in one window (for the spread): 2 x bandwidth x window
         self.n_eff = max(2.0, 2.0 * (hi - lo) * window)
+        self.n_eff_fast = max(2.0, 2.0 * (hi - lo) * (cfg.fast_window or window))
         classes = dict(lookup.classes) if lookup is not None and lookup.classes else None
         self.low = classes["low"] if classes else cfg.classes.low
         self.very_low = classes["very_low"] if classes else cfg.classes.very_low
+
+    @staticmethod
+    def _slope(mm: np.ndarray, n_eff: float) -> tuple[np.ndarray, np.ndarray]:
+        measure = -mm[:, 2] / mm[:, 3]
+        r2 = mm[:, 2] ** 2 / (mm[:, 0] * mm[:, 3])
+        spread = np.sqrt(np.clip(1.0 - r2, 1e-6, 1.0) / (np.clip(r2, 1e-6, 1.0) * n_eff))
+        return measure, spread
 
     def measure(self, mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The method's measure and its relative spread from windowed moments (N, 5)."""
@@ -193,9 +206,13 @@ class Classifier:
                 spread = np.full(n, 1.0 / np.sqrt(self.n_eff))
             else:
                 # least-squares slope of F on xi; its relative standard error from the correlation
-                measure = -mm[:, 2] / mm[:, 3]
-                r2 = mm[:, 2] ** 2 / (mm[:, 0] * mm[:, 3])
-                spread = np.sqrt(np.clip(1.0 - r2, 1e-6, 1.0) / (np.clip(r2, 1e-6, 1.0) * self.n_eff))
+                measure, spread = self._slope(mm[:, :5], self.n_eff)
+                if mm.shape[1] == 10:
+                    # fast window: the smaller slope wins (falls fast, recovers slowly: the safe side)
+                    fm, fs_ = self._slope(mm[:, 5:], self.n_eff_fast)
+                    take = np.isfinite(fm) & ~(fm >= measure)
+                    measure = np.where(take, fm, measure)
+                    spread = np.where(take, fs_, spread)
         measure = np.where(np.isfinite(measure), measure, np.nan)
         spread = np.where(np.isfinite(spread), spread, 1.0)
         return measure, spread

@@ -451,6 +451,9 @@ class AssessmentConfig:
     # (less flange contact, a cleaner creep force), both wheelsets of the bogie pooled, or the trailing
     # wheelsets of all bogies pooled (vehicle_trailing)
     combine: Literal["own", "trailing", "bogie", "vehicle_trailing"] = "trailing"
+    # creep_slope only: a second, shorter window (s); the reported measure is the smaller of the two, so
+    # the estimate falls fast at a drop in adhesion and recovers at the slow pace (the safe side); null = off
+    fast_window: float | None = field(default=None, **_positive())
 
 
 # --------------------------------------------------------------------------------------------

@@ -170,3 +170,21 @@ def test_classifier_classes_and_uncalibrated(cfg):
     )
     assert np.all(np.isnan(res.mu)) and np.all(res.cls == 3)
     assert np.all(res.quality & int(Quality.UNCALIBRATED))
+
+
+def test_fast_window_takes_the_smaller_slope(cfg):
+    """With assessment.fast_window the measure is min(slow, fast): a drop in the creep slope shows fast."""
+    rng = np.random.default_rng(6)
+    n = int(20 * FS)
+    psi = np.convolve(rng.normal(size=n), np.ones(20) / 20, mode="same") * 1e-3
+    k = np.where(np.arange(n) < n // 2, 1.2e7, 1.5e6)  # slope drops at t = 10 s
+    F = k * psi  # xi = -psi with vy = 0
+    out = {}
+    for fw in (None, 1.0):
+        a = dataclasses.replace(cfg.assessment, fast_window=fw, window=4.0, window_kind="ewm")
+        m = Assessor(a, FS).moments(F, np.zeros(n), np.zeros(n), psi, np.zeros(n), np.full(n, 50.0))
+        out[fw] = Classifier(a, FS, None).measure(m.mm)[0]
+    i = int(11.5 * FS)  # 1.5 s after the drop
+    assert out[1.0][i] < 0.5 * out[None][i]
+    assert np.all(out[1.0][200:] <= out[None][200:] * (1 + 1e-12))
+    assert out[None][-1] == pytest.approx(1.5e6, rel=0.05)
