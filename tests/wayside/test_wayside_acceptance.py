@@ -94,10 +94,12 @@ def test_gnss_outage_on_can_is_flagged_through_the_real_pipeline(tmp_path):
     """gps-outage scenario (GNSS frames report no fix from 12 s to 18 s) through the service with
     the real decoder/pipeline: the position tag says no_fix/stale with a growing age and the last
     good fix; it never moves during the outage."""
+    import json
     import threading
 
-    from wayside_support import ListSource, free_port, zenoh_listen
+    from wayside_support import ListSource, free_port, load_schema, validate, zenoh_listen
 
+    from edge.publish import dumps, estimate_payload
     from edge.service import EdgeService
     from edge.sim.run import simulate
     from edge.sim.scenario import load_scenario
@@ -113,9 +115,13 @@ def test_gnss_outage_on_can_is_flagged_through_the_real_pipeline(tmp_path):
     tags = []
     orig = svc.handle_estimates
 
+    payloads = []
+
     def capture(estimates):
         orig(estimates)
         tags.append((estimates[-1].t - t0, svc.tracker.tag()))
+        payloads.append(json.loads(dumps(estimate_payload(estimates[-1], fleet="f", vehicle="v",
+                                                          position=tags[-1][1]))))
 
     svc.handle_estimates = capture
     svc.start()
@@ -136,3 +142,6 @@ def test_gnss_outage_on_can_is_flagged_through_the_real_pipeline(tmp_path):
     # distance since the fix: about speed x age (55.6 m/s)
     assert during[-1][1]["distance_since_fix"] == pytest.approx(55.556 * ages[-1], rel=0.1)
     assert all(tg["fix"] in ("3d", "2d") for tg in after)
+    # the real estimates (quality flags, NaN mu while warming up ...) fit the shipped schema
+    schema = load_schema("estimate")
+    assert all(validate(p, schema) == [] for p in payloads)
