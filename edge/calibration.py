@@ -167,9 +167,9 @@ def fit_lookup(
 ) -> Lookup:
     """Fit a look-up from the measures observed at known adhesion levels.
 
-    ``measures_by_mu`` maps each true mu to the measures (any shape; NaN and non-positive values are
-    ignored) collected at that level, typically the per-tick measure of the calibration runs after the
-    warm-up. Each level contributes one point, its ``statistic``:
+    ``measures_by_mu`` maps each true mu to the measures (any shape; NaN is ignored, non-positive values
+    count as the smallest readings) collected at that level, typically the per-tick measure of the
+    calibration runs after the warm-up. Each level contributes one point, its ``statistic``:
 
     * ``median`` or ``mean`` (the paper uses the mean of its ratio);
     * ``safe``: the measure is placed on the safe side of the level's distribution: for mu below
@@ -187,9 +187,12 @@ def fit_lookup(
     spread = {}
     for mu, values in sorted(measures_by_mu.items()):
         v = np.asarray(values, dtype=float).ravel()
-        v = v[np.isfinite(v) & (v > 0)]
-        if v.size == 0:
+        v = v[np.isfinite(v)]
+        if v.size == 0 or not np.any(v > 0):
             continue
+        # a non-positive creep slope is a real reading (the force does not follow the creepage): keep it,
+        # at a small positive floor, so it weighs in the level's quantiles instead of being dropped
+        v = np.maximum(v, 1e-6 * float(np.max(v)))
         if statistic == "median":
             m = float(np.median(v))
         elif statistic == "mean":

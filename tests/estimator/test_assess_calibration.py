@@ -141,6 +141,9 @@ def test_fit_lookup_pools_non_monotone_levels():
     assert m[0] == pytest.approx(np.sqrt(6.0), rel=1e-5) and m[1] == pytest.approx(np.sqrt(6.0), rel=1e-5)
     with pytest.raises(ValueError):
         fit_lookup({0.1: np.array([np.nan])})
+    # non-positive readings count as the smallest ones (they move the median down, not out)
+    lk = fit_lookup({0.04: np.array([-1.0, -1.0, 2.0]), 0.56: np.array([10.0, 10.0, 10.0])})
+    assert lk.measures[0] < 1e-3
 
 
 def test_load_lookup_missing_invalid_and_mismatched(cfg, tmp_path):
