@@ -164,6 +164,8 @@ def fit_lookup(
     statistic: str = "median",
     quantile: float = 0.9,
     low_threshold: float = 0.15,
+    quantile_very_low: float | None = None,
+    very_low_threshold: float = 0.05,
 ) -> Lookup:
     """Fit a look-up from the measures observed at known adhesion levels.
 
@@ -176,13 +178,16 @@ def fit_lookup(
       ``low_threshold`` the ``quantile`` (e.g. 0.9: 90 % of that level's windows read at or below
       mu), for the others the ``1 - quantile`` quantile (90 % read at or above mu). This is the
       operationally safe calibration the paper's Table 1 scores ("within 20 % on the safe side").
+      ``quantile_very_low`` (if given) replaces ``quantile`` for the levels below ``very_low_threshold``
+      (the very-low target is 99 % of the time, the others 90 %).
 
     The measure is assumed to increase with mu (both methods do); if the points are not monotone the
     violating levels are pooled (isotonic regression in log measure) and then separated by a tiny step so
     the table stays strictly monotone. Raises ValueError if fewer than two levels have data.
     """
-    if not 0.5 <= quantile < 1.0:
-        raise ValueError(f"quantile must be in [0.5, 1), got {quantile}")
+    for qq in (quantile, quantile_very_low if quantile_very_low is not None else quantile):
+        if not 0.5 <= qq < 1.0:
+            raise ValueError(f"quantiles must be in [0.5, 1), got {qq}")
     mus_list, meas_list, weights = [], [], []
     spread = {}
     for mu, values in sorted(measures_by_mu.items()):
@@ -198,7 +203,8 @@ def fit_lookup(
         elif statistic == "mean":
             m = float(np.mean(v))
         elif statistic == "safe":
-            m = float(np.quantile(v, quantile if mu < low_threshold else 1.0 - quantile))
+            q = quantile_very_low if (quantile_very_low is not None and mu < very_low_threshold) else quantile
+            m = float(np.quantile(v, q if mu < low_threshold else 1.0 - q))
         else:
             raise ValueError(f"statistic must be 'median', 'mean' or 'safe', got {statistic!r}")
         mus_list.append(float(mu))
@@ -219,7 +225,16 @@ def fit_lookup(
     pts = tuple((float(np.exp(m)), u) for m, u in zip(lm, mus_list, strict=True))
     prov = {
         "statistic": statistic,
-        **({"quantile": quantile, "low_threshold": low_threshold} if statistic == "safe" else {}),
+        **(
+            {
+                "quantile": quantile,
+                "low_threshold": low_threshold,
+                "quantile_very_low": quantile_very_low,
+                "very_low_threshold": very_low_threshold,
+            }
+            if statistic == "safe"
+            else {}
+        ),
         "pooled_non_monotone_levels": pooled,
         "measure_p5_median_p95_n": spread,
         **(provenance or {}),

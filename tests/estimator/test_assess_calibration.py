@@ -124,6 +124,8 @@ def test_fit_lookup_statistics_and_roundtrip(tmp_path):
     # the low level's point sits at its 90th percentile, the dry level's at its 10th
     assert safe.points[0][0] == pytest.approx(np.quantile(data[0.04], 0.9))
     assert safe.points[1][0] == pytest.approx(np.quantile(data[0.56], 0.1))
+    vl = fit_lookup(data, statistic="safe", quantile=0.9, quantile_very_low=0.99)
+    assert vl.points[0][0] == pytest.approx(np.quantile(data[0.04], 0.99))
     p = tmp_path / "cal.yaml"
     safe.save(p)
     back = Lookup.load(p)
