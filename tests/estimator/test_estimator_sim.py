@@ -211,3 +211,25 @@ def test_empty_block_and_missing_node(est_cfg, sim_dry):
     out = est.process(blk)
     assert all(e.quality & int(Quality.MISSING) for e in out if e.wheelset in (3, 4))
     assert not any(e.quality & int(Quality.MISSING) for e in out if e.wheelset in (1, 2))
+
+
+def test_chunk_invariance_with_gaps_resets_and_divergence(est_cfg, sim_dry):
+    """The guards decide on per-tick values only, so splits through gaps and resets change nothing."""
+    cfg = dataclasses.replace(
+        est_cfg, estimator=dataclasses.replace(est_cfg.estimator, divergence_limit=2500.0)
+    )
+    blk = _block(cfg, sim_dry)
+    blk.data = {k: v.copy() for k, v in blk.data.items()}
+    blk.data["WS2"][1200:1230] = np.nan
+    blk.quality = {k: v.copy() for k, v in blk.quality.items()}
+    blk.quality["BG2"][2500:2600] |= int(Quality.MISSING)
+    blk.reset = np.zeros(len(blk), dtype=bool)
+    blk.reset[3000] = True
+    a = _as_array(VehicleEstimator(cfg).process(blk))
+    rng = np.random.default_rng(12)
+    cuts = sorted({0, len(blk), 1200, 1230, 2599, 3000, *rng.integers(1, len(blk) - 1, size=30).tolist()})
+    est = VehicleEstimator(cfg)
+    b = _as_array([e for part in _split(blk, cuts) for e in est.process(part)])
+    assert np.allclose(a, b, rtol=1e-9, atol=1e-6, equal_nan=True)
+    q = a[:, 7].astype(int)
+    assert np.any(q & int(Quality.MISSING)) and np.any(q & int(Quality.RESET))
