@@ -1,0 +1,263 @@
+"""Generator of the scenario suites in ``config/suites/`` (the YAML files are the committed source).
+
+``python -m edge.verify.suites_gen`` rewrites them identically; edit here to change a suite, so the
+design (which μ, speeds, track levels, seeds and vehicle perturbations go where) stays reviewable:
+
+* calibration — 8 constant μ x {200, 160 km/h} x {ERRI low, high}, nominal vehicle, seeds 101-132;
+* heldout — other seeds (1001+), 120-200 km/h, both track levels, vehicle perturbed up to +-10 %
+  against the estimator's nominal config, intermediate μ (0.4, 0.25, 0.15, 0.1), steps dry -> low /
+  very low (and back), leaf patches on dry lines, the paper's Figure 2 smooth-track 5 mm step cases;
+* ci — short held-out-like runs (seeds 2001+) for tests/verify.
+"""
+# ruff: noqa: E501
+
+import yaml
+
+from edge.paths import CONFIG_DIR
+
+ROOT = CONFIG_DIR / "suites"
+KMH = 1 / 3.6
+
+
+def dump(folder, name, doc, header):
+    p = ROOT / folder / f"{name}.yaml"
+    text = (
+        "# "
+        + "\n# ".join(header.splitlines())
+        + "\n"
+        + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
+    )
+    p.write_text(text)
+
+
+def scen(name, duration, kmh, seed, track, base, steps=None, patches=None, over=None, step5=None, desc=""):
+    d = {
+        "name": name,
+        "description": desc,
+        "duration": float(duration),
+        "speed": round(kmh * KMH, 3),
+        "seed": seed,
+        "adhesion": {"base": base},
+    }
+    if steps:
+        d["adhesion"]["steps"] = [{"at": float(a), "mu": m} for a, m in steps]
+    if patches:
+        d["adhesion"]["patches"] = [{"start": float(s), "length": float(l), "mu": m} for s, l, m in patches]
+    d["track"] = {"irregularity": track}
+    if step5 is not None:
+        d["track"]["lateral_step"] = {"at": float(step5), "size": 0.005}
+    if over:
+        d["vehicle_overrides"] = over
+    return d
+
+
+def main() -> None:
+    """Write every suite file (same content every time: the design is fixed here)."""
+    # ---- calibration: constant mu, nominal vehicle, 2 speeds x 2 track levels, own seeds --------------
+    CAL_MU = [0.56, 0.4, 0.3, 0.15, 0.1, 0.072, 0.05, 0.038]
+    combos = [(200, "erri_low"), (200, "erri_high"), (160, "erri_low"), (160, "erri_high")]
+    seed = 101
+    for mu in CAL_MU:
+        for kmh, trk in combos:
+            name = f"cal-mu{mu:.3f}-{kmh}kmh-{trk}-s{seed}"
+            dump(
+                "calibration",
+                name,
+                scen(name, 40, kmh, seed, trk, mu, desc="calibration run at constant mu"),
+                "Calibration suite: used ONLY by `adhesion-edge calibrate` (never by verify's held-out set).",
+            )
+            seed += 1
+
+    # ---- held-out: other seeds, 120-200 km/h, both levels, vehicle perturbed up to +-10 % ---------------
+    # Perturbations of the simulated vehicle against the estimator's nominal config (config/default.yaml).
+    PERT = {
+        "A": {
+            "primary": {"ky": 3.884e6 * 1.08, "kx": 31.391e6 * 0.93},
+            "wheelset": {"conicity": 0.15 * 1.10},
+        },
+        "B": {
+            "wheelset": {"mass": 1813.0 * 0.92, "yaw_inertia": 1120.0 * 1.07, "conicity": 0.15 * 0.90},
+            "bogie": {"mass": 2615.0 * 1.06},
+        },
+        "C": {
+            "primary": {"ky": 3.884e6 * 0.91, "kx": 31.391e6 * 1.09},
+            "car_body": {"mass": 32000.0 * 1.10},
+            "secondary": {"ky": 160.0e3 * 0.90},
+        },
+        "D": {
+            "wheelset": {"rolling_radius": 0.46 * 0.95, "contact_semi_spacing": 0.75 * 1.02},
+            "contact": {"c11": 4.45 * 0.92, "c22": 4.10 * 0.92},
+        },
+    }
+    H = (
+        "Held-out suite: never seen by calibrate. Other seeds and speeds; the simulated vehicle is perturbed\n"
+        "(vehicle_overrides, up to +-10 %) against the estimator's nominal config in most runs."
+    )
+    seed = 1001
+    held = [  # mu, duration, kmh, track, perturbation
+        (0.56, 60, 200, "erri_low", None),
+        (0.56, 60, 180, "erri_high", "A"),
+        (0.56, 60, 140, "erri_low", "B"),
+        (0.56, 60, 120, "erri_high", "C"),
+        (0.4, 45, 170, "erri_low", "D"),
+        (0.4, 45, 190, "erri_high", "B"),
+        (0.25, 45, 150, "erri_high", "A"),
+        (0.25, 45, 200, "erri_low", "C"),
+        (0.15, 45, 130, "erri_low", "D"),
+        (0.15, 45, 190, "erri_high", None),
+        (0.1, 45, 175, "erri_high", "B"),
+        (0.1, 45, 145, "erri_low", "A"),
+        (0.072, 60, 200, "erri_high", None),
+        (0.072, 45, 160, "erri_low", "C"),
+        (0.072, 45, 125, "erri_high", "D"),
+        (0.038, 60, 200, "erri_low", None),
+        (0.038, 45, 150, "erri_high", "A"),
+        (0.038, 45, 185, "erri_low", "B"),
+    ]
+    for mu, dur, kmh, trk, p in held:
+        name = f"const-mu{mu:.3f}-{kmh}kmh-{trk}-{p or 'nominal'}-s{seed}"
+        dump(
+            "heldout",
+            name,
+            scen(name, dur, kmh, seed, trk, mu, over=PERT.get(p), desc="constant adhesion"),
+            H,
+        )
+        seed += 1
+    # steps dry -> low / very low (and back), at distance = 15 s of running
+    for low, kmh, trk, p, back in [
+        (0.072, 200, "erri_low", None, True),
+        (0.072, 150, "erri_high", "C", False),
+        (0.038, 200, "erri_high", None, True),
+        (0.038, 170, "erri_low", "D", False),
+    ]:
+        v = kmh * KMH
+        steps = [(round(15 * v), low)] + ([(round(35 * v), 0.56)] if back else [])
+        name = f"step-0.56to{low:.3f}-{kmh}kmh-{trk}-{p or 'nominal'}-s{seed}"
+        dump(
+            "heldout",
+            name,
+            scen(
+                name,
+                50 if back else 35,
+                kmh,
+                seed,
+                trk,
+                0.56,
+                steps=steps,
+                over=PERT.get(p),
+                desc="adhesion step dry -> low" + (" and back" if back else ""),
+            ),
+            H,
+        )
+        seed += 1
+    # leaf patches on a dry line (lengths 250-500 m; mu of leaf film 0.03-0.06)
+    for kmh, trk, p, pat in [
+        (200, "erri_low", "A", [(900, 300, 0.05), (2000, 500, 0.03), (2900, 250, 0.06)]),
+        (160, "erri_high", "B", [(700, 400, 0.04), (1700, 300, 0.05), (2300, 250, 0.03)]),
+    ]:
+        name = f"patches-{kmh}kmh-{trk}-{p}-s{seed}"
+        dump(
+            "heldout",
+            name,
+            scen(
+                name,
+                65 if kmh == 200 else 70,
+                kmh,
+                seed,
+                trk,
+                0.56,
+                patches=pat,
+                over=PERT.get(p),
+                desc="leaf patches on a dry line",
+            ),
+            H,
+        )
+        seed += 1
+    # the paper's Figure 2 case: smooth track, 5 mm lateral step at 200 km/h, dry and low
+    for mu in (0.56, 0.072):
+        name = f"fig2-step5mm-mu{mu:.3f}"
+        dump(
+            "heldout",
+            name,
+            scen(
+                name,
+                10,
+                200,
+                seed,
+                "none",
+                mu,
+                step5=round(4 * 200 * KMH),
+                desc="smooth track with a single 5 mm lateral step (paper Figure 2)",
+            ),
+            H,
+        )
+        seed += 1
+
+    # ---- CI: a short held-out-like subset -----------------------------------------------------------
+    C = "CI suite: short held-out-like runs (own seeds, perturbed vehicle) for tests/verify."
+    seed = 2001
+    for mu, kmh, trk, p in [
+        (0.56, 180, "erri_high", "A"),
+        (0.072, 160, "erri_low", "B"),
+        (0.038, 190, "erri_high", "C"),
+    ]:
+        name = f"ci-const-mu{mu:.3f}-{kmh}kmh-{trk}-{p}-s{seed}"
+        dump("ci", name, scen(name, 25, kmh, seed, trk, mu, over=PERT[p], desc="constant adhesion (CI)"), C)
+        seed += 1
+    v = 200 * KMH
+    name = f"ci-step-0.56to0.038-200kmh-erri_low-D-s{seed}"
+    dump(
+        "ci",
+        name,
+        scen(
+            name,
+            25,
+            200,
+            seed,
+            "erri_low",
+            0.56,
+            steps=[(round(10 * v), 0.038)],
+            over=PERT["D"],
+            desc="adhesion step dry -> very low (CI)",
+        ),
+        C,
+    )
+    name = f"ci-step-0.56to0.072-170kmh-erri_high-B-s{seed + 1}"
+    v = 170 * KMH
+    dump(
+        "ci",
+        name,
+        scen(
+            name,
+            25,
+            170,
+            seed + 1,
+            "erri_high",
+            0.56,
+            steps=[(round(10 * v), 0.072)],
+            over=PERT["B"],
+            desc="adhesion step dry -> low (CI)",
+        ),
+        C,
+    )
+    name = f"ci-patches-200kmh-erri_low-C-s{seed + 2}"
+    dump(
+        "ci",
+        name,
+        scen(
+            name,
+            30,
+            200,
+            seed + 2,
+            "erri_low",
+            0.56,
+            patches=[(700, 300, 0.04), (1300, 250, 0.05)],
+            over=PERT["C"],
+            desc="leaf patches on a dry line (CI)",
+        ),
+        C,
+    )
+
+
+if __name__ == "__main__":
+    main()
