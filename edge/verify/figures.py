@@ -74,7 +74,8 @@ def figure3(outcomes: Sequence[RunOutcome], out_dir: Path, window: float) -> str
     for level in _FIG3_LEVELS:
         cand = [o for o in outcomes if o.kind == "constant" and o.fig and abs(o.base_mu - level) < 1e-6]
         if cand:
-            picks.append(sorted(cand, key=lambda o: o.file)[0])
+            # the paper's conditions where the suite has them: nominal vehicle, highest speed (200 km/h)
+            picks.append(sorted(cand, key=lambda o: (o.vehicle_overrides, -round(o.speed, 1), o.file))[0])
     if not picks:
         return None
     fig, ax = plt.subplots(figsize=(8, 4))
@@ -102,7 +103,11 @@ def figure3(outcomes: Sequence[RunOutcome], out_dir: Path, window: float) -> str
         )
     ax.set_xlabel("time, s")
     ax.set_ylabel(f"{window:g} s RMS of M_FF, kN m")
-    ax.set_title("Figure 3: moving RMS of recorded and estimated contact yaw moment, wheelset 1")
+    ax.set_title(
+        "Figure 3: moving RMS of recorded and estimated contact yaw moment, wheelset 1\n"
+        + ", ".join(o.scenario for o in picks),
+        fontsize=8,
+    )
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, ncol=3)
     fig.tight_layout()
@@ -137,7 +142,7 @@ def figure4(outcomes: Sequence[RunOutcome], out_dir: Path, variants: Sequence[st
         ax.set_yscale("log")
         ax.set_ylim(0.01, 1.2)
         ax.set_ylabel("μ")
-        ax.set_title(first.scenario)
+        ax.set_title(first.scenario, fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     axes[-1, 0].set_xlabel("time, s")
