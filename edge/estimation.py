@@ -15,6 +15,16 @@ Guards (all per wheelset, flagged with :class:`~edge.records.Quality` bits):
 * |F_FF| or |M_FF| beyond ``estimator.divergence_limit`` (or non-finite): the Kalman filter and the
   assessment restart at the next tick (DIVERGED on that tick, RESET after).
 
+Measures: ``assessment.combine`` decides whose windowed moments a wheelset's measure pools (default
+``vehicle_trailing``: the trailing wheelsets 2 and 4, whose contact force is least polluted by flange
+contact); a source with no data at a tick (MISSING) drops out of the pool, and RESET/WARMUP of the
+pooled sources carry over. The ``paper`` method always uses the wheelset's own moments.
+
+``series`` (``keep_series=True``) per wheelset per tick: ``lateral_force`` / ``yaw_moment`` are the
+Kalman estimates in the conditioning band W (compare with truth passed through
+:func:`edge.conditioning.reference_filter`), ``*_band`` the assessment band, ``*_rms``, ``measure``,
+``mu``, ``confidence``, ``quality``, ``creepage`` (xi_y), ``yaw_accel``, ``speed``.
+
 Chunk invariance: every filter carries its state across calls and the decisions above depend only on
 per-tick values, so any split of the same ticks gives the same estimates (to floating-point rounding).
 """
