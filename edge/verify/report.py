@@ -27,6 +27,17 @@ TARGETS = {"time_in_region": {m.DRY: 0.90, m.LOW: 0.90, m.VERY_LOW: 0.99}, "step
 # Constant runs at μ below this are 'wet-rail' levels near the low-class boundary: events there are
 # counted and reported, but are not *false* alarms in the sense of the target.
 DRY_RUN_MIN_MU = 0.3
+# Printed in every report: what the numbers are and are not.
+CAVEATS = (
+    "The truth is adhesion-edge's own simulator (nonlinear Polach contact, ERRI track, BMI088-class sensor "
+    "boxes), not VAMPIRE: the paper's figures and ours come from different vehicles, tracks and sensors.",
+    "Look-ups are fitted on config/suites/calibration only; the held-out suite has other seeds and speeds, "
+    "intermediate μ and a perturbed vehicle. The paper's method uses the per-level mean of its ratio, as the "
+    "paper does; creep_slope uses the 'safe' quantile statistic of edge.calibration.fit_lookup. Both tables "
+    "interpolate in log-log (the paper says only 'linear look-up').",
+    "Time in region pools all four wheelsets and every output instant (10 Hz) after the RMS warm-up.",
+    "Step times are per wheelset, from the instant that wheelset reaches the step.",
+)
 # Seconds at the start of a run left out of the moment comparison (filter start-up transients).
 FORCE_SKIP_S = 2.0
 
@@ -595,6 +606,7 @@ def write_report(
             f"| {r['seed']} | {_num(r['distance_km'])} | {'yes' if r['vehicle_overrides'] else 'no'} |"
         )
     lines += ["", "## Definitions", ""] + [f"- **{k}**: {v}" for k, v in doc["definitions"].items()]
+    lines += ["", "## Caveats", ""] + [f"- {c}" for c in CAVEATS]
     if doc.get("variant_overrides"):
         lines += ["", "## Variants (config overrides on top of the service config)", ""]
         lines += [
