@@ -43,6 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "on the safe side of each level, edge.calibration.fit_lookup; default for creep_slope)",
     )
     parser.add_argument("--quantile", type=float, default=0.95, help="quantile of the 'safe' statistic")
+    parser.add_argument(
+        "--quantile-very-low",
+        type=float,
+        default=None,
+        help="a different 'safe' quantile for the very-low levels (default: --quantile)",
+    )
     parser.add_argument("--jobs", type=int, default=1, help="scenarios simulated in parallel (processes)")
     parser.add_argument(
         "--logs",
@@ -104,11 +110,7 @@ def run(args: argparse.Namespace) -> int:
             measures,
             method=method,
             statistic=statistic,
-            **(
-                {"quantile": args.quantile, "low_threshold": cfg.assessment.classes.low}
-                if statistic == "safe"
-                else {}
-            ),
+            **(_safe_options(args, cfg) if statistic == "safe" else {}),
             provenance={
                 "command": "adhesion-edge calibrate",
                 "suite": _rel(args.runs),
@@ -129,6 +131,15 @@ def run(args: argparse.Namespace) -> int:
         f"{time.perf_counter() - started:.1f} s"
     )
     return 0
+
+
+def _safe_options(args: argparse.Namespace, cfg) -> dict:
+    opts = {"quantile": args.quantile, "low_threshold": cfg.assessment.classes.low}
+    if args.quantile_very_low is not None:
+        opts.update(
+            quantile_very_low=args.quantile_very_low, very_low_threshold=cfg.assessment.classes.very_low
+        )
+    return opts
 
 
 def _assessment_record(cfg, method: str) -> dict:
