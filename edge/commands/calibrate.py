@@ -144,16 +144,13 @@ def _safe_options(args: argparse.Namespace, cfg) -> dict:
 
 def _assessment_record(cfg, method: str) -> dict:
     """The assessment settings the measure depends on (the look-up is only valid with them)."""
-    a = cfg.assessment
-    if method == "paper":  # the paper's method is fixed: 5 s boxcar RMS, own wheelset, no band-limit
-        return {"method": "paper"}
-    return {
-        "method": method,
-        "window": a.window,
-        "window_kind": getattr(a, "window_kind", "boxcar"),
-        "band_hz": list(a.band_hz),
-        "combine": getattr(a, "combine", "own"),
-    }
+    import dataclasses
+
+    rec = dataclasses.asdict(cfg.assessment)
+    for key in ("calibration", "calibration_file", "classes", "speed_fallback", "min_speed", "output_rate"):
+        rec.pop(key, None)
+    rec["method"] = method
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in rec.items()}
 
 
 def _rel(path: str) -> str:
