@@ -1,7 +1,7 @@
 """decode -> align -> estimate: the per-frame live path and log replay (batch or per-frame).
 
 ``Pipeline.feed(msg)`` is the live path: one frame at a time through the cantools
-:class:`~edge.decode.FrameDecoder`, the streaming :class:`~edge.align.Aligner` and helper C's
+:class:`~edge.decode.FrameDecoder`, the streaming :class:`~edge.align.Aligner` and the
 ``edge.estimation.VehicleEstimator`` (pure numerics, chunk-invariant).
 
 ``replay(path, cfg)`` runs a recorded log. With ``batch=True`` (default) it uses the vectorised

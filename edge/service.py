@@ -2,9 +2,9 @@
 
 One loop thread does everything in frame order (no locks in the data path)::
 
-    frame = source.get()            # helper B's LiveFrameSource (bounded queue, counted drops)
-    recorder.record(frame)          # helper E's black-box recorder, when enabled
-    estimates = pipeline.feed(frame)   # decode -> align -> estimator (helpers B, C)
+    frame = source.get()            # LiveFrameSource: bounded queue, counted drops
+    recorder.record(frame)          # black-box recorder, when enabled
+    estimates = pipeline.feed(frame)   # decode -> align -> estimator
     position  = tracker.tag()       # GNSS from CAN / gpsd / NMEA, with fix quality and age
     publisher.publish_estimates(...)   # rate-limited, DROP
     for state in detector.push(estimates, position):
@@ -66,48 +66,17 @@ def watchdog_interval() -> float | None:
         return None
 
 
-class DirectBusSource:
-    """Minimal frame source straight on a python-can bus (used only if ``edge.bus`` is absent)."""
+def _open_frame_source(cfg, pipeline, bus=None):
+    """The bounded reader thread on the configured bus, with the DBC's frame ids as (kernel) filters."""
+    from edge.bus import LiveFrameSource
 
-    def __init__(self, cfg, bus=None) -> None:
-        import can
-
-        c = cfg.can
-        self.bus = bus or can.Bus(interface=c.interface, channel=c.channel, bitrate=c.bitrate,
-                                  ignore_config=c.ignore_config, **c.extra)
-        self._own = bus is None
-        self.errors = 0
-
-    def get(self, timeout: float):
-        try:
-            return self.bus.recv(timeout)
-        except Exception as exc:  # a bus error is counted; the loop carries on
-            self.errors += 1
-            log.warning("CAN receive error: %s", exc)
-            time.sleep(min(timeout, 0.1))
-            return None
-
-    def stats(self) -> dict:
-        return {"errors": self.errors}
-
-    def close(self) -> None:
-        if self._own:
-            self.bus.shutdown()
-
-
-def _open_frame_source(cfg, bus=None):
-    """Helper B's LiveFrameSource (reader thread, bounded queue, survives bus errors)."""
-    try:
-        from edge.bus import LiveFrameSource
-    except ImportError:
-        return DirectBusSource(cfg, bus)
-    return LiveFrameSource(cfg.can, None, bus=bus)
+    return LiveFrameSource(cfg.can, pipeline.decoder.frame_ids(), bus=bus)
 
 
 class EdgeService:
     """Build with a config, :meth:`start`, then :meth:`run` until ``stop_event`` is set; :meth:`close`.
 
-    ``pipeline`` defaults to helper B's ``edge.pipeline.Pipeline(cfg)``; ``frame_source`` to
+    ``pipeline`` defaults to ``edge.pipeline.Pipeline(cfg)``; ``frame_source`` to
     ``LiveFrameSource`` on ``cfg.can`` (or on ``bus`` if given). ``zenoh_overrides`` are
     ``insert_json5`` pairs on top of the JSON5 session file. ``store_path`` overrides ``cfg.store.path``.
     """
@@ -174,7 +143,7 @@ class EdgeService:
         if self._estimates_path is not None:
             self._estimates_path.parent.mkdir(parents=True, exist_ok=True)
             self._estimates_fh = open(self._estimates_path, "w", encoding="utf-8")  # noqa: SIM115
-        self.source = self._frame_source or _open_frame_source(cfg, self._bus)
+        self.source = self._frame_source or _open_frame_source(cfg, self.pipeline, self._bus)
         sd_notify("READY=1\nSTATUS=estimating")
         log.info("service ready: vehicle %s, store %s", cfg.zenoh.vehicle, self._store_path)
 

@@ -15,7 +15,8 @@ from pathlib import Path
 import can
 import wayside_support as ws
 
-from edge.service import DirectBusSource, EdgeService
+from edge.bus import LiveFrameSource
+from edge.service import EdgeService
 
 
 def main() -> int:
@@ -26,7 +27,7 @@ def main() -> int:
     state = {"mu": float(sys.argv[3]) if len(sys.argv) > 3 else 0.3, "fix": 3}
     stop = threading.Event()
     tx = can.Bus(interface="virtual", channel=channel)
-    svc = EdgeService(cfg, pipeline=ws.ScriptedPipeline(cfg), frame_source=DirectBusSource(cfg),
+    svc = EdgeService(cfg, pipeline=ws.ScriptedPipeline(cfg), frame_source=LiveFrameSource(cfg.can, None),
                       zenoh_overrides=overrides, store_path=store)
     svc.start()
 
