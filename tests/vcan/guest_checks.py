@@ -68,11 +68,11 @@ def write_log(frames: list[can.Message], path: Path) -> None:
 # log is the paper's irregular-dry scenario cut to GUEST_DURATION s at 100 Hz per sensor instead
 # of 200 Hz (6 nodes x 2 frames x 100 Hz + GNSS + heartbeats, about 1230 frames/s).
 SCENARIO = "config/scenarios/irregular-dry.yaml"
-GUEST_DURATION = 7.0
+GUEST_DURATION = 6.0
 GUEST_RATE = 100
-PART1_END = 2.0  # s into the log: part 1 is played, then the malformed burst, then part 2
+PART1_END = 1.5  # s into the log: part 1 is played, then the malformed burst, then part 2
 SILENT_NODE = "WS3"
-SILENT_WINDOW = (3.5, 5.5)  # s into the log: the silent node's frames are removed here
+SILENT_WINDOW = (3.0, 5.0)  # s into the log: the silent node's frames are removed here
 ZENOH_SINK = "tcp/127.0.0.1:17501"  # helper E's port range 17500-17599
 ZENOH_SERVICE = "tcp/127.0.0.1:17502"
 

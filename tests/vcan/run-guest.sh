@@ -23,6 +23,7 @@
 # not boot or finish (see WORKDIR/out/console.log), or a check inside it failed.
 # Environment: VCAN_GUEST_TIMEOUT (s, default 280), VCAN_GUEST_MODE (smoke|full|probe, default full;
 # probe runs the script VCAN_PROBE in the guest instead of the checks, for measurements),
+# VCAN_QEMU_CPU (QEMU -cpu),
 # VCAN_OMIT_MODULES (e.g. "vcan": self-test of the FAIL path), VCAN_KERNEL_DEB (use this .deb instead of downloading), VCAN_VENV (venv with the package;
 # default REPO/.venv; the guest runs this same venv through the read-only host root).
 set -euo pipefail
@@ -171,8 +172,11 @@ fi
 APPEND="console=ttyS0 loglevel=3 panic=-1 edge.repo=$REPO edge.out=$OUT edge.mode=$MODE edge.venv=$VENV"
 say "booting the guest (TCG, timeout ${TIMEOUT}s); console: $OUT/console.log"
 set +e
+# -cpu max without AVX/AVX2/FMA/AVX-512: numpy and OpenBLAS then take their SSE paths, which TCG
+# emulates much faster (measured here: Python imports 17 s -> 7 s, a 7k-frame replay 28 s -> 23 s).
+QCPU=${VCAN_QEMU_CPU:-max,-avx,-avx2,-fma,-avx512f}
 timeout --kill-after=10 "$TIMEOUT" qemu-system-x86_64 \
-  -accel tcg -cpu max -m 1536 -smp 2 -nographic -no-reboot -nic none -monitor none \
+  -accel tcg -cpu "$QCPU" -m 1536 -smp 2 -nographic -no-reboot -nic none -monitor none \
   -kernel "$KDIR/vmlinuz" -initrd "$WORK/initrd.cpio.gz" -append "$APPEND" \
   -virtfs "local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap" \
   -virtfs "local,path=$OUT,mount_tag=outshare,security_model=none,multidevs=remap" \
