@@ -179,6 +179,7 @@ assessment:
   window: 4.0                  # creep_slope: 4 s exponentially weighted (mean age 2 s); paper: use 5 s boxcar
   window_kind: ewm
   combine: vehicle_trailing    # the trailing wheelsets (less flange contact) of both bogies, pooled
+  saturation_weight: 0.5       # measure = sqrt(slope x large-creepage slope): sees creep-force saturation
   band_hz: [1.5, 6.0]          # creep_slope: the wheelsets' kinematic band (paper: 'below 10 Hz')
   output_rate: 10.0
   calibration_file: calibration.yaml

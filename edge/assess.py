@@ -42,6 +42,7 @@ from edge.records import AdhesionClass, Quality
 
 CLASS_CODES = (AdhesionClass.DRY, AdhesionClass.LOW, AdhesionClass.VERY_LOW, AdhesionClass.UNKNOWN)
 PAPER_WINDOW = 5.0  # s: the paper's moving RMS window (boxcar); the 'paper' method always uses it
+NCOL = 7  # windowed moments: F^2, M^2, F xi, xi^2, yaw_acc^2, F xi^3, xi^4
 
 
 def window_of(cfg: AssessmentConfig) -> tuple[float, str]:
@@ -102,7 +103,7 @@ class Moments:
 
     lateral_force: np.ndarray  # band-limited F_FF (N,)
     yaw_moment: np.ndarray  # band-limited M_FF (N,)
-    mm: np.ndarray  # (N, 5) windowed means of F^2, M^2, F xi, xi^2, yaw_acc^2 (N, 10 with a fast window)
+    mm: np.ndarray  # (N, NCOL) windowed means (see NCOL); (N, 2 NCOL) with a fast window
     count: np.ndarray  # (N,) samples in the window so far
     quality: np.ndarray  # (N,) Quality bits: NO_SPEED, LOW_SPEED, WARMUP
     speed: np.ndarray  # (N,) m/s used
@@ -139,8 +140,8 @@ class Assessor:
     def reset(self) -> None:
         self.zi = np.zeros((self.sos.shape[0], 2, 4))
         # columns: F^2, M^2, F xi, xi^2, yaw_acc^2 (then the same over the fast window, if any)
-        self.mean = MovingMean(self.window_len, 5, self.window_kind)
-        self.fast = None if self.fast_len is None else MovingMean(self.fast_len, 5, self.window_kind)
+        self.mean = MovingMean(self.window_len, NCOL, self.window_kind)
+        self.fast = None if self.fast_len is None else MovingMean(self.fast_len, NCOL, self.window_kind)
 
     def moments(
         self,
@@ -163,7 +164,8 @@ class Assessor:
         raw = np.column_stack([F, M, xi, yaw_acc])
         band, self.zi = sosfilt(self.sos, raw, axis=0, zi=self.zi)
         Fb, Mb, xib, _ = band.T
-        prods = np.column_stack([Fb * Fb, Mb * Mb, Fb * xib, xib * xib, yaw_acc * yaw_acc])
+        x2 = xib * xib
+        prods = np.column_stack([Fb * Fb, Mb * Mb, Fb * xib, x2, yaw_acc * yaw_acc, Fb * xib * x2, x2 * x2])
         if acfg.method == "paper":
             # the paper's RMS is of the moment estimate as it comes out of the filter (no band-limit)
             prods[:, 1] = M * M
@@ -190,15 +192,21 @@ class Classifier:
         self.low = classes["low"] if classes else cfg.classes.low
         self.very_low = classes["very_low"] if classes else cfg.classes.very_low
 
-    @staticmethod
-    def _slope(mm: np.ndarray, n_eff: float) -> tuple[np.ndarray, np.ndarray]:
-        measure = -mm[:, 2] / mm[:, 3]
+    def _slope(self, mm: np.ndarray, n_eff: float) -> tuple[np.ndarray, np.ndarray]:
+        k2 = -mm[:, 2] / mm[:, 3]  # least-squares slope (weights xi^2)
         r2 = mm[:, 2] ** 2 / (mm[:, 0] * mm[:, 3])
         spread = np.sqrt(np.clip(1.0 - r2, 1e-6, 1.0) / (np.clip(r2, 1e-6, 1.0) * n_eff))
-        return measure, spread
+        beta = self.cfg.saturation_weight
+        if beta <= 0.0:
+            return k2, spread
+        # slope weighted towards the large creepages (weights xi^4): below k2 when the creep curve
+        # saturates, equal to it on the linear part; the measure is their weighted geometric mean
+        k4 = -mm[:, 5] / mm[:, 6]
+        k4 = np.maximum(k4, 1e-3 * np.abs(k2))
+        return np.sign(k2) * np.abs(k2) ** (1.0 - beta) * k4**beta, spread
 
     def measure(self, mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The method's measure and its relative spread from windowed moments (N, 5)."""
+        """The method's measure and its relative spread from windowed moments (N, NCOL or 2 NCOL)."""
         n = mm.shape[0]
         with np.errstate(divide="ignore", invalid="ignore"):
             if self.cfg.method == "paper":
@@ -206,10 +214,10 @@ class Classifier:
                 spread = np.full(n, 1.0 / np.sqrt(self.n_eff))
             else:
                 # least-squares slope of F on xi; its relative standard error from the correlation
-                measure, spread = self._slope(mm[:, :5], self.n_eff)
-                if mm.shape[1] == 10:
+                measure, spread = self._slope(mm[:, :NCOL], self.n_eff)
+                if mm.shape[1] == 2 * NCOL:
                     # fast window: the smaller slope wins (falls fast, recovers slowly: the safe side)
-                    fm, fs_ = self._slope(mm[:, 5:], self.n_eff_fast)
+                    fm, fs_ = self._slope(mm[:, NCOL:], self.n_eff_fast)
                     take = np.isfinite(fm) & ~(fm >= measure)
                     measure = np.where(take, fm, measure)
                     spread = np.where(take, fs_, spread)

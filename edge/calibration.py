@@ -182,8 +182,9 @@ def fit_lookup(
       (the very-low target is 99 % of the time, the others 90 %).
 
     The measure is assumed to increase with mu (both methods do); if the points are not monotone the
-    violating levels are pooled (isotonic regression in log measure) and then separated by a tiny step so
-    the table stays strictly monotone. Raises ValueError if fewer than two levels have data.
+    violating levels are pooled (isotonic regression in log measure; for ``safe``, the running maximum
+    from the lowest mu up) and then separated by a tiny step so the table stays strictly monotone.
+    Raises ValueError if fewer than two levels have data.
     """
     for qq in (quantile, quantile_very_low if quantile_very_low is not None else quantile):
         if not 0.5 <= qq < 1.0:
@@ -218,7 +219,10 @@ def fit_lookup(
         ]
     if len(mus_list) < 2:
         raise ValueError("need measures at two or more adhesion levels")
-    lm = _isotonic(np.log(np.array(meas_list)), np.array(weights))
+    raw = np.log(np.array(meas_list))
+    # safe: the running maximum, i.e. a level whose point falls below a lower level's is raised to it, so
+    # no level's point moves towards its unsafe side (pooling would pull the low levels' points down)
+    lm = np.maximum.accumulate(raw) if statistic == "safe" else _isotonic(raw, np.array(weights))
     pooled = bool(np.any(np.diff(lm) <= 0))
     for i in range(1, len(lm)):
         lm[i] = max(lm[i], lm[i - 1] + 1e-6)

@@ -454,6 +454,9 @@ class AssessmentConfig:
     # creep_slope only: a second, shorter window (s); the reported measure is the smaller of the two, so
     # the estimate falls fast at a drop in adhesion and recovers at the slow pace (the safe side); null = off
     fast_window: float | None = field(default=None, **_positive())
+    # creep_slope only: weight of the large-creepage slope (F xi^3 / xi^4) in the measure, 0..1; it
+    # falls below the plain slope when the creep force saturates (what separates low from very low)
+    saturation_weight: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
 
 
 # --------------------------------------------------------------------------------------------

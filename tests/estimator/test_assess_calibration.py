@@ -193,3 +193,21 @@ def test_fast_window_takes_the_smaller_slope(cfg):
     assert out[1.0][i] < 0.5 * out[None][i]
     assert np.all(out[1.0][200:] <= out[None][200:] * (1 + 1e-12))
     assert out[None][-1] == pytest.approx(1.5e6, rel=0.05)
+
+
+def test_saturation_weight_lowers_the_measure_only_for_a_saturating_force(cfg):
+    rng = np.random.default_rng(9)
+    n = int(20 * FS)
+    psi = np.convolve(rng.normal(size=n), np.ones(20) / 20, mode="same") * 1e-3
+    xi = -psi
+    k = 3.0e6
+    s0 = 0.5 * np.std(xi)  # strongly saturated
+    out = {}
+    for label, F in (("linear", -k * xi), ("saturating", -k * s0 * np.tanh(xi / s0))):
+        for beta in (0.0, 0.5):
+            a = dataclasses.replace(cfg.assessment, saturation_weight=beta, band_hz=(0.5, 40.0))
+            m = Assessor(a, FS).moments(F, np.zeros(n), np.zeros(n), psi, np.zeros(n), np.full(n, 50.0))
+            out[label, beta] = np.median(Classifier(a, FS, None).measure(m.mm)[0][int(8 * FS) :])
+    assert out["linear", 0.5] == pytest.approx(out["linear", 0.0], rel=0.02)
+    # measured 0.93 (band-limiting the clipped force keeps part of its linear look)
+    assert out["saturating", 0.5] < 0.97 * out["saturating", 0.0]
