@@ -23,7 +23,7 @@
 # not boot or finish (see WORKDIR/out/console.log), or a check inside it failed.
 # Environment: VCAN_GUEST_TIMEOUT (s, default 280), VCAN_GUEST_MODE (smoke|full|probe, default full;
 # probe runs the script VCAN_PROBE in the guest instead of the checks, for measurements),
-# VCAN_QEMU_CPU (QEMU -cpu),
+# VCAN_QEMU_CPU (QEMU -cpu), VCAN_CACHE (kernel cache dir),
 # VCAN_OMIT_MODULES (e.g. "vcan": self-test of the FAIL path), VCAN_KERNEL_DEB (use this .deb instead of downloading), VCAN_VENV (venv with the package;
 # default REPO/.venv; the guest runs this same venv through the read-only host root).
 set -euo pipefail
@@ -32,7 +32,7 @@ HERE=$(cd "$(dirname "$0")" && pwd)
 REPO=$(cd "$HERE/../.." && pwd)
 WORK=$(mkdir -p "${1:-$HERE/work}" && cd "${1:-$HERE/work}" && pwd)
 OUT=$WORK/out
-CACHE=$WORK/cache
+CACHE=${VCAN_CACHE:-$WORK/cache}  # the kernel .deb, kept between runs
 TIMEOUT=${VCAN_GUEST_TIMEOUT:-280}
 MODE=${VCAN_GUEST_MODE:-full}
 T0=$(date +%s.%N)
@@ -113,7 +113,7 @@ fi
 [ -f "$DEB" ] || skip "kernel package $DEB not found"
 KPKG=$(dpkg-deb -f "$DEB" Package)
 KVER=${KPKG#linux-image-}
-KDIR=$WORK/kernel/$KVER
+KDIR=$CACHE/kernel/$KVER
 MODS="virtio_ring virtio virtio_pci_legacy_dev virtio_pci_modern_dev virtio_pci netfs fscache
       9pnet 9pnet_virtio 9p can can-raw can-bcm can-gw can-dev vcan"
 if [ ! -f "$KDIR/vmlinuz" ]; then

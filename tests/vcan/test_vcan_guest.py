@@ -332,3 +332,25 @@ def test_zenoh_peer_on_guest_loopback_got_estimates(service: Path) -> None:
         for doc in keys[f"rail/demo-fleet/unit-001/adhesion/{ws}"]:
             e = live[(ws, doc["t"])]  # every published estimate is one the service computed
             assert doc["mu"] == e["mu"] or (doc["mu"] is None and e["mu"] is None)
+
+
+# ---------------------------------------------------------------------------------------------
+# The harness must FAIL, not skip, when the guest boots but SocketCAN does not work. Booted once
+# more (smoke mode, ~20 s) with can-raw and can-bcm left out of the initrd: vcan0 can still be
+# created (vcan needs only can-dev), but python-can's socketcan interface cannot open a CAN_RAW
+# socket, which must surface as a failed harness run naming the failed check.
+
+
+def test_harness_fails_loudly_when_python_can_socketcan_fails(guest: Path) -> None:
+    work = WORK / "selftest"
+    env = dict(os.environ, VCAN_VENV=sys.prefix, VCAN_GUEST_MODE="smoke", VCAN_CACHE=str(WORK / "cache"),
+               VCAN_OMIT_MODULES="can-raw can-bcm can-gw")
+    proc = subprocess.run(["bash", str(HERE / "run-guest.sh"), str(work)], env=env, capture_output=True,
+                          text=True, timeout=300)
+    print(proc.stdout, proc.stderr)
+    assert proc.returncode not in (0, 77), "a guest without CAN_RAW must fail the harness, not pass or skip"
+    assert (work / "out" / "guest.rc").read_text().strip() != "0"  # the guest booted and reported
+    console = (work / "out" / "console.log").read_text(errors="replace")
+    assert "vcan-setup: vcan0 is up" in console  # vcan itself worked ...
+    assert "guest: FAIL python-can socketcan checks" in console  # ... python-can's socketcan did not
+    assert "FAIL" in proc.stderr
