@@ -182,6 +182,7 @@ class FrameRecorder:
                 "write_errors": self.write_errors,
                 "rotations": self.rotations,
                 "active_bytes": self._size,
+                "closed": self._closed,
             }
 
     def close(self) -> None:

@@ -141,6 +141,7 @@ def test_close_is_idempotent_and_record_after_close_is_counted(tmp_path):
     rec.close()
     rec.record(m)
     assert rec.closed and rec.frames == 1 and rec.dropped == 1
+    assert rec.stats()["closed"] is True
     assert len(_read([tmp_path / "frames.log"])) == 1
 
 

@@ -184,7 +184,16 @@ def test_recorder_file_closed_and_valid(service: Path) -> None:
     assert all(m.channel == "vcan0" for m in frames)
     status = _final_status(service)
     assert status["recorder"]["frames"] == len(frames)
-    assert status["recorder"]["write_errors"] == 0
+    assert status["recorder"]["write_errors"] == 0 and status["recorder"]["dropped"] == 0
+    if status.get("state") == "stopping":  # the last status, sent after the recorder was closed
+        assert status["recorder"]["closed"] is True
+
+
+def test_service_lost_no_frame(service: Path) -> None:
+    # the reader thread's bounded queue never overflowed, and the service counted what it recorded
+    status = _final_status(service)
+    assert status["bus"]["dropped"] == 0, status["bus"]
+    assert status["frames"] == status["recorder"]["frames"] == status["bus"]["received"]
 
 
 def test_candump_and_recording_match_the_played_log(service: Path) -> None:
