@@ -1,11 +1,12 @@
 """Real SocketCAN, tested inside a QEMU guest (Debian's stock kernel with vcan; see run-guest.sh).
 
-The harness boots the guest once for this module (about 25 s for the smoke part under TCG, more
-with the service part); the guest writes its results into tests/vcan/work/out/ and the tests here
-assert on them. SKIPS (with the reason printed) only when something cannot be installed: QEMU,
-busybox-static, can-utils or Debian's kernel package. If the guest boots but vcan or python-can's
-socketcan interface fails, the tests FAIL. Set ADHESION_SKIP_VCAN=1 to skip on purpose;
-VCAN_REUSE_OUT=1 asserts on the last run's results without booting again (development).
+The harness boots the guest once for this module (100-220 s on this 2-core machine, depending on
+what else runs; plus ~20 s for the FAIL-path self-test at the end); the guest writes its results
+into tests/vcan/work/out/ and the tests here assert on them. SKIPS (with the reason printed) only
+when something cannot be installed: QEMU, busybox-static, can-utils or Debian's kernel package.
+If the guest boots but vcan or python-can's socketcan interface fails, the tests FAIL.
+Set ADHESION_SKIP_VCAN=1 to skip on purpose; VCAN_REUSE_OUT=1 asserts on the last run's results
+without booting again (development only: code changed since that run makes the replays differ).
 """
 
 from __future__ import annotations
@@ -63,13 +64,9 @@ def guest() -> Path:
             f"{proc.stderr[-3000:]}\n--- console tail ---\n" + "\n".join(tail),
             pytrace=False,
         )
-    return OUT
-
-
-def test_guest_run_time_recorded(guest: Path) -> None:
-    seconds = float((guest / "harness-seconds").read_text())
+    seconds = float((OUT / "harness-seconds").read_text())
     print(f"vcan guest harness: {seconds:.1f} s wall (initrd + boot + all guest steps)")
-    assert seconds > 0
+    return OUT
 
 
 def test_vcan_setup_creates_and_is_idempotent(guest: Path) -> None:
