@@ -61,6 +61,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    # the command to print under 'Reproduce' when verify is driven by another tool (edge.verify.study)
+    parser.add_argument("--command-line", default=None, help=argparse.SUPPRESS)
 
 
 def run(args: argparse.Namespace) -> int:

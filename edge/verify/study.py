@@ -83,6 +83,10 @@ def main(argv: list[str] | None = None) -> int:
         argv_v += ["--variant", f"{label}:" + ";".join(over)]
     if args.logs:
         argv_v += ["--logs", str(Path(args.logs) / "heldout")]
+    argv_v += [
+        "--command-line",
+        "python -m edge.verify.study " + " ".join(argv if argv is not None else sys.argv[1:]),
+    ]
     print("study:", " ".join(argv_v), flush=True)
     return cli(argv_v)
 
