@@ -35,6 +35,9 @@ CAVEATS = (
     "intermediate μ and a perturbed vehicle. The paper's method uses the per-level mean of its ratio, as the "
     "paper does; creep_slope uses the 'safe' quantile statistic of edge.calibration.fit_lookup. Both tables "
     "interpolate in log-log (the paper says only 'linear look-up').",
+    "Look-ups clamp at their ends (no extrapolation): any reading below the lowest calibrated level "
+    "(μ = 0.038) reports 0.038, which is inside the very-low region by construction; a true μ below 0.038 "
+    "(not in the held-out constant runs; leaf patches go to 0.03) would still read 0.038.",
     "Time in region pools all four wheelsets and every output instant (10 Hz) after the RMS warm-up.",
     "Step times are per wheelset, from the instant that wheelset reaches the step.",
 )
