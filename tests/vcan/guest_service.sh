@@ -49,15 +49,15 @@ adhesion-edge run \
 svc=$!
 echo "$svc" >"$OUT/service.pid"
 
-# Ready = the service logged "service ready" (its socket is bound with the kernel filters) and
-# the sink is listening. Python imports under TCG take tens of seconds: wait up to 150 s.
+# Ready = its first status message reached the sink over Zenoh: the service is in its loop, so
+# its socket is bound with the kernel filters, and the Zenoh link works. Python imports under TCG
+# take a minute or more: wait up to 200 s.
 i=0
-until grep -q "service ready" "$OUT/service.log" 2>/dev/null && [ -f "$OUT/zenoh-sink.ready" ]; do
+until grep -q '"key": "rail/[^"]*/status"' "$OUT/zenoh.jsonl" 2>/dev/null; do
   alive "$svc" || { cat "$OUT/service.log"; die "adhesion-edge run exited during start-up"; }
-  i=$((i + 1)); [ $i -le 300 ] || { cat "$OUT/service.log"; die "service not ready after 150 s"; }
+  i=$((i + 1)); [ $i -le 400 ] || { cat "$OUT/service.log"; die "no status from the service over Zenoh after 200 s"; }
   sleep 0.5
 done
-sleep 1  # the Zenoh session to the sink is established right after start()
 step "service ready; playing part 1"
 canplayer -I "$OUT/play1.log" vcan0=can0 || die "canplayer play1 exit $?"
 step "malformed burst with cansend"
