@@ -1,0 +1,91 @@
+"""`adhesion-edge verify` on the committed CI suite: full pipeline, metric floors, determinism.
+
+Six short held-out-like runs (config/suites/ci: own seeds, perturbed vehicles) go through the simulator,
+a CAN log and the replay pipeline, scored with the committed look-ups (config/calibration.yaml,
+config/calibration-paper.yaml). The floors are the measured values (recorded beside each, command
+below) rounded down to the percent, less one point for floating-point differences between machines;
+they are not loosened to pass: if a change moves a number below its floor, that is a regression to
+look at (or, after a deliberate change and a re-measurement, a floor to move - up or down - in the
+same commit, with the new measured value).
+
+    adhesion-edge verify --suite config/suites/ci --report /tmp/ci --jobs 2
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from edge.cli import main
+from edge.paths import CONFIG_DIR
+
+CI_SUITE = CONFIG_DIR / "suites" / "ci"
+
+# Measured 18:12 on 2026-12-14 (committed config/calibration.yaml and calibration-paper.yaml):
+#   creep_slope: dry 90.05 %, low 100.0 %, very low 91.00 %; dry->very low detect worst 2.585 s;
+#                patches 1 of 2; events on the dry run 0
+#   paper:       dry 45.15 %, low 44.28 %, very low 52.61 %; dry->very low detect worst 2.585 s;
+#                patches 1 of 2; events on the dry run 0
+FLOORS = {
+    "creep_slope": {"dry": 0.89, "low": 0.99, "very_low": 0.90},
+    "paper": {"dry": 0.44, "low": 0.43, "very_low": 0.51},
+}
+STEP_DETECT_MAX_S = {"creep_slope": 2.6, "paper": 2.6}  # worst 'leaves dry for good' time, dry->very low
+PATCHES_FOUND_MIN = {"creep_slope": 1, "paper": 1}  # of 2
+DRY_EVENTS_MAX = {"creep_slope": 0, "paper": 0}
+
+
+@pytest.fixture(scope="module")
+def reports(tmp_path_factory):
+    base = tmp_path_factory.mktemp("verify-ci")
+    a, b = base / "a", base / "b"
+    assert main(["verify", "--suite", str(CI_SUITE), "--report", str(a), "--jobs", "2", "--no-progress"]) == 0
+    # The second run differs in what must not matter: one process, no figures.
+    assert (
+        main(
+            [
+                "verify",
+                "--suite",
+                str(CI_SUITE),
+                "--report",
+                str(b),
+                "--jobs",
+                "1",
+                "--no-progress",
+                "--no-figures",
+            ]
+        )
+        == 0
+    )
+    return a, b
+
+
+def test_verify_is_deterministic(reports):
+    a, b = reports
+    assert (a / "metrics.json").read_bytes() == (b / "metrics.json").read_bytes()
+
+
+def test_verify_writes_report_and_figures(reports):
+    a, _ = reports
+    text = (a / "report.md").read_text()
+    assert "| dry (μ = 0.56) | 69 % |" in text and "`paper`" in text and "`creep_slope`" in text
+    assert (a / "figure3_rms_moment.png").stat().st_size > 10_000
+    assert (a / "figure4_adhesion_steps.png").stat().st_size > 10_000
+    doc = json.loads((a / "metrics.json").read_text())
+    assert set(doc["variants"]) == {"paper", "creep_slope"}
+    assert len(doc["runs"]) == 6
+    for run in doc["runs"]:  # every frame the simulator wrote was accepted by the decoder
+        assert run["replay"]["rejected"] == 0 and run["replay"]["accepted"] > 0
+
+
+@pytest.mark.parametrize("method", ["creep_slope", "paper"])
+def test_verify_metrics_above_measured_floors(reports, method):
+    a, _ = reports
+    v = json.loads((a / "metrics.json").read_text())["variants"][method]
+    for level, floor in FLOORS[method].items():
+        assert v["table1"]["paper_levels"][level]["time_in_region"] >= floor, (method, level)
+    det = v["step_summary"]["dry->very_low"]["detect"]
+    assert det["detected"] == det["count"] == 4 and det["max"] <= STEP_DETECT_MAX_S[method]
+    assert v["patches"]["total"] == 2 and v["patches"]["found"] >= PATCHES_FOUND_MIN[method]
+    assert v["false_alarms"]["events"] <= DRY_EVENTS_MAX[method]
