@@ -56,3 +56,34 @@ def test_collect_measures_skips_warmup_and_nan():
 def test_collect_measures_rejects_non_constant_runs():
     with pytest.raises(ConfigError, match="constant mu"):
         collect_measures([_out("steps", 0.56, [1.0], warm=0)])
+
+
+def test_calibrate_command_end_to_end_is_deterministic(tmp_path):
+    """Two short constant-μ runs through simulator, CAN log and pipeline: a loadable look-up, twice alike."""
+    import yaml
+
+    from edge.calibration import Lookup
+    from edge.cli import main
+
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    for mu, seed in ((0.56, 11), (0.038, 12)):
+        doc = {
+            "name": f"c{mu}",
+            "duration": 12.0,
+            "speed": 55.556,
+            "seed": seed,
+            "adhesion": {"base": mu},
+            "track": {"irregularity": "erri_high"},
+        }
+        (runs / f"c{mu}.yaml").write_text(yaml.safe_dump(doc))
+    outs = [tmp_path / "a.yaml", tmp_path / "b.yaml"]
+    for out, jobs in zip(outs, ("2", "1"), strict=True):
+        assert (
+            main(["calibrate", "--runs", str(runs), "--out", str(out), "--jobs", jobs, "--no-progress"]) == 0
+        )
+    assert outs[0].read_bytes() == outs[1].read_bytes()
+    lk = Lookup.load(outs[0])
+    assert lk.method == "creep_slope" and [mu for _, mu in lk.points] == [0.038, 0.56]
+    assert lk.provenance["seeds"] == [11, 12] and lk.provenance["command"] == "adhesion-edge calibrate"
+    assert lk.measures[0] < lk.measures[1]  # lower μ, lower measure (creep slope falls with adhesion)
