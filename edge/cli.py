@@ -40,11 +40,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
-    # Two passes: find the command, then let its module add its own arguments.
-    known, _ = parser.parse_known_args(argv)
+    # Two passes: find the command (ignoring -h, so a command's help lists its own options), then
+    # let its module add its arguments before the real parse.
+    known, _ = parser.parse_known_args([a for a in argv if a not in ("-h", "--help")])
     if not known.command:
         parser.print_help()
-        return 2
+        return 0 if ("-h" in argv or "--help" in argv) else 2
     module = importlib.import_module(known._module)
     sub_action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     module.add_arguments(sub_action.choices[known.command])
