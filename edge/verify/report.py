@@ -84,11 +84,19 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
     by_mu: dict[float, dict[str, list]] = defaultdict(lambda: {"true": [], "est": [], "cls": [], "runs": []})
     true_cls_all: list = []
     est_cls_all: list = []
+    per_run = {}
     for out in outcomes:
         if out.kind != "constant":
             continue
         key = round(out.base_mu, 4)
         by_mu[key]["runs"].append(out.scenario)
+        level_r = str(m.classify_mu(out.base_mu, th.low, th.very_low)[0])
+        oks = [
+            m.in_region(level_r, tr.mu_true[steady_mask(tr)], tr.mu_est[steady_mask(tr)])
+            for tr in out.traces.values()
+        ]
+        ok_r = np.concatenate(oks) if oks else np.zeros(0, dtype=bool)
+        per_run[out.scenario] = float(ok_r.mean()) if ok_r.size else float("nan")
         for tr in out.traces.values():
             sel = steady_mask(tr)
             by_mu[key]["true"].append(tr.mu_true[sel])
@@ -265,7 +273,7 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
 
     targets = _targets(paper_levels, by_class, steps, false_alarms, patches)
     return {
-        "table1": {"levels": levels, "paper_levels": paper_levels, "by_class": by_class},
+        "table1": {"levels": levels, "paper_levels": paper_levels, "by_class": by_class, "per_run": per_run},
         "confusion": confusion,
         "steps": steps,
         "step_summary": step_groups,
@@ -518,6 +526,20 @@ def write_report(
         lines.append(
             f"| {mu} | {any_row['level']} | {any_row['region']} | {any_row['runs']} | "
             + " | ".join(cells)
+            + " |"
+        )
+    lines.append("")
+    lines += [
+        "## Time in region per constant-adhesion run",
+        "",
+        "| run | " + " | ".join(f"`{v}`" for v in variants) + " |",
+        "|---|" + "---|" * len(variants),
+    ]
+    runs_tir = sorted({r for v in variants for r in doc["variants"][v]["table1"].get("per_run", {})})
+    for r in runs_tir:
+        lines.append(
+            f"| {r} | "
+            + " | ".join(_pct(doc["variants"][v]["table1"]["per_run"].get(r)) for v in variants)
             + " |"
         )
     lines.append("")
