@@ -193,7 +193,15 @@ events:
   hysteresis: 0.02
   update_interval: 5.0
   combine: leading
-  time_offset: null     # s; event ends moved back by the assessment delay; null = assessment.window / 2
+  # where events start and end (edge/events.py): the start is back-tracked to where the measure fell
+  # below onset_ratio x its median over the onset_window s before, then moved back by time_offset; the
+  # end is the start of the measure's final rise, moved back by end_offset. Offsets: measured delays on
+  # simulated leaf-patch runs at 200 km/h (tests/wayside/test_patch_detection.py)
+  time_offset: 0.7      # s; null = assessment.window / 2
+  end_offset: 0.0       # s; null = time_offset
+  onset_ratio: 0.95     # null = start where the class turned low
+  onset_window: 5.0
+  onset_lookback: 20.0
 
 gps:
   source: can

@@ -470,9 +470,17 @@ class EventConfig:
     hysteresis: float = field(default=0.02, **_nonneg())  # mu margin above 'low' needed to recover
     update_interval: float = field(default=5.0, **_positive())  # s between 'updated' messages
     combine: Literal["leading", "any", "majority"] = "leading"  # vehicle-level view of wheelsets
-    # s by which event start/end times and positions are moved back to undo the assessment's delay;
-    # None = half the assessment window (a boxcar's mean age: where a step crosses the threshold)
+    # s by which event start times and positions are moved back to undo the assessment's delay (with
+    # onset_ratio: the delay of the measure's fall below onset_ratio x its dry level after the patch
+    # starts); None = half the assessment window (a boxcar's mean age: where a step crosses the threshold)
     time_offset: float | None = field(default=None, **_nonneg())
+    # s, the same for event ends (the start of the measure's final rise); None = time_offset
+    end_offset: float | None = field(default=None, **_nonneg())
+    # back-track an event's start to where the measure fell below this fraction of its median over the
+    # onset_window s before (see edge/events.py); None = start where the class turned low
+    onset_ratio: float | None = field(default=None, **_positive(max=1.0))
+    onset_window: float = field(default=5.0, **_positive())  # s, the dry level's window
+    onset_lookback: float = field(default=20.0, **_positive())  # s, how far back the start may move
 
 
 @dataclass(frozen=True)

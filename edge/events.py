@@ -9,10 +9,22 @@ Per output instant the wheelsets' classes are combined into one vehicle-level vi
 * ``majority`` — low when more than half of the wheelsets with a usable estimate are low.
 
 An event *opens* once the view has been low for ``open_after`` seconds and *closes* once it has
-been recovered (class dry and μ ≥ ``classes.low + hysteresis``) for ``close_after`` seconds. The
-event's start/end are the instants the condition first began/ended (not the debounced instants),
-so the reported positions sit at the patch's ends. ``unknown`` estimates (warm-up, low speed,
-missing sensors) neither open nor close anything: the state is held.
+been recovered (class dry and μ ≥ ``classes.low + hysteresis``) for ``close_after`` seconds.
+``unknown`` estimates (warm-up, low speed, missing sensors) neither open nor close anything: the
+state is held.
+
+Where an event starts and ends. The class is a late marker of a patch's start: with the windowed
+assessment, μ crosses the low threshold only once the patch's samples outweigh the dry ones in the
+window, 1 to 10 s into the patch on simulated runs (it depends on how much the track excites the
+wheelset just then). The measure (the normalised force quantity behind μ, which rises with μ) starts
+to fall much more consistently: so, once the view turns low, the start is *back-tracked* to the
+last instant the measure was still at least ``onset_ratio`` times its median over the preceding
+``onset_window`` seconds (the estimate of the change time a CUSUM test makes after its alarm), and
+moved back by ``time_offset``, the measured delay of that crossing. At the other end the measure
+rises sharply as soon as the wheelsets leave the patch: the end is the start of the measure's final
+rise before the class recovered, moved back by ``end_offset``. Without a usable measure both fall
+back to the class change instants minus the offsets. Neither ever reaches before the first trusted
+estimate of the current stretch.
 
 Each event has a deterministic id ``<vehicle>-<start time in ms>``: stable across restarts and
 replays, so every consumer can deduplicate by id.
@@ -51,7 +63,8 @@ class _Open:
     conf_n: int = 0
     t_last: float = 0.0
     t_update: float = 0.0  # frame time of the last opened/updated message
-    recovered_since: float | None = None
+    recovered_since: float | None = None  # reported end (offset applied)
+    recovered_at: float | None = None  # frame time the view first read recovered (the debounce clock)
     recovered_pos: dict | None = None
     wheelsets: set[int] = field(default_factory=set)
 
@@ -71,8 +84,12 @@ class EventDetector:
         self.max_gap = max(self.ev.close_after, self.ev.update_interval) * 2 + 10.0
         off = self.ev.time_offset
         self.offset = cfg.assessment.window / 2.0 if off is None else off
+        self.end_offset = self.offset if self.ev.end_offset is None else self.ev.end_offset
         self._ws: dict[int, AdhesionEstimate] = {}
-        self._pending_since: float | None = None
+        self._pending_since: float | None = None  # reported start of the pending event
+        self._low_since: float | None = None  # frame time the view first read low (the debounce clock)
+        # (t, measure) of the view over the current trusted stretch: for back-tracking start and end
+        self._hist: deque[tuple[float, float]] = deque(maxlen=8192)
         self._pending_pos: dict | None = None
         self._pending_ws: set[int] = set()
         self._open: _Open | None = None
@@ -113,6 +130,52 @@ class EventDetector:
         rec = sum(self._recovered(e) for e in known) * 2 > len(known)
         return low, rec, lows if low else known
 
+    def _view_measure(self, contrib: list[AdhesionEstimate]) -> float:
+        """The measure of the view: the leading wheelset's, else the median over the usable ones."""
+        if self.ev.combine == "leading":
+            vals = [contrib[0].measure] if contrib else []
+        else:
+            vals = [e.measure for e in self._ws.values() if self._is_low(e) is not None]
+        vals = sorted(v for v in vals if _finite(v))
+        return vals[len(vals) // 2] if vals else math.nan
+
+    def _onset(self, t: float) -> float:
+        """Back-tracked start of a fall in the measure that ends in the low class at ``t``.
+
+        Walking back from ``t``, the first instant whose measure is still >= ``onset_ratio`` x the
+        median of the ``onset_window`` seconds before it was the last 'dry level' one; the onset is the
+        next instant. ``t`` itself when there is no usable measure, or no such instant in
+        ``onset_lookback`` seconds.
+        """
+        ratio = self.ev.onset_ratio
+        h = self._hist
+        if ratio is None or not h or h[-1][0] != t or not _finite(h[-1][1]):
+            return t
+        ts = [x[0] for x in h]
+        ms = [x[1] for x in h]
+        j = len(h) - 1
+        while j > 0 and t - ts[j - 1] <= self.ev.onset_lookback:
+            j -= 1
+            if not _finite(ms[j]):
+                return t
+            ref = [m for tm, m in zip(ts[: j + 1], ms[: j + 1], strict=True)
+                   if tm >= ts[j] - self.ev.onset_window and _finite(m)]
+            ref.sort()
+            if ms[j] >= ratio * ref[len(ref) // 2]:
+                return ts[j + 1]
+        return t
+
+    def _rise_start(self, t: float, not_before: float) -> float:
+        """Start of the measure's final rise that ends in the recovery at ``t`` (``t`` without one)."""
+        h = self._hist
+        if self.ev.onset_ratio is None or not h or h[-1][0] != t or not _finite(h[-1][1]):
+            return t
+        j = len(h) - 1
+        while j > 0 and h[j - 1][0] >= not_before and _finite(h[j - 1][1]) and h[j - 1][1] < h[j][1]:
+            j -= 1
+        # the first instant above the minimum (as _onset returns the first one below the dry level)
+        return h[min(j + 1, len(h) - 1)][0]
+
     # -------------------------------------------------------------- positions
     def _position_at(self, t: float) -> dict | None:
         best = None
@@ -148,36 +211,46 @@ class EventDetector:
         low, recovered, contrib = self.view()
         if low is None:
             self._t_trusted = None  # nothing usable now: the next trusted stretch starts afresh
-        elif self._t_trusted is None:
-            self._t_trusted = t
+            self._hist.clear()
+        else:
+            if self._t_trusted is None:
+                self._t_trusted = t
+            self._hist.append((t, self._view_measure(contrib)))
+            while self._hist and self._hist[0][0] < t - self.ev.onset_lookback - self.ev.onset_window:
+                self._hist.popleft()
         if self._open is None:
             if low:
                 if self._pending_since is None:
                     # never before the first trusted estimate (the offset must not reach into no data)
-                    t0 = max(t - self.offset, self._t_trusted if self._t_trusted is not None else t)
+                    first = self._t_trusted if self._t_trusted is not None else t
+                    t0 = max(self._onset(t) - self.offset, first)
                     self._pending_since, self._pending_pos = t0, self._position_at(t0)
+                    self._low_since = t
                     self._pending_ws = set()
                 self._pending_ws.update(e.wheelset for e in contrib)
-                if t - self.offset - self._pending_since >= self.ev.open_after:
+                if t - self._low_since >= self.ev.open_after:
                     out.append(self._start(t, contrib))
             elif low is False:
-                self._pending_since = None
+                self._pending_since = self._low_since = None
             return out
         ev = self._open
         ev.doc["distance"] += speed * dt if _finite(speed) else 0.0
         ev.t_last = t
         if low:
-            ev.recovered_since = None
+            ev.recovered_since = ev.recovered_at = None
             self._accumulate(ev, contrib)
         elif recovered:
-            if ev.recovered_since is None:
-                t1 = t - self.offset
+            if ev.recovered_at is None:
+                start = ev.doc["start_time"]
+                t1 = max(self._rise_start(t, start) - self.end_offset, start)
+                ev.recovered_at = t
                 ev.recovered_since, ev.recovered_pos = t1, self._position_at(t1)
-            if t - self.offset - ev.recovered_since >= self.ev.close_after:
+            if t - ev.recovered_at >= self.ev.close_after:
                 out.append(self._close(ev.recovered_since, reason="recovered", pos=ev.recovered_pos))
                 return out
         else:
-            ev.recovered_since = None  # low-ish but above the threshold: inside the hysteresis band
+            # low-ish but above the threshold: inside the hysteresis band
+            ev.recovered_since = ev.recovered_at = None
         if t - ev.t_update >= self.ev.update_interval:
             ev.t_update = t
             out.append(self._emit("updated", position=self._position_at(t)))
@@ -239,7 +312,7 @@ class EventDetector:
         ev = _Open(doc=doc, t_last=t, t_update=t)
         ev.wheelsets.update(self._pending_ws)
         self._open = ev
-        self._pending_since = None
+        self._pending_since = self._low_since = None
         self._accumulate(ev, contrib)
         self.counters["opened"] += 1
         return self._emit("opened", position=self._position_at(t))
@@ -275,7 +348,7 @@ class EventDetector:
             ev.doc["distance"] = max(0.0, ev.doc["distance"] - self._speed() * tail)
         msg = self._emit("closed")
         self._open = None
-        self._pending_since = None
+        self._pending_since = self._low_since = None
         self.counters["closed"] += 1
         return msg
 

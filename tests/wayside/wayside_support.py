@@ -45,7 +45,7 @@ def make_config(tmp: Path, port: int, *, extra: list[str] | None = None, channel
     over = [
         f"zenoh.config_file={REPO / 'config' / 'zenoh-peer.json5'}",
         "events.open_after=0.3", "events.close_after=0.3", "events.update_interval=1.0",
-        "events.time_offset=0",
+        "events.time_offset=0", "events.end_offset=null",  # both ends by time_offset (tests set it)
         "zenoh.status_interval=0.2", "zenoh.publish_rate=20",
         "can.interface=virtual", f"can.channel={channel}",
         f"store.path={tmp / 'events.sqlite'}",
