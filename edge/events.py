@@ -87,7 +87,8 @@ class EventDetector:
         self.end_offset = self.offset if self.ev.end_offset is None else self.ev.end_offset
         self._ws: dict[int, AdhesionEstimate] = {}
         self._pending_since: float | None = None  # reported start of the pending event
-        self._low_since: float | None = None  # frame time the view first read low (the debounce clock)
+        self._low_time = 0.0  # s the view has read low since the pending event began (the debounce clock)
+        self._pending_ref: float | None = None  # the measure's dry level the pending event fell from
         # (t, measure) of the view over the current trusted stretch: for back-tracking start and end
         self._hist: deque[tuple[float, float]] = deque(maxlen=8192)
         self._pending_pos: dict | None = None
@@ -139,31 +140,31 @@ class EventDetector:
         vals = sorted(v for v in vals if _finite(v))
         return vals[len(vals) // 2] if vals else math.nan
 
-    def _onset(self, t: float) -> float:
+    def _onset(self, t: float) -> tuple[float, float | None]:
         """Back-tracked start of a fall in the measure that ends in the low class at ``t``.
 
         Walking back from ``t``, the first instant whose measure is still >= ``onset_ratio`` x the
         median of the ``onset_window`` seconds before it was the last 'dry level' one; the onset is the
         next instant. ``t`` itself when there is no usable measure, or no such instant in
-        ``onset_lookback`` seconds.
+        ``onset_lookback`` seconds. Also returns that dry level (None without one).
         """
         ratio = self.ev.onset_ratio
         h = self._hist
         if ratio is None or not h or h[-1][0] != t or not _finite(h[-1][1]):
-            return t
+            return t, None
         ts = [x[0] for x in h]
         ms = [x[1] for x in h]
         j = len(h) - 1
         while j > 0 and t - ts[j - 1] <= self.ev.onset_lookback:
             j -= 1
             if not _finite(ms[j]):
-                return t
+                return t, None
             ref = [m for tm, m in zip(ts[: j + 1], ms[: j + 1], strict=True)
                    if tm >= ts[j] - self.ev.onset_window and _finite(m)]
             ref.sort()
             if ms[j] >= ratio * ref[len(ref) // 2]:
-                return ts[j + 1]
-        return t
+                return ts[j + 1], ref[len(ref) // 2]
+        return t, None
 
     def _rise_start(self, t: float, not_before: float) -> float:
         """Start of the measure's final rise that ends in the recovery at ``t`` (``t`` without one)."""
@@ -223,15 +224,24 @@ class EventDetector:
                 if self._pending_since is None:
                     # never before the first trusted estimate (the offset must not reach into no data)
                     first = self._t_trusted if self._t_trusted is not None else t
-                    t0 = max(self._onset(t) - self.offset, first)
+                    t_on, self._pending_ref = self._onset(t)
+                    t0 = max(t_on - self.offset, first)
                     self._pending_since, self._pending_pos = t0, self._position_at(t0)
-                    self._low_since = t
+                    self._low_time = 0.0
                     self._pending_ws = set()
+                else:
+                    self._low_time += dt
                 self._pending_ws.update(e.wheelset for e in contrib)
-                if t - self._low_since >= self.ev.open_after:
+                if self._low_time >= self.ev.open_after - 1e-9:
                     out.append(self._start(t, contrib))
-            elif low is False:
-                self._pending_since = self._low_since = None
+            elif low is False and self._pending_since is not None:
+                # hysteresis on the measure: a reading just above the class threshold inside a patch
+                # does not cancel the pending event while the measure is still well below the dry level
+                # it fell from; without a measure, any dry reading cancels it
+                m = self._hist[-1][1] if self._hist else math.nan
+                ref = self._pending_ref
+                if ref is None or not _finite(m) or m >= self.ev.onset_ratio * ref:
+                    self._pending_since = None
             return out
         ev = self._open
         ev.doc["distance"] += speed * dt if _finite(speed) else 0.0
@@ -312,7 +322,7 @@ class EventDetector:
         ev = _Open(doc=doc, t_last=t, t_update=t)
         ev.wheelsets.update(self._pending_ws)
         self._open = ev
-        self._pending_since = self._low_since = None
+        self._pending_since = None
         self._accumulate(ev, contrib)
         self.counters["opened"] += 1
         return self._emit("opened", position=self._position_at(t))
@@ -348,7 +358,7 @@ class EventDetector:
             ev.doc["distance"] = max(0.0, ev.doc["distance"] - self._speed() * tail)
         msg = self._emit("closed")
         self._open = None
-        self._pending_since = self._low_since = None
+        self._pending_since = None
         self.counters["closed"] += 1
         return msg
 
