@@ -1,13 +1,16 @@
-# Demo run (adhesion-edge demo): 45 s on a dry line with two leaf patches, then back to dry.
+# Demo run (adhesion-edge demo): 64 s at 200 km/h on ERRI-low track: dry, a 500 m leaf-contaminated
+# site, dry, a 700 m site, dry. Site lengths a track-cleaning planner would recognise (real sites are
+# often several hundred metres to kilometres long); at 200 km/h the shortest patch the default
+# assessment finds on every simulated seed is about 400 m (see config/scenarios/leaf-patches.yaml).
 name: demo
-description: 45 s at 200 km/h on ERRI-low track, two contaminated patches
-duration: 45.0
+description: 64 s at 200 km/h on ERRI-low track, two leaf-contaminated sites of 500 and 700 m
+duration: 64.0
 speed: 55.556
 seed: 41
 adhesion:
   base: 0.56
   patches:
-    - {start: 700.0, length: 180.0, mu: 0.05}
-    - {start: 1650.0, length: 150.0, mu: 0.04}
+    - {start: 700.0, length: 500.0, mu: 0.04}
+    - {start: 2100.0, length: 700.0, mu: 0.05}
 track: {irregularity: erri_low}
 route: {start: [52.0, -1.5], heading: 60.0}
