@@ -8,10 +8,13 @@ Per output instant the wheelsets' classes are combined into one vehicle-level vi
 * ``any`` — low as soon as one wheelset is low (most sensitive);
 * ``majority`` — low when more than half of the wheelsets with a usable estimate are low.
 
-An event *opens* once the view has been low for ``open_after`` seconds and *closes* once it has
-been recovered (class dry and μ ≥ ``classes.low + hysteresis``) for ``close_after`` seconds.
-``unknown`` estimates (warm-up, low speed, missing sensors) neither open nor close anything: the
-state is held.
+An event *opens* once the view has read low for ``open_after`` seconds in all and *closes* once it
+has been recovered (class dry and μ ≥ ``classes.low + hysteresis``) for ``close_after`` seconds.
+While an event is pending, a dry reading cancels it only if the measure is back at ``onset_ratio`` x
+the dry level it fell from (a hysteresis on the measure: inside a patch whose μ estimate sits at the
+class threshold, the class flickers while the measure stays far below its dry level); without a
+measure any dry reading cancels it. ``unknown`` estimates (warm-up, low speed, missing sensors)
+neither open nor close anything: the state is held.
 
 Where an event starts and ends. The class is a late marker of a patch's start: with the windowed
 assessment, μ crosses the low threshold only once the patch's samples outweigh the dry ones in the
