@@ -165,28 +165,33 @@ def events_per_100km(n_events: int, distance_m: float) -> float:
 
 
 def patches_found(
-    patch_intervals: Sequence[tuple[float, float]], events: Sequence[Event], tolerance: float
+    patch_intervals: Sequence[tuple[float, float]],
+    events: Sequence[Event],
+    tolerance: float,
+    early: float = 0.0,
 ) -> list[bool]:
-    """Per patch (time on, time off): does any event overlap ``[on, off + tolerance]``?
+    """Per patch (time on, time off): does any event overlap ``[on - early, off + tolerance]``?
 
-    The tolerance covers the estimate's known lag (RMS window plus the detector's debounce).
+    ``tolerance`` covers the estimate's lag (window plus the detector's debounce); ``early`` a detector
+    that back-dates an event's start towards where the measure began to fall.
     """
-    found = []
-    for on, off in patch_intervals:
-        hi = off + tolerance
-        found.append(any(ev.start <= hi and ev.end >= on for ev in events))
-    return found
+    return [
+        any(ev.start <= off + tolerance and ev.end >= on - early for ev in events)
+        for on, off in patch_intervals
+    ]
 
 
 def false_events(
-    events: Sequence[Event], patch_intervals: Sequence[tuple[float, float]], tolerance: float
+    events: Sequence[Event],
+    patch_intervals: Sequence[tuple[float, float]],
+    tolerance: float,
+    early: float = 0.0,
 ) -> int:
-    """Events that overlap no patch window ``[on, off + tolerance]`` (false alarms)."""
-    n = 0
-    for ev in events:
-        if not any(ev.start <= off + tolerance and ev.end >= on for on, off in patch_intervals):
-            n += 1
-    return n
+    """Events that overlap no patch window ``[on - early, off + tolerance]`` (false alarms)."""
+    return sum(
+        not any(ev.start <= off + tolerance and ev.end >= on - early for on, off in patch_intervals)
+        for ev in events
+    )
 
 
 def moving_rms(x: np.ndarray, n: int) -> np.ndarray:

@@ -80,6 +80,7 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
     """Every metric of one variant over its runs."""
     th = cfg.assessment.classes
     tol = cfg.assessment.window + cfg.events.open_after  # the estimate's lag behind the truth
+    early = cfg.assessment.window  # the detector back-dates starts towards the measure's fall
     # --- Table 1, MAE and confusion on constant-adhesion runs --------------------------------------
     by_mu: dict[float, dict[str, list]] = defaultdict(lambda: {"true": [], "est": [], "cls": [], "runs": []})
     true_cls_all: list = []
@@ -229,11 +230,19 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
         row = {"scenario": out.scenario, "patches": len(pv), "distance_km": out.distance / 1000}
         for view in ("service", "any"):
             ev = out.events.get(view, [])
-            found = m.patches_found(pv, ev, tol)
+            found = m.patches_found(pv, ev, tol, early)
             sfx = "" if view == "service" else "_any"
             row["found" + sfx] = int(sum(found))
             row["missed_at_s" + sfx] = [p[0] - _t0(out) for p, f in zip(pv, found, strict=True) if not f]
-            row["false_events" + sfx] = m.false_events(ev, pv, tol)
+            row["false_events" + sfx] = m.false_events(ev, pv, tol, early)
+            if view == "service":  # where the published event sits against the patch (s; + = late)
+                pairs = [
+                    (p, next(e for e in ev if e.start <= p[1] + tol and e.end >= p[0] - early))
+                    for p, f in zip(pv, found, strict=True)
+                    if f
+                ]
+                row["start_error_s"] = [e.start - p[0] for p, e in pairs]
+                row["end_error_s"] = [e.end - p[1] for p, e in pairs]
         patch_runs.append(row)
     patches = {
         "runs": len(patch_runs),
@@ -243,6 +252,9 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
         "false_events": sum(r["false_events"] for r in patch_runs),
         "false_events_any": sum(r["false_events_any"] for r in patch_runs),
         "tolerance_s": tol,
+        "early_s": early,
+        "start_error_s_mean_abs": _mean_abs([x for r in patch_runs for x in r["start_error_s"]]),
+        "end_error_s_mean_abs": _mean_abs([x for r in patch_runs for x in r["end_error_s"]]),
         "per_run": patch_runs,
     }
 
@@ -282,6 +294,10 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
         "force_tracking": force,
         "targets": targets,
     }
+
+
+def _mean_abs(xs) -> float | None:
+    return float(np.mean(np.abs(xs))) if len(xs) else None
 
 
 def _t0(out: RunOutcome) -> float:
@@ -375,8 +391,8 @@ def build_metrics(
             "'any' = the same with combine=any (any wheelset low). Per-wheelset counts use the class "
             "debounce of edge.verify.metrics.detect_events",
             "dry_runs": f"constant-adhesion runs with mu >= {DRY_RUN_MIN_MU}",
-            "patch_found": "an event overlaps [first wheelset on the patch, last wheelset off it "
-            "+ window + open_after]",
+            "patch_found": "a published event (times as the service reports them) overlaps [first wheelset "
+            "on the patch - window, last wheelset off it + window + open_after]",
         },
         "paper": {"table1_percent": {k: v[1] for k, v in PAPER_TABLE1.items()}, "step_s": PAPER_STEP_S},
         "targets": TARGETS,
@@ -596,6 +612,13 @@ def write_report(
         + " |"
     )
     lines.append("| events between patches | " + " | ".join(str(p["false_events"]) for p in pa) + " |")
+    lines.append(
+        "| event start / end vs patch ends, mean abs | "
+        + " | ".join(
+            f"{_num(p.get('start_error_s_mean_abs'))} s / {_num(p.get('end_error_s_mean_abs'))} s" for p in pa
+        )
+        + " |"
+    )
     lines.append("")
     ft = doc["variants"][variants[0]]["force_tracking"]
     if ft:

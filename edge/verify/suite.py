@@ -389,13 +389,11 @@ def service_events(estimates, cfg: EdgeConfig, combine: str | None = None) -> li
         return _fallback_events(estimates, cfg)
     det = EventDetector(cfg)
     msgs = det.push(estimates) + det.finish()
-    # The detector publishes start/end moved back by its assessment-delay offset (so positions sit at the
-    # patch ends); the harness scores the instants the estimate itself was low, so it adds it back.
-    off = float(getattr(det, "offset", 0.0) or 0.0)
+    # Times as the service publishes them (the detector back-dates starts and ends to the patch ends).
     return [
         Event(
-            float(d["start_time"]) + off,
-            float(d["end_time"]) + off,
+            float(d["start_time"]),
+            float(d["end_time"]),
             str(d["adhesion_class"]),
             d.get("close_reason") != "end_of_data",
         )

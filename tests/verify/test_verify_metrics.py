@@ -113,3 +113,11 @@ def test_moving_rms_closed_form():
 def test_summary_stats():
     s = m.summary_stats([1.0, None, 3.0])
     assert s == {"count": 3, "detected": 2, "max": 3.0, "mean": 2.0}
+
+
+def test_patches_found_allows_back_dated_starts():
+    # An event reported as [5, 7.5] for a patch on [8, 9]: found only if starts may be back-dated by >= 0.5 s.
+    ev = [m.Event(5.0, 7.5, "low", True)]
+    assert m.patches_found([(8.0, 9.0)], ev, tolerance=2.0) == [False]
+    assert m.patches_found([(8.0, 9.0)], ev, tolerance=2.0, early=0.5) == [True]
+    assert m.false_events(ev, [(8.0, 9.0)], tolerance=2.0, early=0.5) == 0
