@@ -10,7 +10,7 @@ free-form provenance record, and is stored as YAML::
     classes: {low: 0.15, very_low: 0.05}  # optional; when present they override assessment.classes
     provenance: {...}                     # runs, seeds, dates, code version: whatever the fitter records
 
-Helper F's ``calibrate`` command calls :func:`fit_lookup` with the per-tick measures of runs at known
+``adhesion-edge calibrate`` calls :func:`fit_lookup` with the per-tick measures of runs at known
 adhesion levels and saves the result; the estimator loads it with :func:`load_lookup`.
 """
 

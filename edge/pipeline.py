@@ -35,7 +35,7 @@ class Estimator(Protocol):
 
 
 def make_estimator(cfg: EdgeConfig, keep_series: bool = False) -> Estimator:
-    """Helper C's VehicleEstimator (imported late so decode/align work without it)."""
+    """The VehicleEstimator (imported here, late, so decode/align import no numerics)."""
     try:
         from edge.estimation import VehicleEstimator
     except ImportError as exc:

@@ -139,7 +139,7 @@ def write_log(frames, path) -> None:
 
 
 class StandInEstimator:
-    """Trivial chunk-invariant stand-in for helper C's VehicleEstimator (tests only).
+    """Chunk-invariant stand-in for the VehicleEstimator: decode/align tests see what was aligned.
 
     One estimate per 10 ticks for wheelset 1: a running mean of WS1 ay since the last reset, so
     a reset or a wrong tick order shows in the numbers.

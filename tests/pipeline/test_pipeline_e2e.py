@@ -1,4 +1,4 @@
-"""End to end with helper A2's simulator and helper C's estimator: every source and both paths
+"""End to end with the simulator and the real estimator: every source and both paths
 give the same estimates (equal to floating-point rounding)."""
 
 from __future__ import annotations
@@ -12,13 +12,11 @@ import numpy as np
 import pytest
 from conftest import write_log
 
+import edge.sim.run as sim_run  # noqa: E402
 from edge.bus import LiveFrameSource
 from edge.config import CanBusConfig
 from edge.paths import SCENARIO_DIR
 from edge.pipeline import Pipeline, replay
-
-estimation = pytest.importorskip("edge.estimation", reason="needs helper C's edge.estimation")
-sim_run = pytest.importorskip("edge.sim.run", reason="needs helper A2's simulator")
 
 
 @pytest.fixture(scope="module")

@@ -73,7 +73,7 @@ GUEST_RATE = 100
 PART1_END = 1.5  # s into the log: part 1 is played, then the malformed burst, then part 2
 SILENT_NODE = "WS3"
 SILENT_WINDOW = (3.0, 5.0)  # s into the log: the silent node's frames are removed here
-ZENOH_SINK = "tcp/127.0.0.1:17501"  # helper E's port range 17500-17599
+ZENOH_SINK = "tcp/127.0.0.1:17501"  # the vcan tests' port range 17500-17599
 ZENOH_SERVICE = "tcp/127.0.0.1:17502"
 
 

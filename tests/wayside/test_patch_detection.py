@@ -179,7 +179,6 @@ def _patches(lengths, mu, gap=900.0, first=700.0):
 @pytest.mark.slow
 def test_held_out_seed_erri_high_patches_found_with_ends_within_50m(tmp_path):
     """Seed 7 on ERRI-high track (the offsets were tuned on seed 1, ERRI-low): 400 and 700 m at mu 0.05."""
-    pytest.importorskip("edge.sim.run")
     patches, end = _patches([400, 700], 0.05)
     events, per_patch, _ = simulate_events({"seed": 7, "duration": round((end + 300) / V, 1),
                                             "adhesion": {"base": 0.56, "patches": patches},
@@ -193,7 +192,6 @@ def test_held_out_seed_erri_high_patches_found_with_ends_within_50m(tmp_path):
 @pytest.mark.slow
 def test_no_event_on_a_dry_run(tmp_path):
     """70 s (3.9 km) of dry ERRI-high track at 200 km/h, seed 8: no low-adhesion event."""
-    pytest.importorskip("edge.sim.run")
     events, per_patch, truth = simulate_events({"seed": 8, "duration": 70.0,
                                                 "adhesion": {"base": 0.56, "patches": []},
                                                 "track": {"irregularity": "erri_high"}}, tmp_path=tmp_path)

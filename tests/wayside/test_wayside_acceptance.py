@@ -2,7 +2,7 @@
 
 One event per contaminated patch, start and end positions within 50 m (at 200 km/h) of the patch's
 true ends as seen by the leading wheelset (the simulator's truth table: distance, lat, lon per
-sample), and no event on the dry stretches. Needs the calibrated estimator (helper C): without a
+sample), and no event on the dry stretches. Needs the calibrated estimator: without a
 calibration table every estimate is UNCALIBRATED/unknown and the test says so.
 
 The scenario (config/scenarios/leaf-patches.yaml: 400, 600 and 800 m sites at mu 0.04-0.07, seed 31)
@@ -40,7 +40,7 @@ def _runs(mask):
 
 @pytest.mark.slow
 def test_leaf_patches_one_event_each_ends_within_50m(tmp_path):
-    sim_run = pytest.importorskip("edge.sim.run")
+    import edge.sim.run as sim_run
     from edge.pipeline import replay
     from edge.sim.frames import write_log
     from edge.sim.scenario import load_scenario

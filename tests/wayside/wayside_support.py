@@ -28,7 +28,7 @@ MU_ID, POS_ID, MODE_ID = 0x7E0, 0x7E1, 0x7E2
 
 
 def free_port(lo: int = 17400, hi: int = 17499) -> int:
-    """A free TCP port in helper D's range (bind-test on 127.0.0.1)."""
+    """A free TCP port in the wayside tests' range (bind-test on 127.0.0.1)."""
     start = lo + (os.getpid() * 7) % (hi - lo)
     for k in range(hi - lo):
         port = lo + (start - lo + k) % (hi - lo)
