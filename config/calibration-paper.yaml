@@ -24,7 +24,14 @@ provenance:
   command: adhesion-edge calibrate
   suite: config/suites/calibration
   method: paper
-  assessment: {method: paper}
+  assessment:
+    method: paper
+    window: 4.0
+    band_hz: [1.5, 6.0]
+    window_kind: ewm
+    combine: vehicle_trailing
+    fast_window: null
+    saturation_weight: 0.5
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
     '0.038': [cal-mu0.038-160kmh-erri_high-s132, cal-mu0.038-160kmh-erri_low-s131,

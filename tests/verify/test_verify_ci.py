@@ -22,17 +22,21 @@ from edge.paths import CONFIG_DIR
 
 CI_SUITE = CONFIG_DIR / "suites" / "ci"
 
-# Measured 18:12 on 2026-12-14 (committed config/calibration.yaml and calibration-paper.yaml):
-#   creep_slope: dry 90.05 %, low 100.0 %, very low 91.00 %; dry->very low detect worst 2.585 s;
-#                patches 1 of 2; events on the dry run 0
-#   paper:       dry 45.15 %, low 44.28 %, very low 52.61 %; dry->very low detect worst 2.585 s;
-#                patches 1 of 2; events on the dry run 0
+# Measured 18:31 on 2026-12-14 with the committed look-ups (fitted by `python -m edge.verify.study`):
+#   creep_slope: dry 82.94 %, low 100.0 %, very low 90.05 %; detection (leaves dry for good) worst
+#                dry->very low 2.585 s, dry->low 5.63 s; patches 2 of 2; events on the dry run 0
+#   paper:       dry 45.15 %, low 44.28 %, very low 52.61 %; detection worst dry->very low 2.585 s,
+#                dry->low 12.93 s; patches 1 of 2; events on the dry run 0
+# Percentages: rounded down, less one point. Times: plus one output interval (0.1 s).
 FLOORS = {
-    "creep_slope": {"dry": 0.89, "low": 0.99, "very_low": 0.90},
+    "creep_slope": {"dry": 0.81, "low": 0.99, "very_low": 0.89},
     "paper": {"dry": 0.44, "low": 0.43, "very_low": 0.51},
 }
-STEP_DETECT_MAX_S = {"creep_slope": 2.6, "paper": 2.6}  # worst 'leaves dry for good' time, dry->very low
-PATCHES_FOUND_MIN = {"creep_slope": 1, "paper": 1}  # of 2
+DETECT_MAX_S = {  # worst 'leaves dry for good' time per step kind
+    "creep_slope": {"dry->very_low": 2.685, "dry->low": 5.73},
+    "paper": {"dry->very_low": 2.685, "dry->low": 13.03},
+}
+PATCHES_FOUND_MIN = {"creep_slope": 2, "paper": 1}  # of 2
 DRY_EVENTS_MAX = {"creep_slope": 0, "paper": 0}
 
 
@@ -85,7 +89,8 @@ def test_verify_metrics_above_measured_floors(reports, method):
     v = json.loads((a / "metrics.json").read_text())["variants"][method]
     for level, floor in FLOORS[method].items():
         assert v["table1"]["paper_levels"][level]["time_in_region"] >= floor, (method, level)
-    det = v["step_summary"]["dry->very_low"]["detect"]
-    assert det["detected"] == det["count"] == 4 and det["max"] <= STEP_DETECT_MAX_S[method]
+    for kind, worst in DETECT_MAX_S[method].items():
+        det = v["step_summary"][kind]["detect"]
+        assert det["detected"] == det["count"] == 4 and det["max"] <= worst, (method, kind)
     assert v["patches"]["total"] == 2 and v["patches"]["found"] >= PATCHES_FOUND_MIN[method]
     assert v["false_alarms"]["events"] <= DRY_EVENTS_MAX[method]
