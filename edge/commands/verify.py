@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
         overrides={v.label: [_repo_relative_text(o) for o in v.overrides] for v in variants},
     )
     report.write_metrics(doc, out_dir / "metrics.json")
-    figs = [] if args.no_figures else figures.draw_all(outcomes, out_dir, labels, cfg.assessment.window)
+    figs = [] if args.no_figures else figures.draw_all(outcomes, out_dir, labels)
     elapsed = time.perf_counter() - started
     import shlex
     import sys

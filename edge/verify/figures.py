@@ -24,6 +24,7 @@ from edge.verify.suite import RunOutcome  # noqa: E402
 # The paper's three levels (Figure 3) and a tolerance for picking runs at them.
 _FIG3_LEVELS = (0.56, 0.072, 0.038)
 _DPI = 110
+PAPER_WINDOW_S = 5.0  # the paper's moving-RMS window (Figure 3)
 _FIG2_SKIP = 2.0  # s at the start of the Figure 2 runs not drawn (estimator start-up)
 
 
@@ -78,7 +79,7 @@ def figure3(outcomes: Sequence[RunOutcome], out_dir: Path, window: float) -> str
             picks.append(sorted(cand, key=lambda o: (o.vehicle_overrides, -round(o.speed, 1), o.file))[0])
     if not picks:
         return None
-    fig, ax = plt.subplots(figsize=(8, 4))
+    fig, ax = plt.subplots(figsize=(8, 4.6))
     colours = ["tab:blue", "tab:orange", "tab:red"]
     for o, c in zip(picks, colours, strict=False):
         t = o.fig["t"] - o.fig["t"][0]
@@ -105,7 +106,7 @@ def figure3(outcomes: Sequence[RunOutcome], out_dir: Path, window: float) -> str
     ax.set_ylabel(f"{window:g} s RMS of M_FF, kN m")
     ax.set_title(
         "Figure 3: moving RMS of recorded and estimated contact yaw moment, wheelset 1\n"
-        + ", ".join(o.scenario for o in picks),
+        + "\n".join(o.scenario for o in picks),
         fontsize=8,
     )
     ax.grid(True, alpha=0.3)
@@ -152,9 +153,18 @@ def figure4(outcomes: Sequence[RunOutcome], out_dir: Path, variants: Sequence[st
 
 
 def draw_all(
-    outcomes: Sequence[RunOutcome], out_dir: str | Path, variants: Sequence[str], window: float
+    outcomes: Sequence[RunOutcome],
+    out_dir: str | Path,
+    variants: Sequence[str],
+    window: float = PAPER_WINDOW_S,
 ) -> list[str]:
+    """Figures 2-4; Figure 3 uses the paper's 5 s window; Figure 4 draws the first two variants (the
+    paper's method and ours: more lines make it unreadable; every variant's numbers are in the report)."""
     out_dir = Path(out_dir)
     first = [o for o in outcomes if o.variant == variants[0]]
-    made = [figure2(first, out_dir), figure3(first, out_dir, window), figure4(outcomes, out_dir, variants)]
+    made = [
+        figure2(first, out_dir),
+        figure3(first, out_dir, window),
+        figure4(outcomes, out_dir, list(variants)[:2]),
+    ]
     return [p for p in made if p]
