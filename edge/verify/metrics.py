@@ -102,6 +102,18 @@ def settling_time(
     return float(t[idx[last_wrong + 1]] - t_step)
 
 
+def first_entry_time(
+    t: np.ndarray, est_cls: np.ndarray, t_step: float, target: str, t_end: float | None = None
+) -> float | None:
+    """Time from ``t_step`` to the first instant in ``[t_step, t_end)`` at which ``est_cls == target``."""
+    t = np.asarray(t, dtype=float)
+    sel = t >= t_step
+    if t_end is not None:
+        sel &= t < t_end
+    hit = np.flatnonzero(sel & (np.asarray(est_cls, dtype=object) == target))
+    return float(t[hit[0]] - t_step) if hit.size else None
+
+
 @dataclass(frozen=True)
 class Event:
     start: float  # s, first low instant of the run of low instants that opened the event

@@ -171,6 +171,7 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
             settle = m.settling_time(tr.t, tr.cls_est, ch.t, target, ch.t_end)
             low_now = np.isin(tr.cls_est, [m.LOW, m.VERY_LOW]).astype(object)
             detect = m.settling_time(tr.t, low_now, ch.t, True, ch.t_end) if target != m.DRY else None
+            first = m.first_entry_time(tr.t, tr.cls_est, ch.t, target, ch.t_end)
             steps.append(
                 {
                     "scenario": out.scenario,
@@ -181,6 +182,7 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
                     "from": before,
                     "to": target,
                     "settle_s": settle,
+                    "first_entry_s": first,
                     "detect_s": detect,
                 }
             )
@@ -191,6 +193,7 @@ def variant_metrics(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
         if sel:
             step_groups[key] = {
                 "settle": m.summary_stats([s["settle_s"] for s in sel]),
+                "first_entry": m.summary_stats([s["first_entry_s"] for s in sel]),
                 "detect": m.summary_stats([s["detect_s"] for s in sel]) if b != m.DRY else None,
                 "leading_settle": m.summary_stats([s["settle_s"] for s in sel if s["wheelset"] == 1]),
             }
@@ -385,6 +388,7 @@ def build_metrics(
             "step_settle": "time from the wheelset reaching the step to the estimated class entering the new "
             "class and staying there until the next change",
             "step_detect": "same, for 'class is low or very low'",
+            "step_first_entry": "time from the step to the first instant the estimated class is the new one",
             "events": "the service's own detector (edge.events.EventDetector, events.combine = "
             f"{cfg.events.combine}, open after {cfg.events.open_after} s, close after "
             f"{cfg.events.close_after} s); "
@@ -473,9 +477,13 @@ def write_report(
             if not g:
                 cells.append("–")
                 continue
-            st = g["settle"]
+            st, fe, de = g["settle"], g["first_entry"], g["detect"]
             worst = "not settled" if st["detected"] < st["count"] else _s(st["max"])
-            cells.append(f"worst {worst} ({st['detected']}/{st['count']} settled, mean {_s(st['mean'])})")
+            cells.append(
+                f"settled: worst {worst} ({st['detected']}/{st['count']}); first entry: mean "
+                f"{_s(fe['mean'])}, worst {_s(fe['max']) if fe['detected'] == fe['count'] else 'never'}; "
+                f"left dry for good: worst {_s(de['max']) if de['detected'] == de['count'] else 'never'}"
+            )
         lines.append(f"| step {key} | ≈ {PAPER_STEP_S:.0f} s | " + " | ".join(cells) + " | ≤ 3 s |")
     lines.append("")
     lines += [

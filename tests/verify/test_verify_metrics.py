@@ -121,3 +121,11 @@ def test_patches_found_allows_back_dated_starts():
     assert m.patches_found([(8.0, 9.0)], ev, tolerance=2.0) == [False]
     assert m.patches_found([(8.0, 9.0)], ev, tolerance=2.0, early=0.5) == [True]
     assert m.false_events(ev, [(8.0, 9.0)], tolerance=2.0, early=0.5) == 0
+
+
+def test_first_entry_time():
+    t = np.arange(0.0, 5.0, 0.5)
+    cls = np.array(["dry", "dry", "dry", "low", "dry", "low", "low", "low", "low", "low"], dtype=object)
+    assert m.first_entry_time(t, cls, 0.2, "low") == pytest.approx(1.3)  # t = 1.5, though it leaves again
+    assert m.first_entry_time(t, cls, 0.2, "very_low") is None
+    assert m.first_entry_time(t, cls, 0.2, "low", t_end=1.4) is None
