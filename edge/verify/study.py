@@ -9,7 +9,7 @@
 2. ``adhesion-edge verify`` on ``config/suites/heldout`` with every variant, each using its own look-up.
 
 The 'paper' variant is the paper's method exactly (5 s boxcar RMS of M_FF over 5 s RMS of wheelset yaw
-acceleration, own wheelset, linear look-up on the per-level mean); the others are edge.assess's
+acceleration, own wheelset, look-up through the per-level means); the others are edge.assess's
 ``creep_slope`` assessment with one setting changed from the service default, so each row measures
 one design choice against the paper on the same logs.
 """
