@@ -469,6 +469,10 @@ def run_suite(
     # Loaded once and shipped to the workers: every scenario sees the same config, and a bad config
     # fails here, before any simulation.
     cfg = load_config(config_path, list(overrides))
+    from edge.sim.scenario import load_scenario
+
+    for p in files:  # a bad scenario file fails now, not after the others have been simulated
+        load_scenario(p)
     tasks = [(str(p), tuple(variants), cfg, logs) for p in files]
     jobs = max(1, min(int(jobs), len(tasks), os.cpu_count() or 1))
     outcomes: list[RunOutcome] = []
