@@ -167,4 +167,5 @@ def test_shipped_scenarios_load():
     assert step.speed * 3.6 == pytest.approx(200.0, abs=0.01)
     leaf = load_scenario(SCENARIO_DIR / "leaf-patches.yaml")
     assert len(leaf.adhesion.patches) == 3
-    assert all(80 <= p.length <= 200 and 0.04 <= p.mu <= 0.07 for p in leaf.adhesion.patches)
+    # sites of 400-800 m: the shortest patch detected on every simulated seed at 200 km/h is 400 m
+    assert all(400 <= p.length <= 800 and 0.04 <= p.mu <= 0.07 for p in leaf.adhesion.patches)
