@@ -180,6 +180,7 @@ assessment:
   window_kind: ewm
   combine: vehicle_trailing    # the trailing wheelsets (less flange contact) of both bogies, pooled
   saturation_weight: 0.5       # measure = sqrt(slope x large-creepage slope): sees creep-force saturation
+  settle: 2.0                  # s after a (re)start before samples enter the windows (filters ringing)
   band_hz: [1.5, 6.0]          # creep_slope: the wheelsets' kinematic band (paper: 'below 10 Hz')
   output_rate: 10.0
   calibration_file: calibration.yaml

@@ -72,29 +72,36 @@ class MovingMean:
         self.reset()
 
     def reset(self) -> None:
-        self.tail = np.zeros((0, self.ncols))
-        self.count = 0
+        self.tail = np.zeros((0, self.ncols + 1))  # last L-1 rows of [x * weight, weight]
+        self.count = 0.0
         self.zi = np.zeros((1, self.ncols))
         self.zw = np.zeros(1)
 
-    def __call__(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def __call__(self, x: np.ndarray, weight: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Windowed means of ``x`` (N, C); ``weight`` (N,) of 0/1 excludes samples (e.g. settling).
+
+        Returns the means (NaN while no sample has weight) and the weighted sample count so far.
+        """
         n = x.shape[0]
-        counts = self.count + np.arange(1, n + 1)
-        self.count += n
-        if self.kind == "ewm":
-            a = self.alpha
-            y, self.zi = lfilter([a], [1.0, a - 1.0], x, axis=0, zi=self.zi)
-            w, self.zw = lfilter([a], [1.0, a - 1.0], np.ones(n), zi=self.zw)  # bias correction
-            return y / w[:, None], counts
-        L = self.length
-        buf = np.vstack([self.tail, x])
-        c = np.vstack([np.zeros((1, self.ncols)), np.cumsum(buf, axis=0)])
-        m = self.tail.shape[0]
-        end = m + np.arange(1, n + 1)
-        start = np.maximum(end - L, 0)
-        s = c[end] - c[start]
-        self.tail = buf[-(L - 1) :] if L > 1 else buf[:0]
-        return s / np.minimum(counts, L)[:, None], counts
+        w_in = np.ones(n) if weight is None else np.asarray(weight, dtype=float)
+        counts = self.count + np.cumsum(w_in)
+        self.count = float(counts[-1]) if n else self.count
+        xw = x * w_in[:, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if self.kind == "ewm":
+                a = self.alpha
+                y, self.zi = lfilter([a], [1.0, a - 1.0], xw, axis=0, zi=self.zi)
+                w, self.zw = lfilter([a], [1.0, a - 1.0], w_in, zi=self.zw)  # bias correction
+                return np.where(w[:, None] > 0, y / w[:, None], np.nan), counts
+            L = self.length
+            buf = np.vstack([self.tail, np.column_stack([xw, w_in])])
+            c = np.vstack([np.zeros((1, self.ncols + 1)), np.cumsum(buf, axis=0)])
+            m = self.tail.shape[0]
+            end = m + np.arange(1, n + 1)
+            start = np.maximum(end - L, 0)
+            s = c[end] - c[start]
+            self.tail = buf[-(L - 1) :] if L > 1 else buf[:0]
+            return np.where(s[:, -1:] > 0, s[:, :-1] / s[:, -1:], np.nan), counts
 
 
 @dataclass
@@ -135,9 +142,11 @@ class Assessor:
         self.window_len = max(1, int(round(window * fs)))
         fast = cfg.fast_window if cfg.method == "creep_slope" else None
         self.fast_len = None if fast is None else max(1, int(round(fast * fs)))
+        self.settle_len = int(round(cfg.settle * fs))
         self.reset()
 
     def reset(self) -> None:
+        self.seen = 0  # ticks since the last reset (the settling clock)
         self.zi = np.zeros((self.sos.shape[0], 2, 4))
         # columns: F^2, M^2, F xi, xi^2, yaw_acc^2 (then the same over the fast window, if any)
         self.mean = MovingMean(self.window_len, NCOL, self.window_kind)
@@ -169,9 +178,12 @@ class Assessor:
         if acfg.method == "paper":
             # the paper's RMS is of the moment estimate as it comes out of the filter (no band-limit)
             prods[:, 1] = M * M
-        mm, counts = self.mean(prods)
+        # samples taken while the conditioning filters settle after a (re)start do not count
+        weight = (self.seen + np.arange(n) >= self.settle_len).astype(float)
+        self.seen += n
+        mm, counts = self.mean(prods, weight)
         if self.fast is not None:
-            mm = np.hstack([mm, self.fast(prods)[0]])
+            mm = np.hstack([mm, self.fast(prods, weight)[0]])
         q[counts < self.window_len] |= int(Quality.WARMUP)
         return Moments(lateral_force=Fb, yaw_moment=Mb, mm=mm, count=counts, quality=q, speed=vel)
 

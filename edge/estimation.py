@@ -224,8 +224,11 @@ class VehicleEstimator:
             else:
                 # pool the sources that have data at this tick (a silent or missing box drops out of the
                 # pool instead of corrupting it); with none left the tick has no measure
-                use = np.column_stack([~parts[w]["bad"] for w in src]).astype(float)
-                mm = sum(parts[w]["mm"] * use[:, i, None] for i, w in enumerate(src))
+                # (a source still settling after its own restart has no moments yet and drops out too)
+                use = np.column_stack(
+                    [~parts[w]["bad"] & np.all(np.isfinite(parts[w]["mm"]), axis=1) for w in src]
+                ).astype(float)
+                mm = sum(np.nan_to_num(parts[w]["mm"]) * use[:, i, None] for i, w in enumerate(src))
                 counts = np.column_stack([parts[w]["count"] for w in src])
                 count = np.max(np.where(use > 0, counts, 0), axis=1)
                 none = use.sum(axis=1) == 0

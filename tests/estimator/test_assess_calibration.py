@@ -191,7 +191,8 @@ def test_fast_window_takes_the_smaller_slope(cfg):
         out[fw] = Classifier(a, FS, None).measure(m.mm)[0]
     i = int(11.5 * FS)  # 1.5 s after the drop
     assert out[1.0][i] < 0.5 * out[None][i]
-    assert np.all(out[1.0][200:] <= out[None][200:] * (1 + 1e-12))
+    s0 = int(cfg.assessment.settle * FS) + 200  # after the settling time and 1 s of data
+    assert np.all(out[1.0][s0:] <= out[None][s0:] * (1 + 1e-12))
     assert out[None][-1] == pytest.approx(1.5e6, rel=0.05)
 
 
@@ -211,3 +212,30 @@ def test_saturation_weight_lowers_the_measure_only_for_a_saturating_force(cfg):
     assert out["linear", 0.5] == pytest.approx(out["linear", 0.0], rel=0.02)
     # measured 0.93 (band-limiting the clipped force keeps part of its linear look)
     assert out["saturating", 0.5] < 0.97 * out["saturating", 0.0]
+
+
+@pytest.mark.parametrize("kind", ["ewm", "boxcar"])
+def test_settling_time_keeps_a_start_up_transient_out_of_the_window(cfg, kind):
+    """Regression: the conditioning filters are primed with the first sample and ring for about a second
+    after every (re)start; a large creepage transient there once dragged the creep slope (and so mu) down
+    for ~10 s after warm-up. Samples inside assessment.settle must not enter the windowed moments."""
+    rng = np.random.default_rng(11)
+    n = int(12 * FS)
+    psi = np.convolve(rng.normal(size=n), np.ones(20) / 20, mode="same") * 1e-4
+    t = np.arange(n) / FS
+    psi_meas = psi + 3e-3 * np.exp(-t / 0.3) * np.sin(2 * np.pi * 3.0 * t)  # ringing, 30x the motion
+    F = 1.2e7 * psi  # the force follows the true creepage (xi = -psi with vy = 0)
+    out = {}
+    for settle in (0.0, cfg.assessment.settle):
+        a = dataclasses.replace(cfg.assessment, settle=settle, window=4.0, window_kind=kind,
+                                saturation_weight=0.0)
+        m = Assessor(a, FS).moments(F, np.zeros(n), np.zeros(n), psi_meas, np.zeros(n), np.full(n, 50.0))
+        out[settle] = (Classifier(a, FS, None).measure(m.mm)[0], m.quality)
+    measure, quality = out[cfg.assessment.settle]
+    s_len = int(cfg.assessment.settle * FS)
+    assert np.all(np.isnan(measure[:s_len]))  # nothing is claimed while the filters settle
+    assert np.all(quality[: s_len + int(4.0 * FS) - 1] & int(Quality.WARMUP))  # then a full window
+    i = int(7.0 * FS)  # 1 s after warm-up ends
+    assert measure[i] == pytest.approx(1.2e7, rel=0.1)
+    if kind == "ewm":  # the exponential window's tail carries the transient long after warm-up
+        assert out[0.0][0][i] < 0.5 * 1.2e7  # without the settling time the slope is dragged down

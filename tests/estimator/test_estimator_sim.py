@@ -151,7 +151,8 @@ def test_nan_gap_on_a_bogie_box_resets_only_that_bogie(est_cfg, sim_dry):
     # pools the trailing wheelsets of both bogies, so it may carry RESET while wheelset 2 restarts)
     assert np.array_equal(s[3]["lateral_force"], c[3]["lateral_force"])
     assert not np.any(s[3]["quality"] & int(Quality.MISSING))
-    assert np.all(np.isfinite(s[3]["mu"]))
+    settled = int(est_cfg.assessment.settle / est_cfg.align.step)  # no mu while the filters settle at start
+    assert np.all(np.isfinite(s[3]["mu"][settled:]))
     # no later estimate is corrupted: after the restart transient the force matches the clean run
     late = slice(i0 + int(5.0 / est_cfg.align.step), None)
     d = s[1]["lateral_force_band"][late] - c[1]["lateral_force_band"][late]
@@ -199,7 +200,8 @@ def test_uncalibrated(est_cfg, sim_dry, tmp_path):
     out = VehicleEstimator(cfg).process(_block(cfg, sim_dry))
     assert all(e.quality & int(Quality.UNCALIBRATED) and np.isnan(e.mu) for e in out)
     assert all(e.adhesion_class == AdhesionClass.UNKNOWN for e in out)
-    assert all(np.isfinite(e.measure) for e in out[40:])
+    first = int(cfg.assessment.settle * cfg.assessment.output_rate + 1) * 4  # 4 wheelsets per output instant
+    assert all(np.isfinite(e.measure) for e in out[first:])
 
 
 def test_empty_block_and_missing_node(est_cfg, sim_dry):
