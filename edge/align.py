@@ -69,20 +69,17 @@ class _Params:
         self.cols = {n.name: sorted(CHANNELS.index(ch) for ch in n.signals) for n in cfg.nodes}
 
 
+
+def new_counters() -> dict[str, int]:
+    """The aligner's event counters (one definition: the streaming and batch paths must agree)."""
+    return dict.fromkeys(("ticks", "segments", "late", "late_channel", "time_backwards", "gaps", "resets"), 0)
+
 class Aligner:
     """Streaming aligner: ``push`` decoded items, ``pop_ready`` the ticks that are due."""
 
     def __init__(self, cfg: EdgeConfig) -> None:
         self.p = _Params(cfg)
-        self.counters = {
-            "ticks": 0,
-            "segments": 0,
-            "late": 0,
-            "late_channel": 0,
-            "time_backwards": 0,
-            "gaps": 0,
-            "resets": 0,
-        }
+        self.counters = new_counters()
         self.active = False
         self._rows: list[tuple[float, dict[str, tuple[list[float], int]], float, bool]] = []
 
@@ -288,15 +285,7 @@ def align_arrays(
     """
     p = _Params(cfg)
     dt, lat = p.dt, p.latency
-    counters = {
-        "ticks": 0,
-        "segments": 0,
-        "late": 0,
-        "late_channel": 0,
-        "time_backwards": 0,
-        "gaps": 0,
-        "resets": 0,
-    }
+    counters = new_counters()
     ts = np.asarray(ts, dtype=float)
     m = ts.shape[0]
     if m == 0:

@@ -620,18 +620,10 @@ def simulate_motion(
     s0[8] = yt0[:2].mean()
     s0[9] = yt0[2:].mean()
     s0[12] = yt0.mean()
-    t, x, v, states, rhs, inp, nsub = integrate(
-        system,
-        duration=duration,
-        speed=speed,
-        mu_of_x=mu_of_x,
-        track=track,
-        dt=dt,
-        contact=contact,
-        x0=x0,
-        state0=s0,
+    return simulate_system(
+        system, duration=duration, speed=speed, mu_of_x=mu_of_x, track=track, dt=dt, contact=contact,
+        x0=x0, state0=s0,
     )
-    return _result(system, t, x, v, states, rhs, inp, nsub, dt)
 
 
 def _result(
