@@ -582,6 +582,13 @@ class EdgeConfig:
         """Bogie index carrying ``wheelset_index`` (wheelsets 1,2 -> bogie 1; 3,4 -> bogie 2)."""
         return (wheelset_index + 1) // 2
 
+    def wheelset_position(self, wheelset_index: int) -> float:
+        """Longitudinal position (m, forward +) of a wheelset from the car-body centre: wheelset 1
+        leads bogie 1 (the front one), wheelset 2 trails it, 3 and 4 likewise on bogie 2."""
+        b = self.vehicle.bogie
+        centre = b.semi_bogie_centres if self.bogie_of(wheelset_index) == 1 else -b.semi_bogie_centres
+        return centre + (b.semi_wheelbase if wheelset_index % 2 == 1 else -b.semi_wheelbase)
+
 
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> EdgeConfig:
     """Load and validate the service config (default: the embedded ``config/default.yaml``).

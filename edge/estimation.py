@@ -18,7 +18,11 @@ Guards (all per wheelset, flagged with :class:`~edge.records.Quality` bits):
 Measures: ``assessment.combine`` decides whose windowed moments a wheelset's measure pools (default
 ``vehicle_trailing``: the trailing wheelsets 2 and 4, whose contact force is least polluted by flange
 contact); a source with no data at a tick (MISSING) drops out of the pool, and RESET/WARMUP of the
-pooled sources carry over. The ``paper`` method always uses the wheelset's own moments.
+pooled sources carry over. Pooling is position-aligned: a source ahead of the wheelset (wheelset 2 for
+wheelsets 3 and 4) is read as it was when it ran over the rail the wheelset is on now (delayed by
+gap / speed), so the rear bogie does not report the end of a patch it is still on; a source behind is
+read as it is (it can only describe rail already passed, which errs late, not early). The ``paper``
+method always uses the wheelset's own moments.
 
 ``series`` (``keep_series=True``) per wheelset per tick: ``lateral_force`` / ``yaw_moment`` are the
 Kalman estimates in the conditioning band W (compare with truth passed through
@@ -105,6 +109,15 @@ class VehicleEstimator:
         self.sources = self._measure_sources()
         self.stride = max(1, int(round(1.0 / (cfg.assessment.output_rate * self.dt))))
         self.window_len = self.classifier.window_len
+        # pooled sources and the history kept to read a source ahead at its delayed position
+        self._pool_sources = sorted({w for ws, src in self.sources.items() if src != (ws,) for w in src})
+        gaps = [
+            self.cfg.wheelset_position(w) - self.cfg.wheelset_position(ws)
+            for ws, src in self.sources.items()
+            for w in src
+        ]
+        v_min = max(cfg.assessment.min_speed, 1.0)
+        self._pool_keep = int(np.ceil(max([0.0, *gaps]) / v_min / self.dt))
         self.reset()
 
     def _measure_sources(self) -> dict[int, tuple[int, ...]]:
@@ -140,6 +153,8 @@ class VehicleEstimator:
         self.divergences = {ws: 0 for ws in self.pairs}
         self._since_reset = {ws: None for ws in self.pairs}  # ticks since the last reset (None: never)
         self._chunks: dict[int, list[dict[str, np.ndarray]]] = {ws: [] for ws in self.pairs}
+        self._pool_tail: dict[int, np.ndarray] = {}
+        self._pool_offset: dict[int, int] = {}
 
     # ------------------------------------------------------------------------------------------
     @property
@@ -214,6 +229,7 @@ class VehicleEstimator:
             parts[ws]["quality"][badw] |= int(Quality.MISSING)
             parts[ws]["quality"][held[wn] | held[bn]] |= int(Quality.HELD)
             parts[ws]["bad"] = badw
+        pooled = self._pool_rows(parts, block, n)
         results = {}
         for ws in self.pairs:
             src = self.sources[ws]
@@ -225,17 +241,18 @@ class VehicleEstimator:
                 # pool the sources that have data at this tick (a silent or missing box drops out of the
                 # pool instead of corrupting it); with none left the tick has no measure
                 # (a source still settling after its own restart has no moments yet and drops out too)
-                use = np.column_stack(
-                    [~parts[w]["bad"] & np.all(np.isfinite(parts[w]["mm"]), axis=1) for w in src]
-                ).astype(float)
-                mm = sum(np.nan_to_num(parts[w]["mm"]) * use[:, i, None] for i, w in enumerate(src))
-                counts = np.column_stack([parts[w]["count"] for w in src])
+                # a source ahead of this wheelset is read as it was when it ran over the rail this
+                # wheelset is on now (position-aligned, see _pool_rows)
+                rows = [pooled[w][self._pool_index(ws, w, parts[ws]["speed"], n)] for w in src]
+                use = np.column_stack([r[:, -3] for r in rows])
+                mm = sum(r[:, :-3] * r[:, -3:-2] for r in rows)
+                counts = np.column_stack([r[:, -2] for r in rows])
                 count = np.max(np.where(use > 0, counts, 0), axis=1)
                 none = use.sum(axis=1) == 0
                 badw |= none
                 reset_any = np.zeros_like(q)
-                for i, w in enumerate(src):
-                    reset_any |= np.where(use[:, i] > 0, parts[w]["quality"] & int(Quality.RESET), 0)
+                for i, r in enumerate(rows):
+                    reset_any |= np.where(use[:, i] > 0, r[:, -1].astype(np.int64), 0)
                 q |= reset_any
                 q[count < self.window_len] |= int(Quality.WARMUP)
             measure, spread = self.classifier.measure(mm)
@@ -270,6 +287,42 @@ class VehicleEstimator:
                     )
                 )
         return out
+
+    def _pool_rows(self, parts: dict, block: AlignedBlock, n: int) -> dict[int, np.ndarray]:
+        """Per pooled source: [moments, use, count, RESET bit] rows, the last ``_pool_keep`` ticks of
+        earlier blocks first (so a delayed read can reach back across blocks: chunk-invariant)."""
+        out = {}
+        blk_reset = block.reset if block.reset.shape[0] == n else np.zeros(n, dtype=bool)
+        r_last = int(np.flatnonzero(blk_reset)[-1]) if blk_reset.any() else None
+        for w in self._pool_sources:
+            p = parts[w]
+            ok = ~p["bad"] & np.all(np.isfinite(p["mm"]), axis=1)
+            rows = np.column_stack(
+                [np.nan_to_num(p["mm"]), ok, p["count"], p["quality"] & int(Quality.RESET)]
+            ).astype(float)
+            tail = self._pool_tail.get(w)
+            buf = rows if tail is None or tail.shape[1] != rows.shape[1] else np.vstack([tail, rows])
+            m = buf.shape[0] - n
+            if r_last is not None:
+                buf[: m + r_last, -3] = 0.0  # nothing from before a reset (long gap, time backwards)
+            self._pool_tail[w] = buf[-self._pool_keep :] if self._pool_keep else buf[:0]
+            # a read before the start of the kept history has no data (use = 0 on the extra row)
+            out[w] = np.vstack([buf, np.zeros((1, buf.shape[1]))])
+            self._pool_offset[w] = m
+        return out
+
+    def _pool_index(self, ws: int, src: int, speed: np.ndarray, n: int) -> np.ndarray:
+        """Row of ``src``'s pooled rows to use at each tick of this block for wheelset ``ws``: delayed by
+        the running time from ``src`` back to ``ws`` when ``src`` is ahead (a source behind is used as it
+        is: it describes rail this wheelset has already passed, never rail it has not reached)."""
+        m = self._pool_offset[src]
+        gap = self.cfg.wheelset_position(src) - self.cfg.wheelset_position(ws)
+        idx = m + np.arange(n)
+        if gap > 0.0:
+            v = np.maximum(np.asarray(speed, dtype=float), max(self.cfg.assessment.min_speed, 1.0))
+            delay = np.minimum(np.rint(gap / v / self.dt).astype(np.int64), self._pool_keep)
+            idx = idx - delay
+        return np.where(idx < 0, -1, idx)  # -1: the all-zero row (no data)
 
     def _run_wheelset(self, ws: int, restart: bool, sig, speed: np.ndarray) -> dict[str, np.ndarray]:
         """Kalman filter + assessment of one wheelset over one segment, with the divergence guard."""

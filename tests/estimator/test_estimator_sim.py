@@ -235,3 +235,24 @@ def test_chunk_invariance_with_gaps_resets_and_divergence(est_cfg, sim_dry):
     assert np.allclose(a, b, rtol=1e-9, atol=1e-6, equal_nan=True)
     q = a[:, 7].astype(int)
     assert np.any(q & int(Quality.MISSING)) and np.any(q & int(Quality.RESET))
+
+
+def test_pooled_source_ahead_is_read_at_the_same_rail(est_cfg, sim_dry):
+    """Wheelset 3 pools wheelset 2, which runs over the same rail (x2 - x3) / V earlier: with wheelset 4's
+    box silent, wheelset 3's measure is wheelset 2's, delayed by exactly that running time."""
+    blk = _block(est_cfg, sim_dry)
+    blk.data = {k: v.copy() for k, v in blk.data.items()}
+    blk.data["WS4"][:] = np.nan
+    est = VehicleEstimator(est_cfg, keep_series=True)
+    est.process(blk)
+    s = est.series
+    b = est_cfg.vehicle.bogie
+    gap = 2.0 * (b.semi_bogie_centres - b.semi_wheelbase)  # wheelset 2 to wheelset 3, from the config
+    assert gap == est_cfg.wheelset_position(2) - est_cfg.wheelset_position(3)
+    delay = int(round(gap / sim_dry.scenario.speed / est_cfg.align.step))
+    assert delay > 20  # 16.4 m at 200 km/h: 0.3 s
+    m2, m3 = s[2]["measure"], s[3]["measure"]
+    ok = np.isfinite(m2[:-delay])
+    assert ok.sum() > 1000
+    assert np.allclose(m3[delay:][ok], m2[:-delay][ok], rtol=1e-12)
+    assert not np.allclose(m3[delay:][ok], m2[delay:][ok], rtol=1e-3)  # not the undelayed one

@@ -125,6 +125,8 @@ def test_faulty_boxes_are_flagged_and_the_rest_is_untouched(tmp_path, caplog):
         est = by_ws(faulty, ws)
         during = [e for e in est if t0 + t_off + 0.1 < e.t < t0 + t_back - 0.1]
         assert during and all(e.quality & Quality.MISSING for e in during)
-        after = [e for e in est if e.t > t0 + t_back + window + 0.5]
+        # the measure pools the trailing wheelsets (2 and 4), so a wheelset is RESET until a window after
+        # the last of them came back (WS2 at 5 s), read 0.3 s late at wheelset 3 (position-aligned pool)
+        after = [e for e in est if e.t > t0 + max(t_back, 5.0) + window + 0.5]
         assert after and all(not (e.quality & (Quality.MISSING | Quality.RESET)) for e in after)
         assert all(math.isfinite(e.lateral_force) and math.isfinite(e.yaw_moment) for e in after)
