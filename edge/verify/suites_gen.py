@@ -7,7 +7,10 @@ design (which μ, speeds, track levels, seeds and vehicle perturbations go where
 * heldout — other seeds (1001+), 120-200 km/h, both track levels, vehicle perturbed up to +-10 %
   against the estimator's nominal config, intermediate μ (0.4, 0.25, 0.15, 0.1), steps dry -> low /
   very low (and back), leaf patches on dry lines, the paper's Figure 2 smooth-track 5 mm step cases;
-* ci — short held-out-like runs (seeds 2001+) for tests/verify.
+* ci — short held-out-like runs (seeds 2001+) for tests/verify;
+* development — steps, leaf patches, dry and very-low runs on their own seeds (3001+), for design
+  choices about detection speed and events (which need steps and patches the calibration suite lacks)
+  so that those choices are never made on the held-out set.
 """
 # ruff: noqa: E501
 
@@ -257,6 +260,52 @@ def main() -> None:
         ),
         C,
     )
+
+    # ---- development: step / patch / dry / very-low runs, own seeds, for design choices --------------
+    D = (
+        "Development suite: for design choices about detection speed and events (own seeds, never the\n"
+        "held-out set's). Not used by calibrate; the held-out verdict is measured after choices are fixed."
+    )
+    seed = 3001
+    for mu, dur, kmh, trk, p in [
+        (0.56, 45, 190, "erri_high", "B"),
+        (0.56, 45, 160, "erri_low", "C"),
+        (0.038, 45, 170, "erri_high", "D"),
+        (0.038, 45, 130, "erri_low", "A"),
+        (0.072, 45, 180, "erri_low", "B"),
+    ]:
+        name = f"dev-const-mu{mu:.3f}-{kmh}kmh-{trk}-{p}-s{seed}"
+        dump("development", name, scen(name, dur, kmh, seed, trk, mu, over=PERT[p], desc="constant adhesion (dev)"), D)
+        seed += 1
+    for low, kmh, trk, p in [
+        (0.072, 180, "erri_high", "A"),
+        (0.072, 130, "erri_low", "D"),
+        (0.038, 190, "erri_high", "C"),
+        (0.038, 140, "erri_low", "B"),
+    ]:
+        v = kmh * KMH
+        name = f"dev-step-0.56to{low:.3f}-{kmh}kmh-{trk}-{p}-s{seed}"
+        dump(
+            "development",
+            name,
+            scen(name, 45, kmh, seed, trk, 0.56, steps=[(round(15 * v), low), (round(32 * v), 0.56)],
+                 over=PERT[p], desc="adhesion step dry -> low and back (dev)"),
+            D,
+        )
+        seed += 1
+    for kmh, trk, p, pat in [
+        (190, "erri_high", "D", [(800, 350, 0.04), (1700, 300, 0.06), (2500, 450, 0.03)]),
+        (140, "erri_low", "C", [(600, 300, 0.03), (1300, 250, 0.05), (1900, 400, 0.04)]),
+    ]:
+        name = f"dev-patches-{kmh}kmh-{trk}-{p}-s{seed}"
+        dump(
+            "development",
+            name,
+            scen(name, 60 if kmh > 150 else 70, kmh, seed, trk, 0.56, patches=pat, over=PERT[p],
+                 desc="leaf patches on a dry line (dev)"),
+            D,
+        )
+        seed += 1
 
 
 if __name__ == "__main__":
