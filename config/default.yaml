@@ -181,6 +181,7 @@ assessment:
   combine: vehicle_trailing    # the trailing wheelsets (less flange contact) of both bogies, pooled
   saturation_weight: 0.5       # measure = sqrt(slope x large-creepage slope): sees creep-force saturation
   settle: 2.0                  # s after a (re)start before samples enter the windows (filters ringing)
+  fast_window: 1.0             # s: a second window; the smaller slope wins (falls fast, recovers slowly)
   band_hz: [1.5, 6.0]          # creep_slope: the wheelsets' kinematic band (paper: 'below 10 Hz')
   output_rate: 10.0
   calibration_file: calibration.yaml
@@ -197,10 +198,11 @@ events:
   # where events start and end (edge/events.py): the start is back-tracked to where the measure fell
   # below onset_ratio x its median over the onset_window s before, then moved back by time_offset; the
   # end is the start of the measure's final rise, moved back by end_offset. Offsets: measured delays on
-  # simulated leaf-patch runs at 200 km/h (tests/wayside/test_patch_detection.py)
-  time_offset: 0.7      # s; null = assessment.window / 2
+  # simulated leaf-patch runs at 200 km/h (the sweep of tests/wayside/test_patch_detection.py: starts
+  # 0..+61 m late without an offset, so 0.55 s centres them; ends -78..+22 m, mean -5 m)
+  time_offset: 0.55     # s; null = assessment.window / 2
   end_offset: 0.0       # s; null = time_offset
-  onset_ratio: 0.95     # null = start where the class turned low
+  onset_ratio: 0.9      # null = start where the class turned low
   onset_window: 5.0
   onset_lookback: 20.0
 

@@ -2,9 +2,9 @@
 # (mu 0.04-0.07; real leaf-contaminated sites are often several hundred metres to kilometres long:
 # RAIB's Salisbury report describes a 3.2 km approach), with 900 m of dry rail between them.
 # Detectability (measured, tests/wayside/test_patch_detection.py and the sweep in its --sweep mode): at
-# 200 km/h with the default 4 s assessment window, the shortest patch at mu 0.05 that is found on
-# every simulated seed is 400 m (7.2 s); 300 m patches are found on about half of the seeds, 200 m and
-# shorter rarely. Seed 31 was not used to tune the event detector (tuned on seed 1 of the sweep).
+# 200 km/h with the default assessment (4 s window, 1 s fast window), the shortest patch found on
+# every simulated seed and mu (0.05, 0.1) is 300 m (5.4 s); 250 m on 13 of 14, 200 m on 10, 150 m on 8.
+# Seed 31 was not used to tune the event detector (tuned on seeds 1-6 of the sweep).
 name: leaf-patches
 description: dry ERRI-low line at 200 km/h with three leaf-contaminated sites of 400-800 m
 duration: 86.0

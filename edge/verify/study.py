@@ -30,6 +30,7 @@ VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "cs-bogie-trailing": ("creep_slope", ("assessment.combine=trailing",)),
     "cs-boxcar-5s": ("creep_slope", ("assessment.window_kind=boxcar", "assessment.window=5.0")),
     "cs-band-1-10hz": ("creep_slope", ("assessment.band_hz=[1.0, 10.0]",)),
+    "cs-no-fast-window": ("creep_slope", ("assessment.fast_window=null",)),
 }
 
 

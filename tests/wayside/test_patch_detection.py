@@ -4,11 +4,15 @@ Synthetic streams check the logic against closed forms: the start is back-tracke
 measure fell below ``onset_ratio`` x its dry level, the end to the start of its final rise, and a
 reading just above the class threshold inside a patch does not cancel a pending event while the
 measure is still far below its dry level. Simulated runs on seeds the offsets were NOT tuned on
-(tuned on seed 1 of the sweep below) check the real pipeline: one event per 400-700 m patch, ends
+(tuned on the sweep below, seeds 1-6) check the real pipeline: one event per 400-700 m patch, ends
 within 50 m at 200 km/h, no event on a dry run.
 
-The sweep behind the configured offsets and the "shortest reliably detected patch" (400 m at mu 0.05,
-200 km/h) is reproducible with ``python tests/wayside/test_patch_detection.py --sweep`` (~5 min).
+The sweep behind the configured offsets and the "shortest reliably detected patch" is reproducible
+with ``python tests/wayside/test_patch_detection.py --sweep`` (~5 min). With the 1 s fast window
+(assessment.fast_window) and onset_ratio 0.9 it found, at 200 km/h, every 300 m and longer patch on all
+14 seed/mu/track combinations, 250 m on 13 of 14, 200 m on 10, 150 m on 8, 100 m on 4, with no false
+event; with no time offset the starts were 0 to +61 m late (mean +23 m), so time_offset 0.55 s centres
+them; the ends were -78 to +22 m (mean -5 m), so end_offset stays 0.
 """
 
 from __future__ import annotations
@@ -178,7 +182,7 @@ def _patches(lengths, mu, gap=900.0, first=700.0):
 
 @pytest.mark.slow
 def test_held_out_seed_erri_high_patches_found_with_ends_within_50m(tmp_path):
-    """Seed 7 on ERRI-high track (the offsets were tuned on seed 1, ERRI-low): 400 and 700 m at mu 0.05."""
+    """Seed 7 on ERRI-high track (the offsets were tuned on seeds 1-6): 400 and 700 m at mu 0.05."""
     patches, end = _patches([400, 700], 0.05)
     events, per_patch, _ = simulate_events({"seed": 7, "duration": round((end + 300) / V, 1),
                                             "adhesion": {"base": 0.56, "patches": patches},

@@ -6,9 +6,9 @@ sample), and no event on the dry stretches. Needs the calibrated estimator: with
 calibration table every estimate is UNCALIBRATED/unknown and the test says so.
 
 The scenario (config/scenarios/leaf-patches.yaml: 400, 600 and 800 m sites at mu 0.04-0.07, seed 31)
-was not used to tune the detector's offsets (tuned on seed 1 of the patch-length sweep, see
-tests/wayside/test_patch_detection.py); 400 m is the shortest patch found on every simulated seed at
-200 km/h with the default 4 s assessment window.
+was not used to tune the detector's offsets (tuned on seeds 1-6 of the patch-length sweep, see
+tests/wayside/test_patch_detection.py); 300 m is the shortest patch found on every simulated seed at
+200 km/h with the default assessment (4 s window and 1 s fast window).
 """
 
 from __future__ import annotations
