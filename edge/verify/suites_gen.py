@@ -306,6 +306,18 @@ def main() -> None:
             D,
         )
         seed += 1
+    # two more steps at 200 km/h (added after the first held-out run showed 200 km/h steps slowest)
+    for low, trk, p in [(0.072, "erri_low", "C"), (0.038, "erri_high", "A")]:
+        v = 200 * KMH
+        name = f"dev-step-0.56to{low:.3f}-200kmh-{trk}-{p}-s{seed}"
+        dump(
+            "development",
+            name,
+            scen(name, 45, 200, seed, trk, 0.56, steps=[(round(15 * v), low), (round(32 * v), 0.56)],
+                 over=PERT[p], desc="adhesion step dry -> low and back (dev)"),
+            D,
+        )
+        seed += 1
 
 
 if __name__ == "__main__":
