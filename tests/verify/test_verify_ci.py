@@ -22,21 +22,22 @@ from edge.paths import CONFIG_DIR
 
 CI_SUITE = CONFIG_DIR / "suites" / "ci"
 
-# Measured 19:08 on 2026-12-14 with the committed look-ups, after assessment.settle (no samples from the
-# filters' start-up ringing in the windows) and the refit of both look-ups by `adhesion-edge calibrate`:
-#   creep_slope: dry 100.0 %, low 100.0 %, very low 86.91 %; detection (leaves dry for good) worst
-#                dry->very low 2.585 s, dry->low 5.73 s; patches 2 of 2; events on the dry run 0
+# Measured 20:40 on 2026-12-14 with the committed look-ups, after the 1 s fast window became the default
+# (assessment.fast_window) with position-aligned pooling, and the refit of the creep_slope look-up:
+#   creep_slope: dry 100.0 %, low 100.0 %, very low 86.26 %; detection (leaves dry for good) worst
+#                dry->very low 1.185 s, dry->low 4.33 s; patches 2 of 2; events on the dry run 0
 #   paper:       dry 46.82 %, low 36.46 %, very low 46.13 %; detection worst dry->very low 2.585 s,
-#                dry->low 12.93 s; patches 1 of 2; events on the dry run 0
-# (Before: creep_slope dry 82.94 %, very low 90.05 %: the start-up ringing read 'very low' for ~10 s at
-# the start of every run, which flattered the very-low runs and hurt the dry ones.)
+#                dry->low 12.93 s; patches 1 of 2; events on the dry run 0 (unchanged: the paper's method
+#                uses neither the fast window nor pooling)
+# (Before, 19:08, without the fast window: creep_slope very low 86.91 %, detection dry->very low 2.585 s,
+# dry->low 5.73 s.)
 # Percentages: rounded down, less one point. Times: plus one output interval (0.1 s).
 FLOORS = {
     "creep_slope": {"dry": 0.99, "low": 0.99, "very_low": 0.85},
     "paper": {"dry": 0.45, "low": 0.35, "very_low": 0.45},
 }
 DETECT_MAX_S = {  # worst 'leaves dry for good' time per step kind
-    "creep_slope": {"dry->very_low": 2.685, "dry->low": 5.83},
+    "creep_slope": {"dry->very_low": 1.285, "dry->low": 4.43},
     "paper": {"dry->very_low": 2.685, "dry->low": 13.03},
 }
 PATCHES_FOUND_MIN = {"creep_slope": 2, "paper": 1}  # of 2

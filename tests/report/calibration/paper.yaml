@@ -30,7 +30,7 @@ provenance:
     band_hz: [1.5, 6.0]
     window_kind: ewm
     combine: vehicle_trailing
-    fast_window: null
+    fast_window: 1.0
     saturation_weight: 0.5
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
