@@ -111,13 +111,13 @@ class VehicleEstimator:
         self.window_len = self.classifier.window_len
         # pooled sources and the history kept to read a source ahead at its delayed position
         self._pool_sources = sorted({w for ws, src in self.sources.items() if src != (ws,) for w in src})
-        gaps = [
-            self.cfg.wheelset_position(w) - self.cfg.wheelset_position(ws)
+        self._gaps = {
+            (ws, w): cfg.wheelset_position(w) - cfg.wheelset_position(ws)
             for ws, src in self.sources.items()
             for w in src
-        ]
+        }
         v_min = max(cfg.assessment.min_speed, 1.0)
-        self._pool_keep = int(np.ceil(max([0.0, *gaps]) / v_min / self.dt))
+        self._pool_keep = int(np.ceil(max([0.0, *self._gaps.values()]) / v_min / self.dt))
         self.reset()
 
     def _measure_sources(self) -> dict[int, tuple[int, ...]]:
@@ -154,7 +154,6 @@ class VehicleEstimator:
         self._since_reset = {ws: None for ws in self.pairs}  # ticks since the last reset (None: never)
         self._chunks: dict[int, list[dict[str, np.ndarray]]] = {ws: [] for ws in self.pairs}
         self._pool_tail: dict[int, np.ndarray] = {}
-        self._pool_offset: dict[int, int] = {}
 
     # ------------------------------------------------------------------------------------------
     @property
@@ -243,7 +242,7 @@ class VehicleEstimator:
                 # (a source still settling after its own restart has no moments yet and drops out too)
                 # a source ahead of this wheelset is read as it was when it ran over the rail this
                 # wheelset is on now (position-aligned, see _pool_rows)
-                rows = [pooled[w][self._pool_index(ws, w, parts[ws]["speed"], n)] for w in src]
+                rows = [self._pooled_at(pooled[w], ws, w, parts[ws]["speed"], n) for w in src]
                 use = np.column_stack([r[:, -3] for r in rows])
                 mm = sum(r[:, :-3] * r[:, -3:-2] for r in rows)
                 counts = np.column_stack([r[:, -2] for r in rows])
@@ -306,23 +305,22 @@ class VehicleEstimator:
             if r_last is not None:
                 buf[: m + r_last, -3] = 0.0  # nothing from before a reset (long gap, time backwards)
             self._pool_tail[w] = buf[-self._pool_keep :] if self._pool_keep else buf[:0]
-            # a read before the start of the kept history has no data (use = 0 on the extra row)
-            out[w] = np.vstack([buf, np.zeros((1, buf.shape[1]))])
-            self._pool_offset[w] = m
+            out[w] = buf
         return out
 
-    def _pool_index(self, ws: int, src: int, speed: np.ndarray, n: int) -> np.ndarray:
-        """Row of ``src``'s pooled rows to use at each tick of this block for wheelset ``ws``: delayed by
-        the running time from ``src`` back to ``ws`` when ``src`` is ahead (a source behind is used as it
+    def _pooled_at(self, buf: np.ndarray, ws: int, src: int, speed: np.ndarray, n: int) -> np.ndarray:
+        """``src``'s pooled rows for this block's ticks as wheelset ``ws`` uses them: delayed by the
+        running time from ``src`` back to ``ws`` when ``src`` is ahead (a source behind is used as it
         is: it describes rail this wheelset has already passed, never rail it has not reached)."""
-        m = self._pool_offset[src]
-        gap = self.cfg.wheelset_position(src) - self.cfg.wheelset_position(ws)
-        idx = m + np.arange(n)
-        if gap > 0.0:
-            v = np.maximum(np.asarray(speed, dtype=float), max(self.cfg.assessment.min_speed, 1.0))
-            delay = np.minimum(np.rint(gap / v / self.dt).astype(np.int64), self._pool_keep)
-            idx = idx - delay
-        return np.where(idx < 0, -1, idx)  # -1: the all-zero row (no data)
+        m = buf.shape[0] - n
+        gap = self._gaps[(ws, src)]
+        if gap <= 0.0:
+            return buf[m:]
+        v = np.maximum(np.asarray(speed, dtype=float), max(self.cfg.assessment.min_speed, 1.0))
+        idx = m + np.arange(n) - np.minimum(np.rint(gap / v / self.dt).astype(np.int64), self._pool_keep)
+        rows = buf[np.maximum(idx, 0)]
+        rows[idx < 0, -3] = 0.0  # before the start of the kept history: no data
+        return rows
 
     def _run_wheelset(self, ws: int, restart: bool, sig, speed: np.ndarray) -> dict[str, np.ndarray]:
         """Kalman filter + assessment of one wheelset over one segment, with the divergence guard."""
