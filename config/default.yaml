@@ -160,6 +160,9 @@ conditioning:
   highpass_hz: 1.0
   highpass_order: 3
   lowpass_hz: 20.0
+  # yaw rate from a_x of the off-centre boxes (a_x = -psi'' y) above this crossover, gyro below; null =
+  # gyro only. Off: the simulator cannot show the vertical-acceleration leak of a real axlebox box
+  yaw_from_accel_hz: null
 
 estimator:
   gain: steady_state

@@ -21,6 +21,21 @@ Steps, per node (sensor box):
    and filtered contact forces satisfy eqs 1-9 with the filtered inputs. The estimator therefore estimates
    W-filtered F_FF and M_FF; compare with truth passed through W (see :func:`reference_filter`).
 
+4. **Yaw from the lever arm (optional, ``conditioning.yaw_from_accel_hz``).** A box at lateral offset
+   y from its body's centre line sees a_x = a_x0 - psi'' y (the alpha x p term; the body's own
+   longitudinal acceleration a_x0 is slow). BMI088-class noise densities (1.7e-3 m/s^2/sqrt(Hz) against
+   2.4e-4 rad/s/sqrt(Hz)) make -a_x / y the quieter yaw sensor above f = 1.7e-3 / (2 pi 2.4e-4 y) ~ 1.1 Hz
+   at y = 1 m. The yaw rate used is then the 2nd-order complementary blend
+   r = L(s) r_gyro + H(s) (psi''_acc / s), L = (2 zeta w s + w^2) / D, H = s^2 / D,
+   D = s^2 + 2 zeta w s + w^2, zeta = 1/sqrt(2): exactly r when both sensors are exact (L + H = 1),
+   so the model stays exact; the accelerometer branch H(s)/s has no DC gain, so a constant a_x0
+   (traction, braking, a pitched box) adds no yaw-rate offset. Because the integrated noise is
+   dominated by the band's low end, a crossover well below 1 Hz (0.1 Hz) did best in the simulator.
+   Off by default: the simulator has no vertical, pitch or longitudinal wheelset dynamics, so its a_x
+   holds nothing but yaw; on a vehicle, an axlebox's large vertical acceleration leaks into a_x through
+   any mounting misalignment (0.5 deg: ~1 % of it, more than the yaw signal at low adhesion), and
+   longitudinal axlebox vibration adds to it. Check both on track data before turning this on.
+
 Filters are stateful (``sosfilt`` with carried ``zi``), so processing a record in one call or in any split
 gives the same output. Per-node resets zero that node's filter states.
 """
@@ -97,6 +112,22 @@ class WheelsetSignals:
     yaw_acc_w: np.ndarray  # wheelset yaw acceleration (the paper's normaliser)
 
 
+def yaw_blend_sos(crossover_hz: float, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """Digital SOS of the complementary pair (L(s) on the gyro rate, H(s)/s on the yaw acceleration)."""
+    w = 2 * fs * np.tan(np.pi * crossover_hz / fs)
+    zeta = 1.0 / np.sqrt(2.0)
+    den = [1.0, 2 * zeta * w, w * w]
+    low = bilinear_zpk(*_tf2zpk([2 * zeta * w, w * w], den), fs)
+    high = bilinear_zpk(*_tf2zpk([1.0, 0.0], den), fs)  # H(s)/s = s / D
+    return zpk2sos(*low), zpk2sos(*high)
+
+
+def _tf2zpk(num, den):
+    from scipy.signal import tf2zpk
+
+    return tf2zpk(num, den)
+
+
 class Conditioner:
     """Stateful conditioning of the nodes of one vehicle (the nodes that feed wheelset estimators)."""
 
@@ -107,6 +138,16 @@ class Conditioner:
         self.names = [n.name for n in self.nodes]
         self.R = {n.name: rotation_matrix(n.orientation_deg) for n in self.nodes}
         self.lever = {n.name: float(n.position[0]) for n in self.nodes}
+        c = cfg.conditioning
+        # boxes whose yaw rate blends in -a_x / y (see 4. above)
+        self.yaw_arm = {
+            n.name: float(n.position[1])
+            for n in self.nodes
+            if c.yaw_from_accel_hz is not None and abs(float(n.position[1])) >= c.yaw_from_accel_min_offset
+        }
+        if self.yaw_arm:
+            self.blend = yaw_blend_sos(c.yaw_from_accel_hz, fs)
+            self.blend_unit = (sosfilt_zi(self.blend[0]), sosfilt_zi(self.blend[1]))
         self.sos = {k: design_sos(cfg.conditioning, fs, k) for k in KINDS}
         self.ncol = 2 * len(self.nodes)  # per node: lateral acceleration, yaw rate
         # filter state giving a steady output for a constant unit input (per filter kind)
@@ -123,12 +164,15 @@ class Conditioner:
         if names is None:
             self.zi = {k: np.zeros((s.shape[0], 2, self.ncol)) for k, s in self.sos.items()}
             self.unprimed = np.ones(self.ncol, dtype=bool)
+            self.blend_zi: dict[str, tuple[np.ndarray, np.ndarray] | None] = {n: None for n in self.yaw_arm}
             return
         for name in names:
             j = self.names.index(name)
             for zi in self.zi.values():
                 zi[:, :, 2 * j : 2 * j + 2] = 0.0
             self.unprimed[2 * j : 2 * j + 2] = True
+            if name in self.yaw_arm:
+                self.blend_zi[name] = None
 
     def vehicle_axes(self, data: dict[str, np.ndarray]) -> np.ndarray:
         """(N, 2*nodes) raw [a_y, r] per node in vehicle axes (non-finite values replaced by 0)."""
@@ -138,9 +182,24 @@ class Conditioner:
             acc = x[:, 0:3] @ self.R[name].T
             gyr = x[:, 3:6] @ self.R[name].T
             cols.append(acc[:, 1])
-            cols.append(gyr[:, 2])
+            cols.append(self._yaw_rate(name, gyr[:, 2], acc[:, 0]) if name in self.yaw_arm else gyr[:, 2])
         raw = np.column_stack(cols) if cols else np.zeros((0, 0))
         return np.where(np.isfinite(raw), raw, 0.0)
+
+    def _yaw_rate(self, name: str, rate: np.ndarray, ax: np.ndarray) -> np.ndarray:
+        """Gyro yaw rate blended with -a_x / y above the crossover (stateful, primed like the W filters)."""
+        rate = np.where(np.isfinite(rate), rate, 0.0)
+        yaw_acc = np.where(np.isfinite(ax), -ax / self.yaw_arm[name], 0.0)
+        if rate.shape[0] == 0:
+            return rate
+        low, high = self.blend
+        zi = self.blend_zi[name]
+        if zi is None:  # steady state for the first sample (L has unit DC gain, H(s)/s none)
+            zi = (self.blend_unit[0] * rate[0], self.blend_unit[1] * 0.0)
+        r_low, z_low = sosfilt(low, rate, zi=zi[0])
+        r_high, z_high = sosfilt(high, yaw_acc, zi=zi[1])
+        self.blend_zi[name] = (z_low, z_high)
+        return r_low + r_high
 
     def filter(self, raw: np.ndarray) -> dict[str, np.ndarray]:
         """Run the four filters over raw (N, ncol), carrying state."""

@@ -398,6 +398,13 @@ class ConditioningConfig:
     highpass_hz: float = field(default=0.3, **_positive())  # corner of the band-limited integration
     highpass_order: int = field(default=2, metadata={"min": 1})
     lowpass_hz: float = field(default=20.0, **_positive())  # anti-noise corner before the estimator
+    # yaw from the longitudinal accelerometer of a box mounted off the centre line (a_x = -psi'' y):
+    # above this crossover (Hz) the box's yaw rate comes from a_x, below it from the gyro (2nd-order
+    # complementary pair); null = gyro only. Worth it where a_x is the quieter yaw sensor: BMI088-class
+    # at y = 1 m crosses over at ~1.1 Hz (edge/conditioning.py)
+    yaw_from_accel_hz: float | None = field(default=None, **_positive())
+    # m: boxes nearer the centre line than this keep the gyro only
+    yaw_from_accel_min_offset: float = field(default=0.3, **_positive())
 
 
 @dataclass(frozen=True)

@@ -54,12 +54,13 @@ def _tracking(cfg, series, res, ws, key, skip=8.0):
     return float(np.corrcoef(e[sl], g[sl])[0, 1]), float(np.sqrt(np.mean((e - g)[sl] ** 2)) / np.std(g[sl]))
 
 
-def main() -> dict:
+def main(overrides: list[str] | None = None) -> dict:
+    """``overrides``: config ``key=value`` strings for the estimator (the simulator keeps its defaults)."""
     from edge.sim.run import simulate
     from edge.sim.scenario import load_scenario
 
     logging.getLogger("edge").setLevel(logging.ERROR)
-    cfg = load_config()
+    cfg = load_config(None, overrides)
     out: dict = {"band_hz": list(BAND)}
     sims = {name: simulate(load_scenario(name), frames=False) for name in LEVELS}
 
@@ -114,4 +115,7 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    # python -m edge.bench.estimator [key=value ...]: the same figures with config overrides
+    main([a for a in sys.argv[1:] if "=" in a])

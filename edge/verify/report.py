@@ -628,24 +628,14 @@ def write_report(
         + " |"
     )
     lines.append("")
-    ft = doc["variants"][variants[0]]["force_tracking"]
-    if ft:
-        lines += [
-            "## Contact yaw moment M_FF of wheelset 1: estimate vs truth through the conditioning filter W",
-            "",
-            f"(after the first {FORCE_SKIP_S:g} s; the estimator sees only the W band of the motion, so "
-            "truth is compared through the same W; 'raw' is the unfiltered truth RMS)",
-            "",
-            "| scenario | kind | correlation | RMS error / RMS truth | RMS truth (W) N m | RMS truth raw N m "
-            "| RMS estimate N m |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for scen, f in sorted(ft.items()):
-            lines.append(
-                f"| {scen} | {f['kind']} | {_num(f['corr'])} | {_num(f['rms_error_rel'])} | "
-                f"{_num(f['rms_true_w'])} | {_num(f['rms_true_raw'])} | {_num(f['rms_est'])} |"
-            )
-        lines.append("")
+    # the force estimates depend only on conditioning and estimator settings: one table for the first
+    # variant, and one more for each variant that changes those
+    overrides = doc.get("variant_overrides") or {}
+    inputs = ("conditioning.", "estimator.")
+    own_inputs = [v for v in variants[1:] if any(o.startswith(inputs) for o in overrides.get(v, []))]
+    for label in [variants[0], *own_inputs]:
+        ft = doc["variants"][label]["force_tracking"]
+        lines += _force_table(ft, label if label != variants[0] else None)
     if figures:
         lines += ["## Figures", ""]
         for fig in figures:
@@ -675,6 +665,30 @@ def write_report(
         lines += ["", f"Run time of this verification: {runtime_s:.0f} s."]
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
+
+
+def _force_table(ft: dict, label: str | None) -> list[str]:
+    """The M_FF tracking table of one variant (``label`` None: the estimator of the first variant)."""
+    if not ft:
+        return []
+    title = "## Contact yaw moment M_FF of wheelset 1: estimate vs truth through the conditioning filter W"
+    lines = [
+        title + (f" (`{label}`)" if label else ""),
+        "",
+        f"(after the first {FORCE_SKIP_S:g} s; the estimator sees only the W band of the motion, so "
+        "truth is compared through the same W; 'raw' is the unfiltered truth RMS)",
+        "",
+        "| scenario | kind | correlation | RMS error / RMS truth | RMS truth (W) N m | RMS truth raw N m "
+        "| RMS estimate N m |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for scen, f in sorted(ft.items()):
+        lines.append(
+            f"| {scen} | {f['kind']} | {_num(f['corr'])} | {_num(f['rms_error_rel'])} | "
+            f"{_num(f['rms_true_w'])} | {_num(f['rms_true_raw'])} | {_num(f['rms_est'])} |"
+        )
+    lines.append("")
+    return lines
 
 def _num(v) -> str:
     if v is None:

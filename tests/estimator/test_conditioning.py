@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.signal import freqz_zpk, sosfilt, sosfreqz
+from scipy.signal import butter, freqz_zpk, sosfilt, sosfreqz
 
 from edge.conditioning import Conditioner, design_sos, reference_filter, rotation_matrix
 from edge.config import load_config
@@ -110,3 +110,74 @@ def test_conditioner_chunk_invariant(cfg):
         parts.append(c2.filter(c2.vehicle_axes({k: v[a:b] for k, v in data.items()})))
     for k in whole:
         assert np.allclose(np.vstack([p[k] for p in parts]), whole[k], rtol=1e-10, atol=1e-12)
+
+
+def _yaw_cfg(cfg, hz):
+    import dataclasses
+
+    return dataclasses.replace(cfg, conditioning=dataclasses.replace(cfg.conditioning, yaw_from_accel_hz=hz))
+
+
+def test_yaw_from_the_lever_arm_is_exact_for_exact_sensors_and_quieter_for_real_ones(cfg):
+    """Box at y = 1 m (WS1) in pure yaw: a_x = -psi'' y (closed form). With exact sensors the blended yaw
+    rate is the gyro's (the complementary pair sums to 1; bilinear warping leaves < 0.5 % below 8 Hz);
+    with BMI088-class white noise on both, the blended rate is quieter in the estimator's band, by about
+    the noise-density ratio the docstring derives (gyro 2.4e-4 rad/s/rtHz vs accel 1.7e-3 m/s^2/rtHz)."""
+    t = np.arange(0, 20, 1 / FS)
+    w1, w2 = 2 * np.pi * 2.3, 2 * np.pi * 6.1
+    r = 3e-4 * w1 * np.cos(w1 * t) + 1e-4 * w2 * np.cos(w2 * t + 0.7)
+    psi_dd = -3e-4 * w1**2 * np.sin(w1 * t) - 1e-4 * w2**2 * np.sin(w2 * t + 0.7)
+    node = cfg.node("WS1")
+    y = node.position[1]
+    assert y == pytest.approx(1.0)
+    veh = np.zeros((t.size, 6))
+    veh[:, 0] = -psi_dd * y  # a_x (vehicle axes)
+    veh[:, 5] = r
+    box = veh @ np.kron(np.eye(2), rotation_matrix(node.orientation_deg))  # vehicle -> box axes
+    W = reference_filter(cfg.conditioning, FS)
+    sl = slice(1000, None)
+
+    def rate(c_cfg, data):
+        c = Conditioner(c_cfg, FS, [node])
+        return c.filter(c.vehicle_axes({"WS1": data}))["acc"][:, 1]  # W-filtered yaw rate
+
+    ref = sosfilt(W, r)
+    fused = rate(_yaw_cfg(cfg, 0.5), box)
+    assert np.sqrt(np.mean((fused - ref)[sl] ** 2)) < 5e-3 * np.sqrt(np.mean(ref[sl] ** 2))
+    # noise only (no motion): the blended rate's noise in the band is below the gyro's
+    rng = np.random.default_rng(3)
+    noise = np.zeros((t.size, 6))
+    noise[:, 0:3] = rng.normal(0, 1.7e-3 * np.sqrt(FS / 2), (t.size, 3))
+    noise[:, 3:6] = rng.normal(0, 2.4e-4 * np.sqrt(FS / 2), (t.size, 3))
+    band = butter(2, [2.0, 15.0], "bandpass", fs=FS, output="sos")
+    gyro_only = sosfilt(band, rate(cfg, noise))[sl].std()
+    blended = sosfilt(band, rate(_yaw_cfg(cfg, 0.1), noise))[sl].std()
+    # white rate noise vs accel noise / (y w): over 2-15 Hz the ratio of RMS yaw-angle noise is ~3
+    assert blended < 0.6 * gyro_only
+    # a box on the centre line (|y| < yaw_from_accel_min_offset) keeps the gyro only
+    import dataclasses
+
+    central = dataclasses.replace(node, position=(0.0, 0.1, 0.0))
+    c = Conditioner(_yaw_cfg(cfg, 0.1), FS, [central])
+    assert c.yaw_arm == {}
+    assert np.array_equal(rate(cfg, noise), c.filter(c.vehicle_axes({"WS1": noise}))["acc"][:, 1])
+
+
+def test_yaw_blend_is_chunk_invariant_and_resets(cfg):
+    rng = np.random.default_rng(5)
+    nodes = [cfg.node("WS1"), cfg.node("BG1")]
+    ycfg = _yaw_cfg(cfg, 0.3)
+    data = {n.name: rng.normal(size=(2000, 6)) for n in nodes}
+    c1 = Conditioner(ycfg, FS, nodes)
+    whole = c1.vehicle_axes(data)
+    c2 = Conditioner(ycfg, FS, nodes)
+    parts = np.vstack([c2.vehicle_axes({k: v[a:b] for k, v in data.items()})
+                       for a, b in [(0, 1), (1, 900), (900, 2000)]])
+    assert np.allclose(parts, whole, rtol=1e-10, atol=1e-12)
+    # a reset of one box restarts its blend primed on its next sample: a constant rate passes unchanged
+    c2.reset(["WS1"])
+    const = {n.name: np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.01], (50, 1)) for n in nodes}
+    out = c2.vehicle_axes(const)
+    j = c2.names.index("WS1")
+    R = rotation_matrix(cfg.node("WS1").orientation_deg)
+    assert np.allclose(out[:, 2 * j + 1], (np.array([0, 0, 0.01]) @ R.T)[2], rtol=1e-9)
