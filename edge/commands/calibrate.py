@@ -46,8 +46,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--quantile-very-low",
         type=float,
-        default=None,
-        help="a different 'safe' quantile for the very-low levels (default: --quantile)",
+        default=0.99,
+        help="the 'safe' quantile for the very-low levels (default 0.99: the very-low target is 99 %% of "
+        "the time in region, the others 90 %%)",
     )
     parser.add_argument("--jobs", type=int, default=1, help="scenarios simulated in parallel (processes)")
     parser.add_argument(

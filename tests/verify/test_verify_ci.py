@@ -22,9 +22,10 @@ from edge.paths import CONFIG_DIR
 
 CI_SUITE = CONFIG_DIR / "suites" / "ci"
 
-# Measured 20:40 on 2026-12-14 with the committed look-ups, after the 1 s fast window became the default
-# (assessment.fast_window) with position-aligned pooling, and the refit of the creep_slope look-up:
-#   creep_slope: dry 100.0 %, low 100.0 %, very low 86.26 %; detection (leaves dry for good) worst
+# Measured 20:44 on 2026-12-14 with the committed look-ups, after the 1 s fast window became the default
+# (assessment.fast_window) with position-aligned pooling, and the refit of the creep_slope look-up with the
+# very-low levels at their 99 % quantile (calibrate --quantile-very-low, now 0.99 by default):
+#   creep_slope: dry 100.0 %, low 100.0 %, very low 87.7 %; detection (leaves dry for good) worst
 #                dry->very low 1.185 s, dry->low 4.33 s; patches 2 of 2; events on the dry run 0
 #   paper:       dry 46.82 %, low 36.46 %, very low 46.13 %; detection worst dry->very low 2.585 s,
 #                dry->low 12.93 s; patches 1 of 2; events on the dry run 0 (unchanged: the paper's method
@@ -33,7 +34,7 @@ CI_SUITE = CONFIG_DIR / "suites" / "ci"
 # dry->low 5.73 s.)
 # Percentages: rounded down, less one point. Times: plus one output interval (0.1 s).
 FLOORS = {
-    "creep_slope": {"dry": 0.99, "low": 0.99, "very_low": 0.85},
+    "creep_slope": {"dry": 0.99, "low": 0.99, "very_low": 0.86},
     "paper": {"dry": 0.45, "low": 0.35, "very_low": 0.45},
 }
 DETECT_MAX_S = {  # worst 'leaves dry for good' time per step kind

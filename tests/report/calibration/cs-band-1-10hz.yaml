@@ -1,7 +1,7 @@
 # adhesion-edge calibration: normalised force measure -> mu (edge/calibration.py)
 method: creep_slope
 points:
-- [1967488.0, 0.038]
+- [2113620.0, 0.038]
 - [2165877.0, 0.05]
 - [2964253.0, 0.072]
 - [3657443.0, 0.1]
@@ -13,7 +13,7 @@ provenance:
   statistic: safe
   quantile: 0.95
   low_threshold: 0.15
-  quantile_very_low: null
+  quantile_very_low: 0.99
   very_low_threshold: 0.05
   pooled_non_monotone_levels: true
   measure_p5_median_p95_n:

@@ -1,8 +1,8 @@
 # adhesion-edge calibration: normalised force measure -> mu (edge/calibration.py)
 method: creep_slope
 points:
-- [1516523.0, 0.038]
-- [1685776.0, 0.05]
+- [1695453.0, 0.038]
+- [1695455.0, 0.05]
 - [2800547.0, 0.072]
 - [3253525.0, 0.1]
 - [3253528.0, 0.15]
@@ -13,7 +13,7 @@ provenance:
   statistic: safe
   quantile: 0.95
   low_threshold: 0.15
-  quantile_very_low: null
+  quantile_very_low: 0.99
   very_low_threshold: 0.05
   pooled_non_monotone_levels: true
   measure_p5_median_p95_n:
