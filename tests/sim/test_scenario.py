@@ -167,5 +167,5 @@ def test_shipped_scenarios_load():
     assert step.speed * 3.6 == pytest.approx(200.0, abs=0.01)
     leaf = load_scenario(SCENARIO_DIR / "leaf-patches.yaml")
     assert len(leaf.adhesion.patches) == 3
-    # sites of 400-800 m: the shortest patch detected on every simulated seed at 200 km/h is 400 m
+    # sites of 400-800 m, all longer than the shortest patch found on every simulated seed at 200 km/h (300 m)
     assert all(400 <= p.length <= 800 and 0.04 <= p.mu <= 0.07 for p in leaf.adhesion.patches)
