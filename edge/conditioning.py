@@ -45,7 +45,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import bilinear_zpk, butter, sosfilt, sosfilt_zi, zpk2sos
+from scipy.signal import bilinear_zpk, butter, sosfilt, sosfilt_zi, tf2zpk, zpk2sos
 
 from edge.config import ConditioningConfig, EdgeConfig, NodeConfig
 
@@ -117,15 +117,9 @@ def yaw_blend_sos(crossover_hz: float, fs: float) -> tuple[np.ndarray, np.ndarra
     w = 2 * fs * np.tan(np.pi * crossover_hz / fs)
     zeta = 1.0 / np.sqrt(2.0)
     den = [1.0, 2 * zeta * w, w * w]
-    low = bilinear_zpk(*_tf2zpk([2 * zeta * w, w * w], den), fs)
-    high = bilinear_zpk(*_tf2zpk([1.0, 0.0], den), fs)  # H(s)/s = s / D
+    low = bilinear_zpk(*tf2zpk([2 * zeta * w, w * w], den), fs)
+    high = bilinear_zpk(*tf2zpk([1.0, 0.0], den), fs)  # H(s)/s = s / D
     return zpk2sos(*low), zpk2sos(*high)
-
-
-def _tf2zpk(num, den):
-    from scipy.signal import tf2zpk
-
-    return tf2zpk(num, den)
 
 
 class Conditioner:

@@ -116,8 +116,8 @@ class VehicleEstimator:
             for ws, src in self.sources.items()
             for w in src
         }
-        v_min = max(cfg.assessment.min_speed, 1.0)
-        self._pool_keep = int(np.ceil(max([0.0, *self._gaps.values()]) / v_min / self.dt))
+        self._v_min = max(cfg.assessment.min_speed, 1.0)  # m/s: the slowest speed a delay is computed for
+        self._pool_keep = int(np.ceil(max([0.0, *self._gaps.values()]) / self._v_min / self.dt))
         self.reset()
 
     def _measure_sources(self) -> dict[int, tuple[int, ...]]:
@@ -316,7 +316,7 @@ class VehicleEstimator:
         gap = self._gaps[(ws, src)]
         if gap <= 0.0:
             return buf[m:]
-        v = np.maximum(np.asarray(speed, dtype=float), max(self.cfg.assessment.min_speed, 1.0))
+        v = np.maximum(np.asarray(speed, dtype=float), self._v_min)
         idx = m + np.arange(n) - np.minimum(np.rint(gap / v / self.dt).astype(np.int64), self._pool_keep)
         rows = buf[np.maximum(idx, 0)]
         rows[idx < 0, -3] = 0.0  # before the start of the kept history: no data

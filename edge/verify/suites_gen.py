@@ -266,6 +266,18 @@ def main() -> None:
         "Development suite: for design choices about detection speed and events (own seeds, never the\n"
         "held-out set's). Not used by calibrate; the held-out verdict is measured after choices are fixed."
     )
+
+    def dev_step(low, kmh, trk, p, seed):
+        v = kmh * KMH
+        name = f"dev-step-0.56to{low:.3f}-{kmh}kmh-{trk}-{p}-s{seed}"
+        dump(
+            "development",
+            name,
+            scen(name, 45, kmh, seed, trk, 0.56, steps=[(round(15 * v), low), (round(32 * v), 0.56)],
+                 over=PERT[p], desc="adhesion step dry -> low and back (dev)"),
+            D,
+        )
+
     seed = 3001
     for mu, dur, kmh, trk, p in [
         (0.56, 45, 190, "erri_high", "B"),
@@ -283,15 +295,7 @@ def main() -> None:
         (0.038, 190, "erri_high", "C"),
         (0.038, 140, "erri_low", "B"),
     ]:
-        v = kmh * KMH
-        name = f"dev-step-0.56to{low:.3f}-{kmh}kmh-{trk}-{p}-s{seed}"
-        dump(
-            "development",
-            name,
-            scen(name, 45, kmh, seed, trk, 0.56, steps=[(round(15 * v), low), (round(32 * v), 0.56)],
-                 over=PERT[p], desc="adhesion step dry -> low and back (dev)"),
-            D,
-        )
+        dev_step(low, kmh, trk, p, seed)
         seed += 1
     for kmh, trk, p, pat in [
         (190, "erri_high", "D", [(800, 350, 0.04), (1700, 300, 0.06), (2500, 450, 0.03)]),
@@ -308,15 +312,7 @@ def main() -> None:
         seed += 1
     # two more steps at 200 km/h (added after the first held-out run showed 200 km/h steps slowest)
     for low, trk, p in [(0.072, "erri_low", "C"), (0.038, "erri_high", "A")]:
-        v = 200 * KMH
-        name = f"dev-step-0.56to{low:.3f}-200kmh-{trk}-{p}-s{seed}"
-        dump(
-            "development",
-            name,
-            scen(name, 45, 200, seed, trk, 0.56, steps=[(round(15 * v), low), (round(32 * v), 0.56)],
-                 over=PERT[p], desc="adhesion step dry -> low and back (dev)"),
-            D,
-        )
+        dev_step(low, 200, trk, p, seed)
         seed += 1
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.signal import butter, freqz_zpk, sosfilt, sosfreqz
@@ -113,8 +115,6 @@ def test_conditioner_chunk_invariant(cfg):
 
 
 def _yaw_cfg(cfg, hz):
-    import dataclasses
-
     return dataclasses.replace(cfg, conditioning=dataclasses.replace(cfg.conditioning, yaw_from_accel_hz=hz))
 
 
@@ -155,8 +155,6 @@ def test_yaw_from_the_lever_arm_is_exact_for_exact_sensors_and_quieter_for_real_
     # white rate noise vs accel noise / (y w): over 2-15 Hz the ratio of RMS yaw-angle noise is ~3
     assert blended < 0.6 * gyro_only
     # a box on the centre line (|y| < yaw_from_accel_min_offset) keeps the gyro only
-    import dataclasses
-
     central = dataclasses.replace(node, position=(0.0, 0.1, 0.0))
     c = Conditioner(_yaw_cfg(cfg, 0.1), FS, [central])
     assert c.yaw_arm == {}

@@ -309,7 +309,7 @@ def test_silent_node_flagged(service: Path) -> None:
     rec = [m for m in all_rec if m.arbitration_id in plan["silent_ids"] and m.timestamp >= t_part2]
     gap, a, b = max((q.timestamp - p.timestamp, p.timestamp, q.timestamp) for p, q in zip(rec, rec[1:],
                                                                                             strict=False))
-    assert 1.5 < gap < 3.0  # the 2 s removed from the log, give or take TCG scheduling jitter
+    assert gap > 1.5 and gap < 3.0  # the 2 s removed from the log, give or take TCG scheduling jitter
     from edge.config import load_config
     from edge.records import Quality
 
