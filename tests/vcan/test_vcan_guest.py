@@ -317,12 +317,15 @@ def test_silent_node_flagged(service: Path) -> None:
     ws = cfg.node(node).index
     hold = cfg.align.hold_limit + cfg.align.latency
     live = _live_estimates(service)
-    inside = [e for e in live if e["wheelset"] == ws and a + hold + 0.1 < e["t"] < b]
+    # a tick up to `latency` before the node's first frame back already sees that frame and holds
+    # it (HELD, not MISSING: the aligner's rule), so the silence the estimates must show ends there
+    t0, t1 = a + hold + 0.1, b - cfg.align.latency
+    inside = [e for e in live if e["wheelset"] == ws and t0 < e["t"] < t1]
     assert len(inside) >= 10, "no estimates for the silent node's wheelset during its silence"
     assert all(int(e["quality"]) & Quality.MISSING for e in inside)
     # ... and only that wheelset: the others are not marked missing for the whole silence
     for other in {n.index for n in cfg.nodes if n.role == "wheelset"} - {ws}:
-        others = [e for e in live if e["wheelset"] == other and a + hold + 0.1 < e["t"] < b]
+        others = [e for e in live if e["wheelset"] == other and t0 < e["t"] < t1]
         assert sum(bool(int(e["quality"]) & Quality.MISSING) for e in others) < len(others) / 2, other
 
 
