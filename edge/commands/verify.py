@@ -92,7 +92,13 @@ def run(args: argparse.Namespace) -> int:
         return tqdm(it, total=n, desc="verify", unit="scenario", disable=args.no_progress)
 
     outcomes = run_suite(
-        args.suite, variants, config_path=args.config, overrides=args.set, jobs=args.jobs, progress=progress
+        args.suite,
+        variants,
+        config_path=args.config,
+        overrides=args.set,
+        jobs=args.jobs,
+        progress=progress,
+        logs=args.logs,
     )
     doc = report.build_metrics(
         outcomes,

@@ -50,7 +50,7 @@ def reports(tmp_path_factory):
     base = tmp_path_factory.mktemp("verify-ci")
     a, b = base / "a", base / "b"
     assert main(["verify", "--suite", str(CI_SUITE), "--report", str(a), "--jobs", "2", "--no-progress"]) == 0
-    # The second run differs in what must not matter: one process, no figures.
+    # The second run differs in what must not matter: one process, no figures, logs kept.
     assert (
         main(
             [
@@ -63,6 +63,8 @@ def reports(tmp_path_factory):
                 "1",
                 "--no-progress",
                 "--no-figures",
+                "--logs",
+                str(base / "logs"),
             ]
         )
         == 0
@@ -73,6 +75,14 @@ def reports(tmp_path_factory):
 def test_verify_is_deterministic(reports):
     a, b = reports
     assert (a / "metrics.json").read_bytes() == (b / "metrics.json").read_bytes()
+
+
+def test_verify_keeps_the_logs_it_was_asked_to(reports):
+    _, b = reports
+    logs = b.parent / "logs"
+    stems = sorted(p.stem for p in CI_SUITE.glob("*.yaml"))
+    assert sorted(p.stem for p in logs.glob("*.log")) == stems
+    assert sorted(p.name.removesuffix(".truth.csv") for p in logs.glob("*.truth.csv")) == stems
 
 
 def test_verify_writes_report_and_figures(reports):
