@@ -70,6 +70,21 @@ def main() -> None:
                 "Calibration suite: used ONLY by `adhesion-edge calibrate` (never by verify's held-out set).",
             )
             seed += 1
+    # The very-low levels are placed at their 99 % quantile (calibrate --quantile-very-low), which 4 runs
+    # estimate poorly: 8 new-seed runs at mu 0.038 with 4 runs (nominal vehicle, 190/200 km/h) gave a
+    # 99 % quantile 17 % above the 4-run one. So these two levels get 8 runs more each, at the other
+    # speeds of the operating range (120-200 km/h), 12 in all.
+    extra = [(kmh, trk) for kmh in (180, 140, 120, 200) for trk in ("erri_low", "erri_high")]
+    for mu in (0.05, 0.038):
+        for kmh, trk in extra:
+            name = f"cal-mu{mu:.3f}-{kmh}kmh-{trk}-s{seed}"
+            dump(
+                "calibration",
+                name,
+                scen(name, 40, kmh, seed, trk, mu, desc="calibration run at constant mu"),
+                "Calibration suite: used ONLY by `adhesion-edge calibrate` (never by verify's held-out set).",
+            )
+            seed += 1
 
     # ---- held-out: other seeds, 120-200 km/h, both levels, vehicle perturbed up to +-10 % ---------------
     # Perturbations of the simulated vehicle against the estimator's nominal config (config/default.yaml).
@@ -313,6 +328,30 @@ def main() -> None:
     # two more steps at 200 km/h (added after the first held-out run showed 200 km/h steps slowest)
     for low, trk, p in [(0.072, "erri_low", "C"), (0.038, "erri_high", "A")]:
         dev_step(low, 200, trk, p, seed)
+        seed += 1
+    # very low at 190-200 km/h, nominal vehicle, two seeds each (added after the held-out very-low level
+    # stayed at 97 %: its upper tail of the measure, for the look-up's quantile and the saturation weight)
+    seed = 3101
+    for kmh in (200, 190):
+        for trk in ("erri_low", "erri_high"):
+            for _ in range(2):
+                name = f"dev-const-mu0.038-{kmh}kmh-{trk}-nominal-s{seed}"
+                dump("development", name, scen(name, 45, kmh, seed, trk, 0.038, desc="constant adhesion (dev)"), D)
+                seed += 1
+    # intermediate levels (0.25, 0.15: dry class; 0.1, 0.072: low), nominal vehicle
+    seed = 3201
+    for mu, kmh, trk in [
+        (0.25, 140, "erri_low"),
+        (0.25, 190, "erri_high"),
+        (0.15, 160, "erri_high"),
+        (0.15, 200, "erri_low"),
+        (0.1, 130, "erri_high"),
+        (0.1, 180, "erri_low"),
+        (0.072, 150, "erri_low"),
+        (0.072, 190, "erri_high"),
+    ]:
+        name = f"dev-const-mu{mu:.3f}-{kmh}kmh-{trk}-nominal-s{seed}"
+        dump("development", name, scen(name, 45, kmh, seed, trk, mu, desc="constant adhesion (dev)"), D)
         seed += 1
 
 

@@ -1,0 +1,9 @@
+# Development suite: for design choices about detection speed and events (own seeds, never the
+# held-out set's). Not used by calibrate; the held-out verdict is measured after choices are fixed.
+name: dev-const-mu0.072-190kmh-erri_high-nominal-s3208
+description: constant adhesion (dev)
+duration: 45.0
+speed: 52.778
+seed: 3208
+adhesion: {base: 0.072}
+track: {irregularity: erri_high}
