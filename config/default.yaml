@@ -182,7 +182,10 @@ assessment:
   window: 4.0                  # creep_slope: 4 s exponentially weighted (mean age 2 s); paper: use 5 s boxcar
   window_kind: ewm
   combine: vehicle_trailing    # the trailing wheelsets (less flange contact) of both bogies, pooled
-  saturation_weight: 0.5       # measure = sqrt(slope x large-creepage slope): sees creep-force saturation
+  saturation_weight: 0.25      # measure = slope^0.75 x large-creepage slope^0.25: sees creep-force saturation
+  # (0.25 not 0.5: on the development suite the very-low level 99.4 % in region, not 98.7 %; steps and
+  # patches no slower. 0 and 0.1: very low 100 / 99.8 %, but a dry->low step took 3.4 s, not 2.1 s;
+  # measured with the calibration refitted at each value)
   settle: 2.0                  # s after a (re)start before samples enter the windows (filters ringing)
   fast_window: 1.0             # s: a second window; the smaller slope wins (falls fast, recovers slowly)
   band_hz: [1.5, 6.0]          # creep_slope: the wheelsets' kinematic band (paper: 'below 10 Hz')

@@ -32,6 +32,7 @@ VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "cs-band-1-10hz": ("creep_slope", ("assessment.band_hz=[1.0, 10.0]",)),
     "cs-no-fast-window": ("creep_slope", ("assessment.fast_window=null",)),
     "cs-yaw-from-accel": ("creep_slope", ("conditioning.yaw_from_accel_hz=0.1",)),
+    "cs-saturation-0.5": ("creep_slope", ("assessment.saturation_weight=0.5",)),
 }
 
 
