@@ -8,6 +8,10 @@
    (``config/calibration.yaml``, ``config/calibration-paper.yaml``) are fitted the same way.
 2. ``adhesion-edge verify`` on ``config/suites/heldout`` with every variant, each using its own look-up.
 
+Each suite is simulated once and its logs shared by every variant (``--logs DIR`` keeps them for the next
+study; otherwise a temporary folder): the variants change only the replay (conditioning and assessment),
+never what the simulator writes.
+
 The 'paper' variant is the paper's method exactly (5 s boxcar RMS of M_FF over 5 s RMS of wheelset yaw
 acceleration, own wheelset, look-up through the per-level means); the others are edge.assess's
 ``creep_slope`` assessment with one setting changed from the service default, so each row measures
@@ -18,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import tempfile
 from pathlib import Path
 
 from edge.paths import CONFIG_DIR
@@ -37,7 +42,6 @@ VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
 
 
 def main(argv: list[str] | None = None) -> int:
-    from edge.cli import main as cli
 
     p = argparse.ArgumentParser(prog="python -m edge.verify.study", description=__doc__.splitlines()[0])
     p.add_argument("--report", default="tests/report")
@@ -46,6 +50,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--skip-calibration", action="store_true", help="reuse <report>/calibration/*.yaml")
     p.add_argument("--only", action="append", default=None, help="variant labels to run (repeatable)")
     args = p.parse_args(argv)
+    if args.logs is None:
+        with tempfile.TemporaryDirectory(prefix="adhesion-study-") as tmp:
+            return _study(args, argv, Path(tmp))
+    return _study(args, argv, Path(args.logs))
+
+
+def _study(args: argparse.Namespace, argv: list[str] | None, logs: Path) -> int:
+    from edge.cli import main as cli
+
     report = Path(args.report)
     cal_dir = report / "calibration"
     cal_dir.mkdir(parents=True, exist_ok=True)
@@ -66,8 +79,7 @@ def main(argv: list[str] | None = None) -> int:
             *common,
         ]
         argv_c += [x for o in extra for x in ("--set", o)]
-        if args.logs:
-            argv_c += ["--logs", str(Path(args.logs) / "calibration")]
+        argv_c += ["--logs", str(logs / "calibration")]
         print("study:", " ".join(argv_c), flush=True)
         if cli(argv_c) != 0:
             return 1
@@ -84,8 +96,7 @@ def main(argv: list[str] | None = None) -> int:
             f"assessment.calibration_file={(cal_dir / f'{label}.yaml').resolve()}",
         ]
         argv_v += ["--variant", f"{label}:" + ";".join(over)]
-    if args.logs:
-        argv_v += ["--logs", str(Path(args.logs) / "heldout")]
+    argv_v += ["--logs", str(logs / "heldout")]
     argv_v += [
         "--command-line",
         "python -m edge.verify.study " + " ".join(argv if argv is not None else sys.argv[1:]),

@@ -1,14 +1,14 @@
 # adhesion-edge calibration: normalised force measure -> mu (edge/calibration.py)
 method: creep_slope
 points:
-- [1701343.0, 0.038]
-- [1775221.0, 0.05]
-- [2901344.0, 0.072]
-- [3372325.0, 0.1]
-- [3372328.0, 0.15]
-- [3372332.0, 0.3]
-- [6537143.0, 0.4]
-- [11762610.0, 0.56]
+- [1832789.0, 0.038]
+- [2087435.0, 0.05]
+- [2912771.0, 0.072]
+- [3371509.0, 0.1]
+- [3371513.0, 0.15]
+- [3371516.0, 0.3]
+- [6519700.0, 0.4]
+- [11757540.0, 0.56]
 provenance:
   statistic: safe
   quantile: 0.95
@@ -17,14 +17,14 @@ provenance:
   very_low_threshold: 0.05
   pooled_non_monotone_levels: true
   measure_p5_median_p95_n:
-    0.038: [2.100477317794921, 687309.1387658791, 1591519.986430856, 5456]
-    0.05: [2.197013832643798, 962020.5474181608, 1775221.2102871193, 5456]
-    0.072: [201492.5070501438, 1722116.4049072065, 2901344.4588283133, 5456]
-    0.1: [1240025.61059546, 2592337.04669591, 3372324.967224235, 5456]
-    0.15: [1965177.4018206664, 3117862.5251324307, 3794328.368226558, 5456]
-    0.3: [2779748.5454047034, 3535311.1525972923, 4318690.442385903, 5456]
-    0.4: [6537143.304852731, 6988423.938118665, 7351728.885230035, 5456]
-    0.56: [11762611.723192587, 12388935.240209073, 13064764.047416495, 5456]
+    0.038: [2.7560289448916726, 485109.1924017358, 1498024.0277229548, 16368]
+    0.05: [3.3040379440369354, 898983.2336719987, 2087435.2892954403, 16368]
+    0.072: [318670.72293775633, 1772258.2122689884, 2912770.5175061673, 5456]
+    0.1: [1288692.8160842967, 2615030.699209436, 3371509.224331473, 5456]
+    0.15: [1969499.6032754437, 3141149.168243763, 3784806.9830319197, 5456]
+    0.3: [2766486.752849479, 3561042.3331916695, 4279375.000961596, 5456]
+    0.4: [6519699.906291147, 7006024.503238661, 7356334.142067662, 5456]
+    0.56: [11757538.92439391, 12399349.6991416, 13063444.951019648, 5456]
   command: adhesion-edge calibrate
   suite: config/suites/calibration
   method: creep_slope
@@ -35,14 +35,20 @@ provenance:
     window_kind: ewm
     combine: vehicle_trailing
     fast_window: 1.0
-    saturation_weight: 0.5
+    saturation_weight: 0.25
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
-    '0.038': [cal-mu0.038-160kmh-erri_high-s132, cal-mu0.038-160kmh-erri_low-s131,
-      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_low-s129]
-    '0.05': [cal-mu0.050-160kmh-erri_high-s128, cal-mu0.050-160kmh-erri_low-s127,
-      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_low-s125]
+    '0.038': [cal-mu0.038-120kmh-erri_high-s146, cal-mu0.038-120kmh-erri_low-s145,
+      cal-mu0.038-140kmh-erri_high-s144, cal-mu0.038-140kmh-erri_low-s143, cal-mu0.038-160kmh-erri_high-s132,
+      cal-mu0.038-160kmh-erri_low-s131, cal-mu0.038-180kmh-erri_high-s142, cal-mu0.038-180kmh-erri_low-s141,
+      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_high-s148, cal-mu0.038-200kmh-erri_low-s129,
+      cal-mu0.038-200kmh-erri_low-s147]
+    '0.05': [cal-mu0.050-120kmh-erri_high-s138, cal-mu0.050-120kmh-erri_low-s137,
+      cal-mu0.050-140kmh-erri_high-s136, cal-mu0.050-140kmh-erri_low-s135, cal-mu0.050-160kmh-erri_high-s128,
+      cal-mu0.050-160kmh-erri_low-s127, cal-mu0.050-180kmh-erri_high-s134, cal-mu0.050-180kmh-erri_low-s133,
+      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_high-s140, cal-mu0.050-200kmh-erri_low-s125,
+      cal-mu0.050-200kmh-erri_low-s139]
     '0.072': [cal-mu0.072-160kmh-erri_high-s124, cal-mu0.072-160kmh-erri_low-s123,
       cal-mu0.072-200kmh-erri_high-s122, cal-mu0.072-200kmh-erri_low-s121]
     '0.1': [cal-mu0.100-160kmh-erri_high-s120, cal-mu0.100-160kmh-erri_low-s119, cal-mu0.100-200kmh-erri_high-s118,
@@ -57,4 +63,5 @@ provenance:
       cal-mu0.560-200kmh-erri_high-s102, cal-mu0.560-200kmh-erri_low-s101]
   seeds: [101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115,
     116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
-    132]
+    132, 133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 147,
+    148]

@@ -1,14 +1,14 @@
 # adhesion-edge calibration: normalised force measure -> mu (edge/calibration.py)
 method: creep_slope
 points:
-- [2113620.0, 0.038]
-- [2165877.0, 0.05]
-- [2964253.0, 0.072]
-- [3657443.0, 0.1]
-- [3657447.0, 0.15]
-- [3657451.0, 0.3]
-- [6453084.0, 0.4]
-- [11573750.0, 0.56]
+- [2139230.0, 0.038]
+- [2294159.0, 0.05]
+- [2991377.0, 0.072]
+- [3497529.0, 0.1]
+- [3497532.0, 0.15]
+- [3497536.0, 0.3]
+- [6438725.0, 0.4]
+- [11567920.0, 0.56]
 provenance:
   statistic: safe
   quantile: 0.95
@@ -17,14 +17,14 @@ provenance:
   very_low_threshold: 0.05
   pooled_non_monotone_levels: true
   measure_p5_median_p95_n:
-    0.038: [2.6002004993708443, 881881.55308797, 1967488.2016384194, 5456]
-    0.05: [11210.2216769501, 1280141.5518565727, 2165877.1403176105, 5456]
-    0.072: [805249.4729368405, 2029768.151180883, 2964252.6844275547, 5456]
-    0.1: [1689342.8520235368, 2819385.5587709406, 3657443.243979256, 5456]
-    0.15: [2273733.360168714, 3234837.0959524694, 3962554.568604274, 5456]
-    0.3: [2787404.6799196918, 3578531.061518999, 4499342.362996358, 5456]
-    0.4: [6453083.759585877, 6992376.0720546795, 7338822.753589963, 5456]
-    0.56: [11573752.81638251, 12328031.74622418, 13015560.073978567, 5456]
+    0.038: [2.826334058295487, 689304.1055151499, 1776849.1935631053, 16368]
+    0.05: [22982.052036652087, 1154751.5787499822, 2294159.2356100692, 16368]
+    0.072: [870461.1753452087, 2065597.562904808, 2991376.6322504333, 5456]
+    0.1: [1719040.8890249352, 2823778.490206784, 3497528.727189565, 5456]
+    0.15: [2296225.8801700524, 3240922.5696576405, 3899235.9349944415, 5456]
+    0.3: [2803159.1271086205, 3607882.8920937916, 4374177.817459608, 5456]
+    0.4: [6438724.677657559, 7005651.268419262, 7350275.2125837775, 5456]
+    0.56: [11567920.91727328, 12354124.82225619, 13043205.784594461, 5456]
   command: adhesion-edge calibrate
   suite: config/suites/calibration
   method: creep_slope
@@ -35,14 +35,20 @@ provenance:
     window_kind: ewm
     combine: vehicle_trailing
     fast_window: 1.0
-    saturation_weight: 0.5
+    saturation_weight: 0.25
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
-    '0.038': [cal-mu0.038-160kmh-erri_high-s132, cal-mu0.038-160kmh-erri_low-s131,
-      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_low-s129]
-    '0.05': [cal-mu0.050-160kmh-erri_high-s128, cal-mu0.050-160kmh-erri_low-s127,
-      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_low-s125]
+    '0.038': [cal-mu0.038-120kmh-erri_high-s146, cal-mu0.038-120kmh-erri_low-s145,
+      cal-mu0.038-140kmh-erri_high-s144, cal-mu0.038-140kmh-erri_low-s143, cal-mu0.038-160kmh-erri_high-s132,
+      cal-mu0.038-160kmh-erri_low-s131, cal-mu0.038-180kmh-erri_high-s142, cal-mu0.038-180kmh-erri_low-s141,
+      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_high-s148, cal-mu0.038-200kmh-erri_low-s129,
+      cal-mu0.038-200kmh-erri_low-s147]
+    '0.05': [cal-mu0.050-120kmh-erri_high-s138, cal-mu0.050-120kmh-erri_low-s137,
+      cal-mu0.050-140kmh-erri_high-s136, cal-mu0.050-140kmh-erri_low-s135, cal-mu0.050-160kmh-erri_high-s128,
+      cal-mu0.050-160kmh-erri_low-s127, cal-mu0.050-180kmh-erri_high-s134, cal-mu0.050-180kmh-erri_low-s133,
+      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_high-s140, cal-mu0.050-200kmh-erri_low-s125,
+      cal-mu0.050-200kmh-erri_low-s139]
     '0.072': [cal-mu0.072-160kmh-erri_high-s124, cal-mu0.072-160kmh-erri_low-s123,
       cal-mu0.072-200kmh-erri_high-s122, cal-mu0.072-200kmh-erri_low-s121]
     '0.1': [cal-mu0.100-160kmh-erri_high-s120, cal-mu0.100-160kmh-erri_low-s119, cal-mu0.100-200kmh-erri_high-s118,
@@ -57,4 +63,5 @@ provenance:
       cal-mu0.560-200kmh-erri_high-s102, cal-mu0.560-200kmh-erri_low-s101]
   seeds: [101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115,
     116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
-    132]
+    132, 133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 147,
+    148]

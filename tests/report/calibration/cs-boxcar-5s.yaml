@@ -1,14 +1,14 @@
 # adhesion-edge calibration: normalised force measure -> mu (edge/calibration.py)
 method: creep_slope
 points:
-- [1695453.0, 0.038]
-- [1695455.0, 0.05]
-- [2800547.0, 0.072]
-- [3253525.0, 0.1]
-- [3253528.0, 0.15]
-- [3253531.0, 0.3]
-- [6455159.0, 0.4]
-- [11701690.0, 0.56]
+- [1798920.0, 0.038]
+- [2000211.0, 0.05]
+- [2806617.0, 0.072]
+- [3204824.0, 0.1]
+- [3204827.0, 0.15]
+- [3204830.0, 0.3]
+- [6454860.0, 0.4]
+- [11709220.0, 0.56]
 provenance:
   statistic: safe
   quantile: 0.95
@@ -17,14 +17,14 @@ provenance:
   very_low_threshold: 0.05
   pooled_non_monotone_levels: true
   measure_p5_median_p95_n:
-    0.038: [2.24606851482468, 570142.664181869, 1516523.3692609973, 5296]
-    0.05: [2.0311038417274636, 845889.9736088593, 1685776.3888811818, 5296]
-    0.072: [61643.07176994766, 1625482.176046802, 2800546.6921982397, 5296]
-    0.1: [1079254.363151017, 2498509.571946414, 3253524.7466055546, 5296]
-    0.15: [1736996.4573803702, 3007740.59097758, 3703722.1375939334, 5296]
-    0.3: [2622438.2672667895, 3473799.6589901503, 4188078.960890012, 5296]
-    0.4: [6455158.634646815, 6956188.615660884, 7272988.244296487, 5296]
-    0.56: [11701688.161600782, 12323748.097527277, 12911079.32823284, 5296]
+    0.038: [2.5705302309590596, 394979.55333126214, 1432961.4530321248, 15888]
+    0.05: [3.2529739110644225, 820306.1082998427, 2000210.9635325647, 15888]
+    0.072: [148213.60415645316, 1696847.6297483258, 2806616.628132712, 5296]
+    0.1: [1173297.0533966233, 2505130.547793569, 3204823.9737995677, 5296]
+    0.15: [1806607.4863014182, 3024439.280351807, 3696200.9160451447, 5296]
+    0.3: [2631811.641034253, 3481042.3435465163, 4164587.2298939396, 5296]
+    0.4: [6454859.956124245, 6966412.180882653, 7279268.446248688, 5296]
+    0.56: [11709219.487725053, 12339227.01328467, 12926227.039941072, 5296]
   command: adhesion-edge calibrate
   suite: config/suites/calibration
   method: creep_slope
@@ -35,14 +35,20 @@ provenance:
     window_kind: boxcar
     combine: vehicle_trailing
     fast_window: 1.0
-    saturation_weight: 0.5
+    saturation_weight: 0.25
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
-    '0.038': [cal-mu0.038-160kmh-erri_high-s132, cal-mu0.038-160kmh-erri_low-s131,
-      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_low-s129]
-    '0.05': [cal-mu0.050-160kmh-erri_high-s128, cal-mu0.050-160kmh-erri_low-s127,
-      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_low-s125]
+    '0.038': [cal-mu0.038-120kmh-erri_high-s146, cal-mu0.038-120kmh-erri_low-s145,
+      cal-mu0.038-140kmh-erri_high-s144, cal-mu0.038-140kmh-erri_low-s143, cal-mu0.038-160kmh-erri_high-s132,
+      cal-mu0.038-160kmh-erri_low-s131, cal-mu0.038-180kmh-erri_high-s142, cal-mu0.038-180kmh-erri_low-s141,
+      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_high-s148, cal-mu0.038-200kmh-erri_low-s129,
+      cal-mu0.038-200kmh-erri_low-s147]
+    '0.05': [cal-mu0.050-120kmh-erri_high-s138, cal-mu0.050-120kmh-erri_low-s137,
+      cal-mu0.050-140kmh-erri_high-s136, cal-mu0.050-140kmh-erri_low-s135, cal-mu0.050-160kmh-erri_high-s128,
+      cal-mu0.050-160kmh-erri_low-s127, cal-mu0.050-180kmh-erri_high-s134, cal-mu0.050-180kmh-erri_low-s133,
+      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_high-s140, cal-mu0.050-200kmh-erri_low-s125,
+      cal-mu0.050-200kmh-erri_low-s139]
     '0.072': [cal-mu0.072-160kmh-erri_high-s124, cal-mu0.072-160kmh-erri_low-s123,
       cal-mu0.072-200kmh-erri_high-s122, cal-mu0.072-200kmh-erri_low-s121]
     '0.1': [cal-mu0.100-160kmh-erri_high-s120, cal-mu0.100-160kmh-erri_low-s119, cal-mu0.100-200kmh-erri_high-s118,
@@ -57,4 +63,5 @@ provenance:
       cal-mu0.560-200kmh-erri_high-s102, cal-mu0.560-200kmh-erri_low-s101]
   seeds: [101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115,
     116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
-    132]
+    132, 133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 147,
+    148]

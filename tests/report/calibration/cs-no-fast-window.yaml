@@ -1,14 +1,14 @@
 # adhesion-edge calibration: normalised force measure -> mu (edge/calibration.py)
 method: creep_slope
 points:
-- [1702162.0, 0.038]
-- [1779682.0, 0.05]
-- [2906059.0, 0.072]
-- [3390693.0, 0.1]
-- [3390696.0, 0.15]
-- [3390699.0, 0.3]
-- [6720386.0, 0.4]
-- [12038300.0, 0.56]
+- [1847750.0, 0.038]
+- [2158247.0, 0.05]
+- [2919809.0, 0.072]
+- [3402419.0, 0.1]
+- [3402422.0, 0.15]
+- [3402426.0, 0.3]
+- [6727092.0, 0.4]
+- [12087020.0, 0.56]
 provenance:
   statistic: safe
   quantile: 0.95
@@ -17,14 +17,14 @@ provenance:
   very_low_threshold: 0.05
   pooled_non_monotone_levels: true
   measure_p5_median_p95_n:
-    0.038: [9060.805266405607, 793296.29109439, 1648924.4128917207, 5456]
-    0.05: [16618.741505603404, 1112059.7201906207, 1779681.6590926556, 5456]
-    0.072: [586758.028214918, 1927327.5920368172, 2906059.2236156818, 5456]
-    0.1: [1482455.093267613, 2718614.4342597425, 3390692.6754211416, 5456]
-    0.15: [2480152.9126858227, 3192252.3661348033, 3810604.9736573156, 5456]
-    0.3: [3195154.047262792, 3629108.722949174, 4381225.239084158, 5456]
-    0.4: [6720386.286284981, 7065171.338987477, 7355464.943130091, 5456]
-    0.56: [12038299.208315594, 12469928.838607859, 13086606.461204823, 5456]
+    0.038: [2.7560289448916726, 612143.7961844263, 1531107.575559385, 16368]
+    0.05: [48113.54939833213, 1029514.797700179, 2158246.747226852, 16368]
+    0.072: [726073.3746516814, 1950089.0122260442, 2919809.1672240756, 5456]
+    0.1: [1562573.912452541, 2721509.247255097, 3402418.8365457477, 5456]
+    0.15: [2534456.018267917, 3213064.5887007033, 3803937.1363427, 5456]
+    0.3: [3199224.304429142, 3646330.6606047247, 4335632.574340899, 5456]
+    0.4: [6727091.921889743, 7066235.906773861, 7361652.988301077, 5456]
+    0.56: [12087017.477539578, 12486670.178801728, 13096400.979643915, 5456]
   command: adhesion-edge calibrate
   suite: config/suites/calibration
   method: creep_slope
@@ -35,14 +35,20 @@ provenance:
     window_kind: ewm
     combine: vehicle_trailing
     fast_window: null
-    saturation_weight: 0.5
+    saturation_weight: 0.25
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
-    '0.038': [cal-mu0.038-160kmh-erri_high-s132, cal-mu0.038-160kmh-erri_low-s131,
-      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_low-s129]
-    '0.05': [cal-mu0.050-160kmh-erri_high-s128, cal-mu0.050-160kmh-erri_low-s127,
-      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_low-s125]
+    '0.038': [cal-mu0.038-120kmh-erri_high-s146, cal-mu0.038-120kmh-erri_low-s145,
+      cal-mu0.038-140kmh-erri_high-s144, cal-mu0.038-140kmh-erri_low-s143, cal-mu0.038-160kmh-erri_high-s132,
+      cal-mu0.038-160kmh-erri_low-s131, cal-mu0.038-180kmh-erri_high-s142, cal-mu0.038-180kmh-erri_low-s141,
+      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_high-s148, cal-mu0.038-200kmh-erri_low-s129,
+      cal-mu0.038-200kmh-erri_low-s147]
+    '0.05': [cal-mu0.050-120kmh-erri_high-s138, cal-mu0.050-120kmh-erri_low-s137,
+      cal-mu0.050-140kmh-erri_high-s136, cal-mu0.050-140kmh-erri_low-s135, cal-mu0.050-160kmh-erri_high-s128,
+      cal-mu0.050-160kmh-erri_low-s127, cal-mu0.050-180kmh-erri_high-s134, cal-mu0.050-180kmh-erri_low-s133,
+      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_high-s140, cal-mu0.050-200kmh-erri_low-s125,
+      cal-mu0.050-200kmh-erri_low-s139]
     '0.072': [cal-mu0.072-160kmh-erri_high-s124, cal-mu0.072-160kmh-erri_low-s123,
       cal-mu0.072-200kmh-erri_high-s122, cal-mu0.072-200kmh-erri_low-s121]
     '0.1': [cal-mu0.100-160kmh-erri_high-s120, cal-mu0.100-160kmh-erri_low-s119, cal-mu0.100-200kmh-erri_high-s118,
@@ -57,4 +63,5 @@ provenance:
       cal-mu0.560-200kmh-erri_high-s102, cal-mu0.560-200kmh-erri_low-s101]
   seeds: [101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115,
     116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
-    132]
+    132, 133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 147,
+    148]

@@ -1,14 +1,14 @@
 # adhesion-edge calibration: normalised force measure -> mu (edge/calibration.py)
 method: creep_slope
 points:
-- [2484059.0, 0.038]
-- [2684192.0, 0.05]
-- [3258768.0, 0.072]
-- [3462437.0, 0.1]
-- [3462441.0, 0.15]
-- [3462444.0, 0.3]
-- [3462448.0, 0.4]
-- [6457285.0, 0.56]
+- [2495107.0, 0.038]
+- [2718992.0, 0.05]
+- [3273322.0, 0.072]
+- [3474059.0, 0.1]
+- [3474062.0, 0.15]
+- [3474066.0, 0.3]
+- [3474069.0, 0.4]
+- [6529257.0, 0.56]
 provenance:
   statistic: safe
   quantile: 0.95
@@ -17,14 +17,14 @@ provenance:
   very_low_threshold: 0.05
   pooled_non_monotone_levels: true
   measure_p5_median_p95_n:
-    0.038: [2.975224178173876, 817686.9344011468, 2032302.520173033, 5456]
-    0.05: [3.552013933038631, 1360879.6731846288, 2684192.364430788, 5456]
-    0.072: [4.080746010070146, 1949271.4484590073, 3258767.822887985, 5456]
-    0.1: [4.363529688454096, 2506712.454579507, 3462437.42549399, 5456]
-    0.15: [5.196664561985432, 2967293.1061972757, 3817665.095150865, 5456]
-    0.3: [5.5045922087575425, 3269422.014943471, 4208149.66139552, 5456]
-    0.4: [2771326.6992151104, 6558290.5993516715, 7401384.074413735, 5456]
-    0.56: [6457285.004415059, 11318497.226090359, 12972062.496101104, 5456]
+    0.038: [3.3778506744742653, 695862.3261161867, 2022404.1012195519, 16368]
+    0.05: [4.097468852152618, 1244860.6392508685, 2718992.0164036453, 16368]
+    0.072: [4.249229679047093, 1974353.337465961, 3273321.870127276, 5456]
+    0.1: [4.467573858280918, 2522323.214581869, 3474058.733573341, 5456]
+    0.15: [5.271584016647633, 2972345.511271203, 3822698.761239607, 5456]
+    0.3: [5.3103262829328095, 3281251.3126181494, 4202194.616415863, 5456]
+    0.4: [2907922.52876889, 6571638.312609114, 7412645.477505535, 5456]
+    0.56: [6529257.443905411, 11286573.09719821, 12987835.219278537, 5456]
   command: adhesion-edge calibrate
   suite: config/suites/calibration
   method: creep_slope
@@ -35,14 +35,20 @@ provenance:
     window_kind: ewm
     combine: own
     fast_window: 1.0
-    saturation_weight: 0.5
+    saturation_weight: 0.25
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
-    '0.038': [cal-mu0.038-160kmh-erri_high-s132, cal-mu0.038-160kmh-erri_low-s131,
-      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_low-s129]
-    '0.05': [cal-mu0.050-160kmh-erri_high-s128, cal-mu0.050-160kmh-erri_low-s127,
-      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_low-s125]
+    '0.038': [cal-mu0.038-120kmh-erri_high-s146, cal-mu0.038-120kmh-erri_low-s145,
+      cal-mu0.038-140kmh-erri_high-s144, cal-mu0.038-140kmh-erri_low-s143, cal-mu0.038-160kmh-erri_high-s132,
+      cal-mu0.038-160kmh-erri_low-s131, cal-mu0.038-180kmh-erri_high-s142, cal-mu0.038-180kmh-erri_low-s141,
+      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_high-s148, cal-mu0.038-200kmh-erri_low-s129,
+      cal-mu0.038-200kmh-erri_low-s147]
+    '0.05': [cal-mu0.050-120kmh-erri_high-s138, cal-mu0.050-120kmh-erri_low-s137,
+      cal-mu0.050-140kmh-erri_high-s136, cal-mu0.050-140kmh-erri_low-s135, cal-mu0.050-160kmh-erri_high-s128,
+      cal-mu0.050-160kmh-erri_low-s127, cal-mu0.050-180kmh-erri_high-s134, cal-mu0.050-180kmh-erri_low-s133,
+      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_high-s140, cal-mu0.050-200kmh-erri_low-s125,
+      cal-mu0.050-200kmh-erri_low-s139]
     '0.072': [cal-mu0.072-160kmh-erri_high-s124, cal-mu0.072-160kmh-erri_low-s123,
       cal-mu0.072-200kmh-erri_high-s122, cal-mu0.072-200kmh-erri_low-s121]
     '0.1': [cal-mu0.100-160kmh-erri_high-s120, cal-mu0.100-160kmh-erri_low-s119, cal-mu0.100-200kmh-erri_high-s118,
@@ -57,4 +63,5 @@ provenance:
       cal-mu0.560-200kmh-erri_high-s102, cal-mu0.560-200kmh-erri_low-s101]
   seeds: [101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115,
     116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
-    132]
+    132, 133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 147,
+    148]

@@ -1,14 +1,14 @@
 # adhesion-edge calibration: normalised force measure -> mu (edge/calibration.py)
 method: creep_slope
 points:
-- [1809596.0, 0.038]
-- [1916357.0, 0.05]
-- [2904978.0, 0.072]
-- [3480101.0, 0.1]
-- [3480105.0, 0.15]
-- [3480108.0, 0.3]
-- [6789811.0, 0.4]
-- [11974950.0, 0.56]
+- [1898000.0, 0.038]
+- [2224303.0, 0.05]
+- [2929509.0, 0.072]
+- [3481468.0, 0.1]
+- [3481471.0, 0.15]
+- [3481475.0, 0.3]
+- [6785337.0, 0.4]
+- [11994850.0, 0.56]
 provenance:
   statistic: safe
   quantile: 0.95
@@ -17,14 +17,14 @@ provenance:
   very_low_threshold: 0.05
   pooled_non_monotone_levels: true
   measure_p5_median_p95_n:
-    0.038: [2.111086332656687, 786578.2640280655, 1657663.4088361384, 5456]
-    0.05: [4741.976524043596, 1081281.684346817, 1916357.2027537404, 5456]
-    0.072: [531817.3955785048, 1931359.713221747, 2904978.3981126216, 5456]
-    0.1: [1573140.3413799526, 2778741.2875307696, 3480101.4682742013, 5456]
-    0.15: [2316397.53856637, 3316470.8033935474, 3851916.633374154, 5456]
-    0.3: [3137952.172111172, 3738087.699518796, 4430005.80145187, 5456]
-    0.4: [6789810.748262432, 7171084.292358904, 7509828.144311014, 5456]
-    0.56: [11974952.234469876, 12424278.601389213, 12963780.809358764, 5456]
+    0.038: [2.5098986327781474, 647930.4424695256, 1590702.0234775043, 16368]
+    0.05: [17540.762617838882, 1053275.3903025954, 2224302.9035422667, 16368]
+    0.072: [646819.6141045098, 1973761.9705100437, 2929508.726607726, 5456]
+    0.1: [1588112.772888897, 2783553.673740612, 3481467.8138504378, 5456]
+    0.15: [2368721.9587758803, 3333725.7725448953, 3840197.310667135, 5456]
+    0.3: [3148608.7186860763, 3748872.378832974, 4405503.197193616, 5456]
+    0.4: [6785336.939377703, 7179228.53434841, 7515744.735768612, 5456]
+    0.56: [11994853.962692033, 12452918.21111676, 12972438.05629697, 5456]
   command: adhesion-edge calibrate
   suite: config/suites/calibration
   method: creep_slope
@@ -35,14 +35,20 @@ provenance:
     window_kind: ewm
     combine: vehicle_trailing
     fast_window: 1.0
-    saturation_weight: 0.5
+    saturation_weight: 0.25
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
-    '0.038': [cal-mu0.038-160kmh-erri_high-s132, cal-mu0.038-160kmh-erri_low-s131,
-      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_low-s129]
-    '0.05': [cal-mu0.050-160kmh-erri_high-s128, cal-mu0.050-160kmh-erri_low-s127,
-      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_low-s125]
+    '0.038': [cal-mu0.038-120kmh-erri_high-s146, cal-mu0.038-120kmh-erri_low-s145,
+      cal-mu0.038-140kmh-erri_high-s144, cal-mu0.038-140kmh-erri_low-s143, cal-mu0.038-160kmh-erri_high-s132,
+      cal-mu0.038-160kmh-erri_low-s131, cal-mu0.038-180kmh-erri_high-s142, cal-mu0.038-180kmh-erri_low-s141,
+      cal-mu0.038-200kmh-erri_high-s130, cal-mu0.038-200kmh-erri_high-s148, cal-mu0.038-200kmh-erri_low-s129,
+      cal-mu0.038-200kmh-erri_low-s147]
+    '0.05': [cal-mu0.050-120kmh-erri_high-s138, cal-mu0.050-120kmh-erri_low-s137,
+      cal-mu0.050-140kmh-erri_high-s136, cal-mu0.050-140kmh-erri_low-s135, cal-mu0.050-160kmh-erri_high-s128,
+      cal-mu0.050-160kmh-erri_low-s127, cal-mu0.050-180kmh-erri_high-s134, cal-mu0.050-180kmh-erri_low-s133,
+      cal-mu0.050-200kmh-erri_high-s126, cal-mu0.050-200kmh-erri_high-s140, cal-mu0.050-200kmh-erri_low-s125,
+      cal-mu0.050-200kmh-erri_low-s139]
     '0.072': [cal-mu0.072-160kmh-erri_high-s124, cal-mu0.072-160kmh-erri_low-s123,
       cal-mu0.072-200kmh-erri_high-s122, cal-mu0.072-200kmh-erri_low-s121]
     '0.1': [cal-mu0.100-160kmh-erri_high-s120, cal-mu0.100-160kmh-erri_low-s119, cal-mu0.100-200kmh-erri_high-s118,
@@ -57,4 +63,5 @@ provenance:
       cal-mu0.560-200kmh-erri_high-s102, cal-mu0.560-200kmh-erri_low-s101]
   seeds: [101, 102, 103, 104, 105, 106, 107, 108, 109, 110, 111, 112, 113, 114, 115,
     116, 117, 118, 119, 120, 121, 122, 123, 124, 125, 126, 127, 128, 129, 130, 131,
-    132]
+    132, 133, 134, 135, 136, 137, 138, 139, 140, 141, 142, 143, 144, 145, 146, 147,
+    148]
