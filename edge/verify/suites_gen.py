@@ -56,7 +56,7 @@ def scen(name, duration, kmh, seed, track, base, steps=None, patches=None, over=
 
 def main() -> None:
     """Write every suite file (same content every time: the design is fixed here)."""
-    # ---- calibration: constant mu, nominal vehicle, 2 speeds x 2 track levels, own seeds --------------
+    # ---- calibration: constant mu, nominal vehicle, 2 speeds x 2 track levels (6 speeds at very low) ---
     CAL_MU = [0.56, 0.4, 0.3, 0.15, 0.1, 0.072, 0.05, 0.038]
     combos = [(200, "erri_low"), (200, "erri_high"), (160, "erri_low"), (160, "erri_high")]
     seed = 101
@@ -71,9 +71,9 @@ def main() -> None:
             )
             seed += 1
     # The very-low levels are placed at their 99 % quantile (calibrate --quantile-very-low), which 4 runs
-    # estimate poorly: 8 new-seed runs at mu 0.038 with 4 runs (nominal vehicle, 190/200 km/h) gave a
-    # 99 % quantile 17 % above the 4-run one. So these two levels get 8 runs more each, at the other
-    # speeds of the operating range (120-200 km/h), 12 in all.
+    # estimate poorly: on 8 new-seed runs at mu 0.038 (nominal vehicle, 190/200 km/h; now in the
+    # development suite) the 99 % quantile of the measure was 17 % above the 4 runs' one. So these two
+    # levels get 8 runs more each, at other speeds of the operating range (120-200 km/h), 12 in all.
     extra = [(kmh, trk) for kmh in (180, 140, 120, 200) for trk in ("erri_low", "erri_high")]
     for mu in (0.05, 0.038):
         for kmh, trk in extra:
