@@ -289,7 +289,7 @@ def main() -> None:
             "development",
             name,
             scen(name, 45, kmh, seed, trk, 0.56, steps=[(round(15 * v), low), (round(32 * v), 0.56)],
-                 over=PERT[p], desc="adhesion step dry -> low and back (dev)"),
+                 over=PERT.get(p), desc="adhesion step dry -> low and back (dev)"),
             D,
         )
 
@@ -337,6 +337,14 @@ def main() -> None:
             for _ in range(2):
                 name = f"dev-const-mu0.038-{kmh}kmh-{trk}-nominal-s{seed}"
                 dump("development", name, scen(name, 45, kmh, seed, trk, 0.038, desc="constant adhesion (dev)"), D)
+                seed += 1
+    # steps at 200 km/h, nominal vehicle, two seeds per level and track (added after the held-out
+    # dry -> low step at 200 km/h on ERRI low track stayed the slowest)
+    seed = 3301
+    for low in (0.072, 0.038):
+        for trk in ("erri_low", "erri_high"):
+            for _ in range(2):
+                dev_step(low, 200, trk, "nominal", seed)
                 seed += 1
     # intermediate levels (0.25, 0.15: dry class; 0.1, 0.072: low), nominal vehicle
     seed = 3201
