@@ -186,6 +186,11 @@ assessment:
   # (0.25 not 0.5: on the development suite the very-low level 99.4 % in region, not 98.7 %; steps and
   # patches no slower. 0 and 0.1: very low 100 / 99.8 %, but a dry->low step took 3.4 s, not 2.1 s;
   # measured with the calibration refitted at each value)
+  # returning to dry needs the measure 10 % above the low threshold's (mu >= 0.31 on the shipped look-up,
+  # where every wet mu reads the same unsaturated slope and the look-up jumps from 0.1 to 0.3). On the
+  # development suite: worst dry -> low step 3.4 s, mean 1.8 s (without: 6.6 / 2.5 s); mu, time in
+  # region, events and patches unchanged; dry-class mu 0.15-0.25 read low more often (class only)
+  dry_hysteresis: 0.1
   settle: 2.0                  # s after a (re)start before samples enter the windows (filters ringing)
   fast_window: 1.0             # s: a second window; the smaller slope wins (falls fast, recovers slowly)
   band_hz: [1.5, 6.0]          # creep_slope: the wheelsets' kinematic band (paper: 'below 10 Hz')

@@ -126,6 +126,7 @@ class AssessmentOutput:
     cls: np.ndarray  # index into CLASS_CODES
     confidence: np.ndarray
     quality: np.ndarray  # Quality bits
+    state: bool = False  # dry hysteresis after the last tick: class below dry
 
 
 class Assessor:
@@ -203,6 +204,11 @@ class Classifier:
         classes = dict(lookup.classes) if lookup is not None and lookup.classes else None
         self.low = classes["low"] if classes else cfg.classes.low
         self.very_low = classes["very_low"] if classes else cfg.classes.very_low
+        # dry hysteresis: the mu at which a wheelset's class returns to dry (see config); at or below
+        # self.low it is off (always for 'paper', which is kept exactly as the paper has it)
+        self.dry_return = self.low
+        if lookup is not None and cfg.dry_hysteresis > 0.0 and cfg.method == "creep_slope":
+            self.dry_return = float(lookup(lookup.measure_at(self.low) * (1.0 + cfg.dry_hysteresis)))
 
     def _slope(self, mm: np.ndarray, n_eff: float) -> tuple[np.ndarray, np.ndarray]:
         k2 = -mm[:, 2] / mm[:, 3]  # least-squares slope (weights xi^2)
@@ -237,7 +243,16 @@ class Classifier:
         spread = np.where(np.isfinite(spread), spread, 1.0)
         return measure, spread
 
-    def classify(self, measure: np.ndarray, spread: np.ndarray, count: np.ndarray, quality: np.ndarray):
+    def classify(
+        self,
+        measure: np.ndarray,
+        spread: np.ndarray,
+        count: np.ndarray,
+        quality: np.ndarray,
+        state: bool = False,
+    ) -> AssessmentOutput:
+        """mu, class, confidence per tick. ``state`` (class below dry after the last tick) is the dry
+        hysteresis carried from the previous block of this wheelset; the new one is in the output."""
         n = measure.shape[0]
         q = np.asarray(quality, dtype=np.int64).copy()
         if self.lookup is None:
@@ -248,8 +263,9 @@ class Classifier:
         mu = np.where((q & int(Quality.LOW_SPEED)) != 0, np.nan, mu)
         cls = np.full(n, 3, dtype=np.int8)
         ok = np.isfinite(mu)
+        below_low = _hysteresis(mu, self.low, self.dry_return, state)
         cls[ok] = 0
-        cls[ok & (mu < self.low)] = 1
+        cls[ok & below_low] = 1
         cls[ok & (mu < self.very_low)] = 2
         conf = np.zeros(n)
         if self.lookup is not None:
@@ -260,4 +276,21 @@ class Classifier:
             d = np.minimum(np.abs(lm - np.log(self.low)), np.abs(lm - np.log(self.very_low)))
             conf = np.where(ok, 0.5 * (1.0 + erf(d / (s_mu * np.sqrt(2.0)))), 0.0)
             conf = np.where(count < self.window_len, conf * count / self.window_len, conf)
-        return AssessmentOutput(measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q)
+        new_state = bool(below_low[-1]) if n else state
+        return AssessmentOutput(
+            measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q, state=new_state
+        )
+
+
+def _hysteresis(mu: np.ndarray, down: float, up: float, state: bool) -> np.ndarray:
+    """Per tick: is the class below the threshold? It falls below when mu < ``down``, returns when
+    mu >= ``up`` and keeps its last value in between (``state`` before the first tick). A tick without
+    mu (NaN) clears it: an estimate that was interrupted starts from the plain threshold."""
+    below = mu < down
+    if up <= down:
+        return below
+    n = mu.shape[0]
+    # decided ticks: below (1), above up (0), no mu (0, the cleared state); the rest hold the last decided
+    decided = below | (mu >= up) | ~np.isfinite(mu)
+    last = np.maximum.accumulate(np.where(decided, np.arange(n), -1))
+    return np.where(last >= 0, below[np.maximum(last, 0)], state)

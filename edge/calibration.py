@@ -83,6 +83,10 @@ class Lookup:
         out[ok] = np.exp(np.interp(lx[ok], np.log(self.measures), np.log(self.mus)))
         return out
 
+    def measure_at(self, mu: float) -> float:
+        """The measure the table maps to ``mu`` (its inverse; clamped to the calibrated range)."""
+        return float(np.exp(np.interp(np.log(mu), np.log(self.mus), np.log(self.measures))))
+
     def log_slope(self, measure: np.ndarray | float) -> np.ndarray:
         """d log(mu) / d log(measure) of the table at ``measure`` (0 outside the calibrated range)."""
         x = np.asarray(measure, dtype=float)

@@ -464,6 +464,12 @@ class AssessmentConfig:
     # creep_slope only: weight of the large-creepage slope (F xi^3 / xi^4) in the measure, 0..1; it
     # falls below the plain slope when the creep force saturates (what separates low from very low)
     saturation_weight: float = field(default=0.0, metadata={"min": 0.0, "max": 1.0})
+    # creep_slope only: hysteresis at the dry threshold, a relative margin on the measure. A wheelset's
+    # class falls below dry when mu < classes.low, but returns to dry only once
+    # mu >= look-up(measure(classes.low) x (1 + margin)); in between it keeps its class. Against chatter
+    # at a threshold where the look-up is steep (creep_slope: every wet mu has the same unsaturated
+    # slope). 0 = off
+    dry_hysteresis: float = field(default=0.0, **_nonneg())
     # s after every estimator (re)start during which samples do not enter the windowed moments: the
     # conditioning filters are primed with the first sample, which also takes that instant's motion for
     # a constant, and ring for about a second (3rd-order 1 Hz high-pass: slowest pole 0.32 s)

@@ -152,6 +152,7 @@ class VehicleEstimator:
         self._node_bad = {n: False for n in self.node_names}
         self.divergences = {ws: 0 for ws in self.pairs}
         self._since_reset = {ws: None for ws in self.pairs}  # ticks since the last reset (None: never)
+        self._cls_state = {ws: False for ws in self.pairs}  # dry hysteresis state (assess.Classifier)
         self._chunks: dict[int, list[dict[str, np.ndarray]]] = {ws: [] for ws in self.pairs}
         self._pool_tail: dict[int, np.ndarray] = {}
 
@@ -255,7 +256,8 @@ class VehicleEstimator:
                 q |= reset_any
                 q[count < self.window_len] |= int(Quality.WARMUP)
             measure, spread = self.classifier.measure(mm)
-            res = self.classifier.classify(measure, spread, count, q)
+            res = self.classifier.classify(measure, spread, count, q, self._cls_state[ws])
+            self._cls_state[ws] = res.state
             r = dict(parts[ws])
             r["measure"] = res.measure
             r["mu"] = np.where(badw, np.nan, res.mu)

@@ -177,6 +177,39 @@ def test_classifier_classes_and_uncalibrated(cfg):
     assert np.all(res.quality & int(Quality.UNCALIBRATED))
 
 
+def test_dry_hysteresis_returns_to_dry_only_past_the_margin(cfg):
+    # mu = 0.04 x measure / 1e6 on this table (log-log slope 1), so the low threshold 0.15 sits at the
+    # measure 3.75e6, and a 20 % margin on the measure (4.5e6) is mu 0.18 exactly
+    lk = Lookup(method="creep_slope", points=((1e6, 0.04), (4e6, 0.16), (1.6e7, 0.64)))
+    acfg = dataclasses.replace(cfg.assessment, dry_hysteresis=0.2, classes=dataclasses.replace(
+        cfg.assessment.classes, low=0.15, very_low=0.05))
+    c = Classifier(acfg, FS, lk)
+    assert lk.measure_at(0.15) == pytest.approx(3.75e6)
+    assert c.dry_return == pytest.approx(0.18)
+    mu = np.array([0.3, 0.1, 0.16, 0.179, 0.18, 0.16, 0.03, 0.17, np.nan, 0.16, 0.1, 0.16])
+    want = [0, 1, 1, 1, 0, 0, 2, 1, 3, 0, 1, 1]
+    measure = mu / 0.04 * 1e6
+    n = mu.size
+
+    def run(clf, parts):
+        state, cls = False, []
+        for a, b in parts:
+            res = clf.classify(measure[a:b], np.full(b - a, 0.05), np.full(b - a, 10**6),
+                               np.zeros(b - a, dtype=np.int64), state)
+            state = res.state
+            cls += res.cls.tolist()
+        return cls, state
+
+    assert run(c, [(0, n)]) == (want, True)
+    # the state carried between blocks: any split gives the same classes
+    assert run(c, [(0, 3), (3, 4), (4, 9), (9, n)]) == (want, True)
+    assert run(c, [(0, 1), (1, 2), (2, 8), (8, 11), (11, n)]) == (want, True)
+    # off: the plain thresholds
+    off = Classifier(dataclasses.replace(acfg, dry_hysteresis=0.0), FS, lk)
+    assert off.dry_return == 0.15
+    assert run(off, [(0, n)])[0] == [0, 1, 0, 0, 0, 0, 2, 0, 3, 0, 1, 0]
+
+
 def test_fast_window_takes_the_smaller_slope(cfg):
     """With assessment.fast_window the measure is min(slow, fast): a drop in the creep slope shows fast."""
     rng = np.random.default_rng(6)

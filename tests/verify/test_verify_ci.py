@@ -22,23 +22,23 @@ from edge.paths import CONFIG_DIR
 
 CI_SUITE = CONFIG_DIR / "suites" / "ci"
 
-# Measured 21:45 on 2026-12-14 with the committed look-ups, refitted on the calibration suite with 12 runs
-# at each very-low level (was 4), and assessment.saturation_weight 0.25 (was 0.5, chosen on the
-# development suite):
+# Measured 22:40 on 2026-12-14 with the committed look-ups, refitted on the calibration suite with 12 runs
+# at each very-low level (was 4), assessment.saturation_weight 0.25 (was 0.5) and assessment.dry_hysteresis
+# 0.1 (new), both chosen on the development suite:
 #   creep_slope: dry 100.0 %, low 95.68 %, very low 96.60 %; detection (leaves dry for good) worst
-#                dry->very low 1.185 s, dry->low 4.33 s; patches 2 of 2; events on the dry run 0
+#                dry->very low 1.185 s, dry->low 1.43 s; patches 2 of 2; events on the dry run 0
 #   paper:       dry 46.82 %, low 36.46 %, very low 71.96 %; detection worst dry->very low 2.585 s,
 #                dry->low 12.93 s; patches 1 of 2; events on the dry run 0 (its look-up refitted on the
-#                same 48 runs: very low was 46.13 %)
-# (Before, 20:44, with 4 runs per very-low level and weight 0.5: creep_slope low 100.0 %, very low 87.7 %;
-# the more thorough calibration alone gave low 100.0 %, very low 94.1 %.)
+#                same 48 runs: very low was 46.13 %; the dry hysteresis is creep_slope's only)
+# (Before, 20:44, with 4 runs per very-low level and weight 0.5: creep_slope low 100.0 %, very low 87.7 %,
+# dry->low 4.33 s; the more thorough calibration alone gave low 100.0 %, very low 94.1 %.)
 # Percentages: rounded down, less one point. Times: plus one output interval (0.1 s).
 FLOORS = {
     "creep_slope": {"dry": 0.99, "low": 0.94, "very_low": 0.95},
     "paper": {"dry": 0.45, "low": 0.35, "very_low": 0.70},
 }
 DETECT_MAX_S = {  # worst 'leaves dry for good' time per step kind
-    "creep_slope": {"dry->very_low": 1.285, "dry->low": 4.43},
+    "creep_slope": {"dry->very_low": 1.285, "dry->low": 1.53},
     "paper": {"dry->very_low": 2.685, "dry->low": 13.03},
 }
 PATCHES_FOUND_MIN = {"creep_slope": 2, "paper": 1}  # of 2

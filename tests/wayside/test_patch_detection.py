@@ -8,10 +8,11 @@ measure is still far below its dry level. Simulated runs on seeds the offsets we
 within 50 m at 200 km/h, no event on a dry run.
 
 The sweep behind the configured offsets and the "shortest reliably detected patch" is reproducible
-with ``python tests/wayside/test_patch_detection.py --sweep`` (~5 min). With the 1 s fast window
-(assessment.fast_window) and onset_ratio 0.9 it found, at 200 km/h, every 300 m and longer patch on all
-14 seed/mu/track combinations, 250 m on 13 of 14, 200 m on 10, 150 m on 8, 100 m on 4, with no false
-event; with no time offset the starts were 0 to +61 m late (mean +23 m), so time_offset 0.55 s centres
+with ``python tests/wayside/test_patch_detection.py --sweep`` (~2.5 min). With the 1 s fast window
+(assessment.fast_window), onset_ratio 0.9, the 48-run look-up, saturation weight 0.25 and the dry
+hysteresis 0.1 it found, at 200 km/h, every 250 m and longer patch on all 14 seed/mu/track
+combinations, 200 m on 11 of 14, 150 m on 8, 100 m on 3, with no false event (before the last three:
+300 m on all, 250 m on 13, 200 m on 10, 150 m on 8, 100 m on 4); with no time offset the starts were 0 to +61 m late (mean +23 m), so time_offset 0.55 s centres
 them; the ends were -78 to +22 m (mean -5 m), so end_offset stays 0.
 """
 
