@@ -59,16 +59,20 @@ def main() -> None:
     # ---- calibration: constant mu, nominal vehicle, 2 speeds x 2 track levels (6 speeds at very low) ---
     CAL_MU = [0.56, 0.4, 0.3, 0.15, 0.1, 0.072, 0.05, 0.038]
     combos = [(200, "erri_low"), (200, "erri_high"), (160, "erri_low"), (160, "erri_high")]
+
+    def cal_run(mu, kmh, trk, seed):
+        name = f"cal-mu{mu:.3f}-{kmh}kmh-{trk}-s{seed}"
+        dump(
+            "calibration",
+            name,
+            scen(name, 40, kmh, seed, trk, mu, desc="calibration run at constant mu"),
+            "Calibration suite: used ONLY by `adhesion-edge calibrate` (never by verify's held-out set).",
+        )
+
     seed = 101
     for mu in CAL_MU:
         for kmh, trk in combos:
-            name = f"cal-mu{mu:.3f}-{kmh}kmh-{trk}-s{seed}"
-            dump(
-                "calibration",
-                name,
-                scen(name, 40, kmh, seed, trk, mu, desc="calibration run at constant mu"),
-                "Calibration suite: used ONLY by `adhesion-edge calibrate` (never by verify's held-out set).",
-            )
+            cal_run(mu, kmh, trk, seed)
             seed += 1
     # The very-low levels are placed at their 99 % quantile (calibrate --quantile-very-low), which 4 runs
     # estimate poorly: on 8 new-seed runs at mu 0.038 (nominal vehicle, 190/200 km/h; now in the
@@ -77,13 +81,7 @@ def main() -> None:
     extra = [(kmh, trk) for kmh in (180, 140, 120, 200) for trk in ("erri_low", "erri_high")]
     for mu in (0.05, 0.038):
         for kmh, trk in extra:
-            name = f"cal-mu{mu:.3f}-{kmh}kmh-{trk}-s{seed}"
-            dump(
-                "calibration",
-                name,
-                scen(name, 40, kmh, seed, trk, mu, desc="calibration run at constant mu"),
-                "Calibration suite: used ONLY by `adhesion-edge calibrate` (never by verify's held-out set).",
-            )
+            cal_run(mu, kmh, trk, seed)
             seed += 1
 
     # ---- held-out: other seeds, 120-200 km/h, both levels, vehicle perturbed up to +-10 % ---------------
