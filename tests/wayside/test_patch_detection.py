@@ -12,8 +12,9 @@ with ``python tests/wayside/test_patch_detection.py --sweep`` (~2.5 min). With t
 (assessment.fast_window), onset_ratio 0.9, the 48-run look-up, saturation weight 0.25 and the dry
 hysteresis 0.1 it found, at 200 km/h, every 250 m and longer patch on all 14 seed/mu/track
 combinations, 200 m on 11 of 14, 150 m on 8, 100 m on 3, with no false event (before the last three:
-300 m on all, 250 m on 13, 200 m on 10, 150 m on 8, 100 m on 4); with no time offset the starts were 0 to +61 m late (mean +23 m), so time_offset 0.55 s centres
-them; the ends were -78 to +22 m (mean -5 m), so end_offset stays 0.
+300 m on all, 250 m on 13, 200 m on 10, 150 m on 8, 100 m on 4); with no time offset the starts
+were 0 to +61 m late (mean +23 m), so time_offset 0.55 s centres them; the ends were -78 to +22 m
+(mean -5 m), so end_offset stays 0.
 """
 
 from __future__ import annotations
