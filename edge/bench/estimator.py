@@ -51,7 +51,10 @@ def _tracking(cfg, series, res, ws, key, skip=8.0):
     e = sosfilt(band, s[key])
     g = sosfilt(band, sosfilt(W, true))
     sl = s["t"] >= s["t"][0] + skip
-    return float(np.corrcoef(e[sl], g[sl])[0, 1]), float(np.sqrt(np.mean((e - g)[sl] ** 2)) / np.std(g[sl]))
+    # correlation, RMS error / truth RMS, and the truth RMS itself (N or N m): a relative error is only
+    # as telling as the size of the force it is relative to
+    rms = float(np.std(g[sl]))
+    return float(np.corrcoef(e[sl], g[sl])[0, 1]), float(np.sqrt(np.mean((e - g)[sl] ** 2)) / rms), rms
 
 
 def main(overrides: list[str] | None = None) -> dict:
@@ -83,13 +86,15 @@ def main(overrides: list[str] | None = None) -> dict:
         estimates = est.process(block_from_streams(cfg, res.sensors, speed=res.scenario.speed))
         row = {}
         for ws in est.wheelsets:
-            cf, ef = _tracking(cfg, est.series, res, ws, "lateral_force")
-            cm, em = _tracking(cfg, est.series, res, ws, "yaw_moment")
+            cf, ef, rf = _tracking(cfg, est.series, res, ws, "lateral_force")
+            cm, em, rm = _tracking(cfg, est.series, res, ws, "yaw_moment")
             row[ws] = {
                 "F_corr": round(cf, 3),
                 "F_err": round(ef, 3),
+                "F_truth_rms": round(rf, 1),
                 "M_corr": round(cm, 3),
                 "M_err": round(em, 3),
+                "M_truth_rms": round(rm, 1),
             }
         steady = [e for e in estimates if not e.quality & int(Quality.WARMUP)]
         meas = np.array([e.measure for e in steady])
@@ -104,8 +109,8 @@ def main(overrides: list[str] | None = None) -> dict:
         print(f"{name} (mu {mu}):")
         for ws, r in row.items():
             print(
-                f"  ws{ws}: F corr {r['F_corr']:.3f} err {r['F_err']:.3f} |"
-                f" M corr {r['M_corr']:.3f} err {r['M_err']:.3f}"
+                f"  ws{ws}: F corr {r['F_corr']:.3f} err {r['F_err']:.3f} (truth {r['F_truth_rms']:.0f} N) |"
+                f" M corr {r['M_corr']:.3f} err {r['M_err']:.3f} (truth {r['M_truth_rms']:.0f} N m)"
             )
         p = out[name]["measure_p5_median_p95"]
         print(
