@@ -91,9 +91,9 @@ def test_force_tracking_dry(est_cfg, sim_dry):
     for ws in (1, 2, 3, 4):
         # floors set from the measured values on this run (F: corr 0.944-0.990, err 0.14-0.35; M: corr
         # 0.83-0.86, err 0.58-0.63), below the 0.9 / 25 % targets for M: integrated gyro noise
-        c, e, _ = _tracking(est_cfg, est.series, sim_dry, ws, "lateral_force")
+        c, e = _tracking(est_cfg, est.series, sim_dry, ws, "lateral_force")
         assert c >= 0.92 and e <= 0.40, (ws, c, e)
-        c, e, _ = _tracking(est_cfg, est.series, sim_dry, ws, "yaw_moment")
+        c, e = _tracking(est_cfg, est.series, sim_dry, ws, "yaw_moment")
         assert c >= 0.80 and e <= 0.70, (ws, c, e)
 
 
