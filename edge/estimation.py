@@ -153,6 +153,7 @@ class VehicleEstimator:
         self.divergences = {ws: 0 for ws in self.pairs}
         self._since_reset = {ws: None for ws in self.pairs}  # ticks since the last reset (None: never)
         self._cls_state = {ws: False for ws in self.pairs}  # dry hysteresis state (assess.Classifier)
+        self._since_start = {ws: 0 for ws in self.pairs}  # ticks since the input (re)started
         self._chunks: dict[int, list[dict[str, np.ndarray]]] = {ws: [] for ws in self.pairs}
         self._pool_tail: dict[int, np.ndarray] = {}
 
@@ -331,6 +332,7 @@ class VehicleEstimator:
             kf.reset()
             asr.reset()
             self._since_reset[ws] = 0
+            self._since_start[ws] = 0
         n = sig.z.shape[0]
         x = np.empty((n, 6))
         diverged = np.zeros(n, dtype=bool)
@@ -357,9 +359,25 @@ class VehicleEstimator:
             span = 64
         if diverged.any():
             self.divergences[ws] += int(diverged.sum())
-            log.warning(
-                "wheelset %d: filter diverged %d time(s) (|F| or |M| > %g); reset", ws, diverged.sum(), limit
-            )
+            # within the settling time after a start or restart of the wheelset's input the conditioning
+            # filters still ring from their priming (a first sample at an acceleration peak): expected
+            # there, so not a warning. The clock is the input's, not restarted by a divergence reset, so
+            # a filter that keeps diverging is still reported as a warning once it has settled.
+            settling = np.flatnonzero(diverged) + self._since_start[ws] < asr.settle_len
+            for level, count, what in (
+                (logging.INFO, int(settling.sum()), "while its input filters settle after a (re)start"),
+                (logging.WARNING, int((~settling).sum()), ""),
+            ):
+                if count:
+                    log.log(
+                        level,
+                        "wheelset %d: filter diverged %d time(s) (|F| or |M| > %g)%s; reset",
+                        ws,
+                        count,
+                        limit,
+                        f" {what}" if what else "",
+                    )
+        self._since_start[ws] += n
         # assessment in pieces split at the divergence resets
         cut = [0, *(np.flatnonzero(diverged) + 1).tolist(), n]
         pieces = []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import logging
 
 import numpy as np
 from scipy.signal import butter, sosfilt
@@ -181,6 +182,28 @@ def test_divergence_guard(est_cfg, sim_dry):
     assert np.any(q & int(Quality.DIVERGED)) and est.divergences[2] > 0
     assert np.all(np.abs(est.series[2]["lateral_force"]) <= 200.0 + 1e-9)
     assert any(e.quality & int(Quality.RESET) for e in out)
+
+
+def test_divergence_while_settling_is_not_a_warning(est_cfg, sim_dry, caplog):
+    """At start-up the conditioning filters ring from their priming; a divergence then is expected (INFO).
+    One after the settling time is a WARNING, also when the filter keeps diverging from the start."""
+    cfg = dataclasses.replace(
+        est_cfg, estimator=dataclasses.replace(est_cfg.estimator, divergence_limit=200.0)
+    )
+    blk = _block(cfg, sim_dry)
+    settle = int(round(cfg.assessment.settle / cfg.align.step))
+    head, tail = _split(blk, [0, settle // 2, len(blk)])
+    est = VehicleEstimator(cfg)
+    with caplog.at_level(logging.INFO, logger="edge.estimation"):
+        est.process(head)
+    first = [r for r in caplog.records if "diverged" in r.getMessage()]
+    assert first and all(r.levelno == logging.INFO and "settle" in r.getMessage() for r in first)
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="edge.estimation"):
+        est.process(tail)
+    later = [r for r in caplog.records if "diverged" in r.getMessage()]
+    assert any(r.levelno == logging.WARNING for r in later)
+    assert sum(est.divergences.values()) > 0
 
 
 def test_speed_flags(est_cfg, sim_dry):
