@@ -364,19 +364,11 @@ class VehicleEstimator:
             # there, so not a warning. The clock is the input's, not restarted by a divergence reset, so
             # a filter that keeps diverging is still reported as a warning once it has settled.
             settling = np.flatnonzero(diverged) + self._since_start[ws] < asr.settle_len
-            for level, count, what in (
-                (logging.INFO, int(settling.sum()), "while its input filters settle after a (re)start"),
-                (logging.WARNING, int((~settling).sum()), ""),
-            ):
-                if count:
-                    log.log(
-                        level,
-                        "wheelset %d: filter diverged %d time(s) (|F| or |M| > %g)%s; reset",
-                        ws,
-                        count,
-                        limit,
-                        f" {what}" if what else "",
-                    )
+            msg = "wheelset %d: filter diverged %d time(s) (|F| or |M| > %g)%s; reset"
+            if settling.any():
+                log.info(msg, ws, settling.sum(), limit, " while its input filters settle after a (re)start")
+            if not settling.all():
+                log.warning(msg, ws, (~settling).sum(), limit, "")
         self._since_start[ws] += n
         # assessment in pieces split at the divergence resets
         cut = [0, *(np.flatnonzero(diverged) + 1).tolist(), n]

@@ -43,7 +43,6 @@ VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
 
 
 def main(argv: list[str] | None = None) -> int:
-
     p = argparse.ArgumentParser(prog="python -m edge.verify.study", description=__doc__.splitlines()[0])
     p.add_argument("--report", default="tests/report")
     p.add_argument("--jobs", default="2")

@@ -291,6 +291,10 @@ def main() -> None:
             D,
         )
 
+    def dev_const(mu, kmh, trk, p, seed, dur=45):
+        name = f"dev-const-mu{mu:.3f}-{kmh}kmh-{trk}-{p}-s{seed}"
+        dump("development", name, scen(name, dur, kmh, seed, trk, mu, over=PERT.get(p), desc="constant adhesion (dev)"), D)
+
     seed = 3001
     for mu, dur, kmh, trk, p in [
         (0.56, 45, 190, "erri_high", "B"),
@@ -299,8 +303,7 @@ def main() -> None:
         (0.038, 45, 130, "erri_low", "A"),
         (0.072, 45, 180, "erri_low", "B"),
     ]:
-        name = f"dev-const-mu{mu:.3f}-{kmh}kmh-{trk}-{p}-s{seed}"
-        dump("development", name, scen(name, dur, kmh, seed, trk, mu, over=PERT[p], desc="constant adhesion (dev)"), D)
+        dev_const(mu, kmh, trk, p, seed, dur)
         seed += 1
     for low, kmh, trk, p in [
         (0.072, 180, "erri_high", "A"),
@@ -333,8 +336,7 @@ def main() -> None:
     for kmh in (200, 190):
         for trk in ("erri_low", "erri_high"):
             for _ in range(2):
-                name = f"dev-const-mu0.038-{kmh}kmh-{trk}-nominal-s{seed}"
-                dump("development", name, scen(name, 45, kmh, seed, trk, 0.038, desc="constant adhesion (dev)"), D)
+                dev_const(0.038, kmh, trk, "nominal", seed)
                 seed += 1
     # steps at 200 km/h, nominal vehicle, two seeds per level and track (added after the held-out
     # dry -> low step at 200 km/h on ERRI low track stayed the slowest)
@@ -356,8 +358,7 @@ def main() -> None:
         (0.072, 150, "erri_low"),
         (0.072, 190, "erri_high"),
     ]:
-        name = f"dev-const-mu{mu:.3f}-{kmh}kmh-{trk}-nominal-s{seed}"
-        dump("development", name, scen(name, 45, kmh, seed, trk, mu, desc="constant adhesion (dev)"), D)
+        dev_const(mu, kmh, trk, "nominal", seed)
         seed += 1
 
 
