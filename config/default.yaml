@@ -191,6 +191,11 @@ assessment:
   # development suite: worst dry -> low step 3.4 s, mean 1.8 s (without: 6.6 / 2.5 s); mu, time in
   # region, events and patches unchanged; dry-class mu 0.15-0.25 read low more often (class only)
   dry_hysteresis: 0.1
+  # ... and only once it has stayed past that margin for 0.5 s (a debounce of the return; falling below
+  # dry is never delayed). Development suite: worst dry -> low step 2.1 s, mean 1.5 s (without: 3.4 /
+  # 1.8 s); back to dry after a step up 0.5 s later on average; 0.2 s did not help, 0.25 s did: 0.5 s
+  # for headroom
+  dry_return_dwell: 0.5
   settle: 2.0                  # s after a (re)start before samples enter the windows (filters ringing)
   fast_window: 1.0             # s: a second window; the smaller slope wins (falls fast, recovers slowly)
   band_hz: [1.5, 6.0]          # creep_slope: the wheelsets' kinematic band (paper: 'below 10 Hz')

@@ -116,6 +116,15 @@ class Moments:
     speed: np.ndarray  # (N,) m/s used
 
 
+@dataclass(frozen=True)
+class DryState:
+    """Dry hysteresis of one wheelset, carried between blocks: is its class below dry, and for how many
+    ticks in a row has its mu been at or past the return threshold."""
+
+    below: bool = False
+    above_run: int = 0
+
+
 @dataclass
 class AssessmentOutput:
     """Per-tick results of one wheelset (all (N,) arrays)."""
@@ -126,7 +135,9 @@ class AssessmentOutput:
     cls: np.ndarray  # index into CLASS_CODES
     confidence: np.ndarray
     quality: np.ndarray  # Quality bits
-    state: bool = False  # dry hysteresis after the last tick: class below dry
+    state: DryState = DryState()  # dry hysteresis after the last tick
+
+
 
 
 class Assessor:
@@ -209,6 +220,10 @@ class Classifier:
         self.dry_return = self.low
         if lookup is not None and cfg.dry_hysteresis > 0.0 and cfg.method == "creep_slope":
             self.dry_return = float(lookup(lookup.measure_at(self.low) * (1.0 + cfg.dry_hysteresis)))
+        # ticks the mu must stay at or past dry_return before the class returns to dry (1: at once)
+        self.dwell_len = 1
+        if cfg.method == "creep_slope":
+            self.dwell_len = max(1, int(round(cfg.dry_return_dwell * fs)))
 
     def _slope(self, mm: np.ndarray, n_eff: float) -> tuple[np.ndarray, np.ndarray]:
         k2 = -mm[:, 2] / mm[:, 3]  # least-squares slope (weights xi^2)
@@ -249,10 +264,10 @@ class Classifier:
         spread: np.ndarray,
         count: np.ndarray,
         quality: np.ndarray,
-        state: bool = False,
+        state: DryState = DryState(),
     ) -> AssessmentOutput:
-        """mu, class, confidence per tick. ``state`` (class below dry after the last tick) is the dry
-        hysteresis carried from the previous block of this wheelset; the new one is in the output."""
+        """mu, class, confidence per tick. ``state`` is the dry hysteresis carried from the previous
+        block of this wheelset; the new one is in the output."""
         n = measure.shape[0]
         q = np.asarray(quality, dtype=np.int64).copy()
         if self.lookup is None:
@@ -263,7 +278,7 @@ class Classifier:
         mu = np.where((q & int(Quality.LOW_SPEED)) != 0, np.nan, mu)
         cls = np.full(n, 3, dtype=np.int8)
         ok = np.isfinite(mu)
-        below_low = _hysteresis(mu, self.low, self.dry_return, state)
+        below_low, new_state = _hysteresis(mu, self.low, self.dry_return, state, self.dwell_len)
         cls[ok] = 0
         cls[ok & below_low] = 1
         cls[ok & (mu < self.very_low)] = 2
@@ -276,21 +291,33 @@ class Classifier:
             d = np.minimum(np.abs(lm - np.log(self.low)), np.abs(lm - np.log(self.very_low)))
             conf = np.where(ok, 0.5 * (1.0 + erf(d / (s_mu * np.sqrt(2.0)))), 0.0)
             conf = np.where(count < self.window_len, conf * count / self.window_len, conf)
-        new_state = bool(below_low[-1]) if n else state
         return AssessmentOutput(
             measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q, state=new_state
         )
 
 
-def _hysteresis(mu: np.ndarray, down: float, up: float, state: bool) -> np.ndarray:
-    """Per tick: is the class below the threshold? It falls below when mu < ``down``, returns when
-    mu >= ``up`` and keeps its last value in between (``state`` before the first tick). A tick without
-    mu (NaN) clears it: an estimate that was interrupted starts from the plain threshold."""
-    below = mu < down
-    if up <= down:
-        return below
+def _hysteresis(
+    mu: np.ndarray, down: float, up: float, state: DryState, dwell: int = 1
+) -> tuple[np.ndarray, DryState]:
+    """Per tick: is the class below the threshold? It falls below when mu < ``down``, returns once mu has
+    been >= ``up`` for ``dwell`` ticks in a row, and keeps its last value in between (``state`` before
+    the first tick). A tick without mu (NaN) clears it: an estimate that was interrupted starts from the
+    plain threshold. Returns the per-tick flags and the state after the last tick."""
     n = mu.shape[0]
-    # decided ticks: below (1), above up (0), no mu (0, the cleared state); the rest hold the last decided
-    decided = below | (mu >= up) | ~np.isfinite(mu)
-    last = np.maximum.accumulate(np.where(decided, np.arange(n), -1))
-    return np.where(last >= 0, below[np.maximum(last, 0)], state)
+    below = mu < down
+    up = max(up, down)
+    if n == 0:
+        return below, state
+    if up <= down and dwell <= 1:
+        return below, DryState(bool(below[-1]), 0)
+    idx = np.arange(n)
+    above = mu >= up  # False for NaN
+    # length of the run of 'above' ticks ending at each tick, the run carried from the last block included
+    last_not = np.maximum.accumulate(np.where(~above, idx, -1))
+    run = np.where(last_not >= 0, idx - last_not, idx + 1 + state.above_run)
+    returned = above & (run >= dwell)
+    # decided ticks: below (1), returned (0), no mu (0, the cleared state); the rest hold the last decided
+    decided = below | returned | ~np.isfinite(mu)
+    last = np.maximum.accumulate(np.where(decided, idx, -1))
+    out = np.where(last >= 0, below[np.maximum(last, 0)], state.below)
+    return out, DryState(bool(out[-1]), int(run[-1]) if above[-1] else 0)

@@ -470,6 +470,9 @@ class AssessmentConfig:
     # at a threshold where the look-up is steep (creep_slope: every wet mu has the same unsaturated
     # slope). 0 = off
     dry_hysteresis: float = field(default=0.0, **_nonneg())
+    # creep_slope only: s the measure must stay past that margin before the class returns to dry (a
+    # debounce of the return only; falling below dry is never delayed). 0 = at the first tick past it
+    dry_return_dwell: float = field(default=0.0, **_nonneg())
     # s after every estimator (re)start during which samples do not enter the windowed moments: the
     # conditioning filters are primed with the first sample, which also takes that instant's motion for
     # a constant, and ring for about a second (3rd-order 1 Hz high-pass: slowest pole 0.32 s)

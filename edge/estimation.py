@@ -39,7 +39,7 @@ import logging
 
 import numpy as np
 
-from edge.assess import CLASS_CODES, Assessor, Classifier
+from edge.assess import CLASS_CODES, Assessor, Classifier, DryState
 from edge.calibration import Lookup, load_lookup
 from edge.conditioning import Conditioner
 from edge.config import EdgeConfig
@@ -152,7 +152,7 @@ class VehicleEstimator:
         self._node_bad = {n: False for n in self.node_names}
         self.divergences = {ws: 0 for ws in self.pairs}
         self._since_reset = {ws: None for ws in self.pairs}  # ticks since the last reset (None: never)
-        self._cls_state = {ws: False for ws in self.pairs}  # dry hysteresis state (assess.Classifier)
+        self._cls_state = {ws: DryState() for ws in self.pairs}  # dry hysteresis state (assess.Classifier)
         self._since_start = {ws: 0 for ws in self.pairs}  # ticks since the input (re)started
         self._chunks: dict[int, list[dict[str, np.ndarray]]] = {ws: [] for ws in self.pairs}
         self._pool_tail: dict[int, np.ndarray] = {}

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from edge.assess import Assessor, Classifier, MovingMean
+from edge.assess import Assessor, Classifier, DryState, MovingMean
 from edge.calibration import Lookup, fit_lookup, load_lookup
 from edge.conditioning import Conditioner
 from edge.config import load_config
@@ -166,10 +166,12 @@ def test_classifier_classes_and_uncalibrated(cfg):
     lk = Lookup(method="creep_slope", points=((1.0, 0.03), (10.0, 0.6)))
     c = Classifier(cfg.assessment, FS, lk)
     measure = np.array([1.0, 10.0 ** (np.log10(0.1 / 0.03) / np.log10(0.6 / 0.03)), 10.0])
-    res = c.classify(measure, np.full(3, 0.05), np.full(3, 10**6), np.zeros(3, dtype=np.int64))
-    assert res.mu == pytest.approx([0.03, 0.1, 0.6])
-    assert res.cls.tolist() == [2, 1, 0]  # very_low, low, dry with thresholds 0.05 / 0.15
-    assert np.all((res.confidence > 0.5) & (res.confidence <= 1.0))
+    # one tick each, from a fresh state (the dry hysteresis and its dwell are tested below)
+    res = [c.classify(measure[i : i + 1], np.full(1, 0.05), np.full(1, 10**6), np.zeros(1, dtype=np.int64))
+           for i in range(3)]
+    assert [r.mu[0] for r in res] == pytest.approx([0.03, 0.1, 0.6])
+    assert [int(r.cls[0]) for r in res] == [2, 1, 0]  # very_low, low, dry with thresholds 0.05 / 0.15
+    assert all(0.5 < r.confidence[0] <= 1.0 for r in res)
     res = Classifier(cfg.assessment, FS, None).classify(
         measure, np.full(3, 0.05), np.full(3, 10), np.zeros(3, int)
     )
@@ -181,8 +183,8 @@ def test_dry_hysteresis_returns_to_dry_only_past_the_margin(cfg):
     # mu = 0.04 x measure / 1e6 on this table (log-log slope 1), so the low threshold 0.15 sits at the
     # measure 3.75e6, and a 20 % margin on the measure (4.5e6) is mu 0.18 exactly
     lk = Lookup(method="creep_slope", points=((1e6, 0.04), (4e6, 0.16), (1.6e7, 0.64)))
-    acfg = dataclasses.replace(cfg.assessment, dry_hysteresis=0.2, classes=dataclasses.replace(
-        cfg.assessment.classes, low=0.15, very_low=0.05))
+    acfg = dataclasses.replace(cfg.assessment, dry_hysteresis=0.2, dry_return_dwell=0.0,
+                               classes=dataclasses.replace(cfg.assessment.classes, low=0.15, very_low=0.05))
     c = Classifier(acfg, FS, lk)
     assert lk.measure_at(0.15) == pytest.approx(3.75e6)
     assert c.dry_return == pytest.approx(0.18)
@@ -192,13 +194,13 @@ def test_dry_hysteresis_returns_to_dry_only_past_the_margin(cfg):
     n = mu.size
 
     def run(clf, parts):
-        state, cls = False, []
+        state, cls = DryState(), []
         for a, b in parts:
             res = clf.classify(measure[a:b], np.full(b - a, 0.05), np.full(b - a, 10**6),
                                np.zeros(b - a, dtype=np.int64), state)
             state = res.state
             cls += res.cls.tolist()
-        return cls, state
+        return cls, state.below
 
     assert run(c, [(0, n)]) == (want, True)
     # the state carried between blocks: any split gives the same classes
@@ -208,6 +210,37 @@ def test_dry_hysteresis_returns_to_dry_only_past_the_margin(cfg):
     off = Classifier(dataclasses.replace(acfg, dry_hysteresis=0.0), FS, lk)
     assert off.dry_return == 0.15
     assert run(off, [(0, n)])[0] == [0, 1, 0, 0, 0, 0, 2, 0, 3, 0, 1, 0]
+
+
+def test_dry_return_dwell_needs_the_margin_held_for_that_long(cfg):
+    # the same closed-form table as above (return at mu 0.18); a dwell of 3 ticks at FS
+    lk = Lookup(method="creep_slope", points=((1e6, 0.04), (4e6, 0.16), (1.6e7, 0.64)))
+    acfg = dataclasses.replace(cfg.assessment, dry_hysteresis=0.2, dry_return_dwell=3 / FS,
+                               classes=dataclasses.replace(cfg.assessment.classes, low=0.15, very_low=0.05))
+    c = Classifier(acfg, FS, lk)
+    assert c.dwell_len == 3
+    # a 2-tick excursion past 0.18 does not return it; 3 ticks in a row do, on the third; NaN clears
+    mu = np.array([0.3, 0.1, 0.2, 0.2, 0.16, 0.2, 0.19, 0.25, 0.16, 0.1, 0.2, np.nan, 0.16, 0.12])
+    want = [0, 1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 3, 0, 1]
+    measure = mu / 0.04 * 1e6
+    n = mu.size
+
+    def run(parts):
+        state, cls = DryState(), []
+        for a, b in parts:
+            res = c.classify(measure[a:b], np.full(b - a, 0.05), np.full(b - a, 10**6),
+                             np.zeros(b - a, dtype=np.int64), state)
+            state = res.state
+            cls += res.cls.tolist()
+        return cls, state
+
+    assert run([(0, n)]) == (want, DryState(below=True, above_run=0))
+    # the run of ticks past the margin is carried between blocks: any split gives the same classes
+    for parts in ([(0, 6), (6, 7), (7, n)], [(0, 3), (3, 5), (5, 6), (6, 8), (8, n)],
+                  [(i, i + 1) for i in range(n)]):
+        assert run(parts)[0] == want
+    # 'paper' is kept as the paper has it: no dwell
+    assert Classifier(dataclasses.replace(acfg, method="paper"), FS, lk).dwell_len == 1
 
 
 def test_fast_window_takes_the_smaller_slope(cfg):
