@@ -1,10 +1,11 @@
 """Force tracking against sensor grade (``python -m edge.bench sensors``): what issue 3's targets need.
 
-The estimated contact force F_FF and yaw moment M_FF are algebraic in the measured motions (a tighter
-filter tuning or a smoother changes them by under 1 %: the force states are random walks the
-measurements pin down at every step). Their error is the sensors' white noise carried through the model:
-the integrated wheelset-bogie yaw difference times the 62.8 MN m/rad primary yaw stiffness for M_FF,
-the bogie yaw times the semi-wheelbase times 2 k_y and the integrated lateral accelerations for F_FF.
+The estimated contact force F_FF and yaw moment M_FF are algebraic in the measured motions (a 10x or
+40x tighter force tuning, or a full RTS smoother, moves their error ratios by at most 0.01: the force
+states are random walks the measurements pin down at every step). Their error is the sensors' white
+noise carried through the model: the integrated wheelset-bogie yaw difference times the 62.8 MN m/rad
+primary yaw stiffness for M_FF, the bogie yaw times the semi-wheelbase times 2 k_y and the integrated
+lateral accelerations for F_FF.
 
 So this sweeps the simulated boxes' noise densities (gyroscope and accelerometer, as factors of the
 BMI088-class defaults of :class:`edge.sim.sensors.SensorParams`; biases, bandwidths and resolutions

@@ -91,7 +91,9 @@ def run(args: argparse.Namespace) -> int:
     method = args.method or cfg.assessment.method
     statistic = args.statistic or ("mean" if method == "paper" else "safe")
     files = scenario_files(args.runs)
-    variant = Variant(method, (f"assessment.method={method}",))
+    # the measures are what is being fitted: no look-up while collecting them (the config's file may be
+    # another method's, which would only warn once per run)
+    variant = Variant(method, (f"assessment.method={method}", "assessment.calibration_file=null"))
 
     def progress(it):
         return tqdm(it, total=len(files), desc="calibrate", unit="scenario", disable=args.no_progress)

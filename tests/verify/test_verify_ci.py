@@ -32,6 +32,8 @@ CI_SUITE = CONFIG_DIR / "suites" / "ci"
 #                same 48 runs: very low was 46.13 %; the dry hysteresis is creep_slope's only)
 # (Before, 20:44, with 4 runs per very-low level and weight 0.5: creep_slope low 100.0 %, very low 87.7 %,
 # dry->low 4.33 s; the more thorough calibration alone gave low 100.0 %, very low 94.1 %.)
+# Re-measured after assessment.dry_return_dwell 0.5 s (new, chosen on the development suite): every figure
+# above unchanged (the CI steps have no short excursion past the dry margin).
 # Percentages: rounded down, less one point. Times: plus one output interval (0.1 s).
 FLOORS = {
     "creep_slope": {"dry": 0.99, "low": 0.94, "very_low": 0.95},

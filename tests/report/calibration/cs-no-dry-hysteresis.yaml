@@ -37,6 +37,7 @@ provenance:
     fast_window: 1.0
     saturation_weight: 0.25
     dry_hysteresis: 0.0
+    dry_return_dwell: 0.0
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
