@@ -146,11 +146,13 @@ def _safe_options(args: argparse.Namespace, cfg) -> dict:
 
 
 def _assessment_record(cfg, method: str) -> dict:
-    """The assessment settings the measure depends on (the look-up is only valid with them)."""
+    """The assessment settings the measure depends on (the look-up is only valid with them); the class
+    settings (thresholds, dry hysteresis and its dwell) act after the look-up and are left out."""
     import dataclasses
 
     rec = dataclasses.asdict(cfg.assessment)
-    for key in ("calibration", "calibration_file", "classes", "speed_fallback", "min_speed", "output_rate"):
+    class_only = ("classes", "dry_hysteresis", "dry_return_dwell")
+    for key in ("calibration", "calibration_file", "speed_fallback", "min_speed", "output_rate", *class_only):
         rec.pop(key, None)
     rec["method"] = method
     return {k: list(v) if isinstance(v, tuple) else v for k, v in rec.items()}
