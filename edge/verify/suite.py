@@ -171,23 +171,6 @@ class Truth:
     speed: float  # mean m/s
 
 
-def truth_of(result) -> Truth:
-    """Truth arrays from a :class:`edge.sim.run.SimulationResult` (its truth table)."""
-    table = result.truth
-    t = np.asarray(table.t, dtype=float)
-    mu = {ws: np.asarray(cols["mu"], dtype=float) for ws, cols in table.wheelsets.items()}
-    mom = {ws: np.asarray(cols["yaw_moment"], dtype=float) for ws, cols in table.wheelsets.items()}
-    x = np.asarray(result.motion.x, dtype=float)
-    v = np.asarray(result.motion.speed, dtype=float)
-    return Truth(
-        t=t,
-        mu=mu,
-        yaw_moment=mom,
-        distance=float(x[-1] - x[0]) if x.size else 0.0,
-        speed=float(v.mean()) if v.size else float("nan"),
-    )
-
-
 def read_truth_csv(path: str | Path) -> Truth:
     """Truth from a CSV written by :func:`edge.sim.run.write_truth_csv` (columns named in its header)."""
     path = Path(path)
@@ -328,11 +311,12 @@ def run_scenario(
             # The simulator applies the scenario's vehicle_overrides to *its* vehicle only; the estimator
             # keeps the nominal config: the model mismatch the held-out set is meant to test.
             result = simulate(scenario, base_config, frames=True)
-            truth = truth_of(result)
             write_log(result.frames, log_path)
-            if logs:
-                write_truth_csv(result, truth_path)
+            # scored from the CSV as written (also when no logs are kept): a run simulated now and one
+            # replayed from a kept log then give the same metrics, to the last digit
+            write_truth_csv(result, truth_path)
             del result
+            truth = read_truth_csv(truth_path)
         outcomes = []
         for v in variants:
             cfg = variant_config(base_config, v)

@@ -79,6 +79,15 @@ def test_verify_is_deterministic(reports):
     assert (a / "metrics.json").read_bytes() == (b / "metrics.json").read_bytes()
 
 
+def test_verify_from_kept_logs_gives_the_same_metrics(reports):
+    # a third run replays the logs and truth CSVs the second one kept instead of simulating
+    a, b = reports
+    c = b.parent / "c"
+    args = ["verify", "--suite", str(CI_SUITE), "--report", str(c), "--jobs", "2", "--no-progress"]
+    assert main([*args, "--no-figures", "--logs", str(b.parent / "logs")]) == 0
+    assert (a / "metrics.json").read_bytes() == (c / "metrics.json").read_bytes()
+
+
 def test_verify_keeps_the_logs_it_was_asked_to(reports):
     _, b = reports
     logs = b.parent / "logs"

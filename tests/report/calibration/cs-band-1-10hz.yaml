@@ -36,8 +36,6 @@ provenance:
     combine: vehicle_trailing
     fast_window: 1.0
     saturation_weight: 0.25
-    dry_hysteresis: 0.1
-    dry_return_dwell: 0.5
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
