@@ -109,7 +109,8 @@ def test_oracle_constant_run_and_moment(tmp_path):
     # 12 s at 10 Hz = 120 instants (+1), minus the 5 s warm-up: ~70 instants x 4 wheelsets, all in region.
     assert low["time_in_region"] == 1.0 and low["mae"] == 0.0 and low["instants"] >= 4 * 65
     assert v["confusion"]["low"]["low"] == low["instants"]
-    assert np.isclose(outs[0].fig["yaw_moment_est"], outs[0].fig["yaw_moment_true"]).all()
+    # the harness scores against the truth CSV as written, which keeps the moment to 0.01 N m
+    assert np.allclose(outs[0].fig["yaw_moment_est"], outs[0].fig["yaw_moment_true"], rtol=0.0, atol=0.00501)
 
 
 def test_logs_folder_is_reused_with_its_truth_csv(tmp_path):
