@@ -196,6 +196,12 @@ assessment:
   # 1.8 s); back to dry after a step up 0.5 s later on average; 0.2 s did not help, 0.25 s did: 0.5 s
   # for headroom
   dry_return_dwell: 0.5
+  # below this band-limited lateral creepage RMS (window mean over the pooled wheelsets) a wet reading
+  # has not reached the creep-force saturation that tells low from very low: report the look-up's
+  # lowest mu (0.038), flagged LOW_EXCITATION, confidence <= 0.5. Development suite (53 runs): very
+  # low 98.8 -> 99.5 % in region (1.4e-4: 99.1 %, 1.8e-4: 99.6 %); the cost is the class at mu 0.072,
+  # right 26 -> 12 % of the time (it reads very low); steps, patches and dry runs unchanged
+  min_creepage_rms: 1.6e-4
   settle: 2.0                  # s after a (re)start before samples enter the windows (filters ringing)
   fast_window: 1.0             # s: a second window; the smaller slope wins (falls fast, recovers slowly)
   band_hz: [1.5, 6.0]          # creep_slope: the wheelsets' kinematic band (paper: 'below 10 Hz')

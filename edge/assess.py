@@ -265,9 +265,11 @@ class Classifier:
         count: np.ndarray,
         quality: np.ndarray,
         state: DryState = DryState(),
+        creepage_rms: np.ndarray | None = None,
     ) -> AssessmentOutput:
         """mu, class, confidence per tick. ``state`` is the dry hysteresis carried from the previous
-        block of this wheelset; the new one is in the output."""
+        block of this wheelset; the new one is in the output. ``creepage_rms`` (the windowed band-limited
+        lateral creepage RMS behind the measure) is used by ``assessment.min_creepage_rms``."""
         n = measure.shape[0]
         q = np.asarray(quality, dtype=np.int64).copy()
         if self.lookup is None:
@@ -275,6 +277,13 @@ class Classifier:
             q |= int(Quality.UNCALIBRATED)
         else:
             mu = self.lookup(measure)
+            floor = self.cfg.min_creepage_rms
+            if floor is not None and self.cfg.method == "creep_slope" and creepage_rms is not None:
+                # wet but unsaturated: low and very low read alike, so report the safe side
+                unsaturated = (np.asarray(creepage_rms) < floor) & (mu < self.low)
+                mu = np.where(unsaturated, min(p[1] for p in self.lookup.points), mu)
+                q[unsaturated] |= int(Quality.LOW_EXCITATION)
+        weak = (q & int(Quality.LOW_EXCITATION)) != 0
         mu = np.where((q & int(Quality.LOW_SPEED)) != 0, np.nan, mu)
         cls = np.full(n, 3, dtype=np.int8)
         ok = np.isfinite(mu)
@@ -291,6 +300,8 @@ class Classifier:
             d = np.minimum(np.abs(lm - np.log(self.low)), np.abs(lm - np.log(self.very_low)))
             conf = np.where(ok, 0.5 * (1.0 + erf(d / (s_mu * np.sqrt(2.0)))), 0.0)
             conf = np.where(count < self.window_len, conf * count / self.window_len, conf)
+            # a low-excitation reading is a safe-side guess between low and very low, not a finding
+            conf = np.where(weak, np.minimum(conf, 0.5), conf)
         return AssessmentOutput(
             measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q, state=new_state
         )

@@ -473,6 +473,11 @@ class AssessmentConfig:
     # creep_slope only: s the measure must stay past that margin before the class returns to dry (a
     # debounce of the return only; falling below dry is never delayed). 0 = at the first tick past it
     dry_return_dwell: float = field(default=0.0, **_nonneg())
+    # creep_slope only: below this band-limited lateral creepage RMS (over the window; pooled like the
+    # measure) a reading below the dry threshold cannot tell low from very low (every wet mu has the same
+    # unsaturated slope; only saturation at larger creepage separates them), so its mu is reported as the
+    # look-up's lowest level and flagged LOW_EXCITATION. null = off
+    min_creepage_rms: float | None = field(default=None, **_positive())
     # s after every estimator (re)start during which samples do not enter the windowed moments: the
     # conditioning filters are primed with the first sample, which also takes that instant's motion for
     # a constant, and ring for about a second (3rd-order 1 Hz high-pass: slowest pole 0.32 s)

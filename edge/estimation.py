@@ -27,7 +27,8 @@ method always uses the wheelset's own moments.
 ``series`` (``keep_series=True``) per wheelset per tick: ``lateral_force`` / ``yaw_moment`` are the
 Kalman estimates in the conditioning band W (compare with truth passed through
 :func:`edge.conditioning.reference_filter`), ``*_band`` the assessment band, ``*_rms``, ``measure``,
-``mu``, ``confidence``, ``quality``, ``creepage`` (xi_y), ``yaw_accel``, ``speed``.
+``mu``, ``confidence``, ``quality``, ``creepage`` (xi_y), ``creepage_rms`` (the windowed band-limited
+creepage RMS behind the measure, pooled like it), ``yaw_accel``, ``speed``.
 
 Chunk invariance: every filter carries its state across calls and the decisions above depend only on
 per-tick values, so any split of the same ticks gives the same estimates (to floating-point rounding).
@@ -63,6 +64,7 @@ SERIES_KEYS = (
     "confidence",
     "quality",
     "creepage",
+    "creepage_rms",
     "yaw_accel",
     "speed",
 )
@@ -161,7 +163,8 @@ class VehicleEstimator:
     @property
     def series(self) -> dict[int, dict[str, np.ndarray]] | None:
         """Per wheelset per tick: t, lateral_force / yaw_moment (Kalman estimates, conditioning band),
-        *_band (assessment band), *_rms, measure, mu, confidence, quality, creepage, yaw_accel, speed."""
+        *_band (assessment band), *_rms, measure, mu, confidence, quality, creepage, creepage_rms,
+        yaw_accel, speed."""
         if not self.keep_series:
             return None
         out = {}
@@ -238,6 +241,7 @@ class VehicleEstimator:
             badw = parts[ws]["bad"].copy()
             if src == (ws,):
                 mm, count = parts[ws]["mm"], parts[ws]["count"]
+                n_used = np.ones(n)
             else:
                 # pool the sources that have data at this tick (a silent or missing box drops out of the
                 # pool instead of corrupting it); with none left the tick has no measure
@@ -249,7 +253,8 @@ class VehicleEstimator:
                 mm = sum(r[:, :-3] * r[:, -3:-2] for r in rows)
                 counts = np.column_stack([r[:, -2] for r in rows])
                 count = np.max(np.where(use > 0, counts, 0), axis=1)
-                none = use.sum(axis=1) == 0
+                n_used = use.sum(axis=1)
+                none = n_used == 0
                 badw |= none
                 reset_any = np.zeros_like(q)
                 for i, r in enumerate(rows):
@@ -257,7 +262,12 @@ class VehicleEstimator:
                 q |= reset_any
                 q[count < self.window_len] |= int(Quality.WARMUP)
             measure, spread = self.classifier.measure(mm)
-            res = self.classifier.classify(measure, spread, count, q, self._cls_state[ws])
+            # the pooled moments are sums over the sources in use: their mean creepage RMS (slow window)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                xi_rms = np.sqrt(mm[:, 3] / np.maximum(n_used, 1.0))
+            res = self.classifier.classify(
+                measure, spread, count, q, self._cls_state[ws], creepage_rms=xi_rms
+            )
             self._cls_state[ws] = res.state
             r = dict(parts[ws])
             r["measure"] = res.measure
@@ -265,6 +275,7 @@ class VehicleEstimator:
             r["cls"] = np.where(badw, 3, res.cls)
             r["confidence"] = np.where(badw, 0.0, res.confidence)
             r["quality"] = res.quality
+            r["creepage_rms"] = xi_rms
             r["t"] = t
             results[ws] = r
             if self.keep_series:

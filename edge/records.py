@@ -27,6 +27,7 @@ class Quality(enum.IntFlag):
     UNCALIBRATED = 32  # no calibration table: mu is not available
     DIVERGED = 64  # the filter diverged and was reset
     NO_SPEED = 128  # no GNSS speed; the configured fallback speed was used
+    LOW_EXCITATION = 256  # wet, but too little creepage to tell low from very low: mu on the safe side
 
 
 class AdhesionClass(str, enum.Enum):

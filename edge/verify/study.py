@@ -43,6 +43,7 @@ VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
         ("assessment.dry_hysteresis=0.0", "assessment.dry_return_dwell=0.0"),
     ),
     "cs-no-return-dwell": ("creep_slope", ("assessment.dry_return_dwell=0.0",)),
+    "cs-no-excitation-guard": ("creep_slope", ("assessment.min_creepage_rms=null",)),
 }
 
 

@@ -305,3 +305,34 @@ def test_settling_time_keeps_a_start_up_transient_out_of_the_window(cfg, kind):
     assert measure[i] == pytest.approx(1.2e7, rel=0.1)
     if kind == "ewm":  # the exponential window's tail carries the transient long after warm-up
         assert out[0.0][0][i] < 0.5 * 1.2e7  # without the settling time the slope is dragged down
+
+
+def test_low_creepage_reads_wet_as_the_lowest_level(cfg):
+    """assessment.min_creepage_rms: below it, a wet reading (mu < the low threshold) cannot tell low from
+    very low and is reported as the look-up's lowest mu, flagged, with confidence at most 0.5."""
+    lk = Lookup(method="creep_slope", points=((1e6, 0.04), (4e6, 0.16), (1.6e7, 0.64)))
+    acfg = dataclasses.replace(
+        cfg.assessment, method="creep_slope", dry_hysteresis=0.0, dry_return_dwell=0.0,
+        min_creepage_rms=1.6e-4, classes=dataclasses.replace(cfg.assessment.classes, low=0.15, very_low=0.05),
+    )
+    mu = np.array([0.1, 0.1, 0.3, 0.3, 0.06, 0.04])
+    xi = np.array([1.0e-4, 2.0e-4, 1.0e-4, 2.0e-4, 1.59e-4, 1.0e-4])
+    measure = mu / 0.04 * 1e6
+    n = mu.size
+
+    def run(a, creepage=xi):
+        return Classifier(a, FS, lk).classify(
+            measure, np.full(n, 0.01), np.full(n, 10**6), np.zeros(n, dtype=np.int64), creepage_rms=creepage
+        )
+
+    res = run(acfg)
+    flagged = (res.quality & int(Quality.LOW_EXCITATION)) != 0
+    assert flagged.tolist() == [True, False, False, False, True, True]
+    assert res.mu == pytest.approx([0.04, 0.1, 0.3, 0.3, 0.04, 0.04])
+    assert res.cls.tolist() == [2, 1, 0, 0, 2, 2]
+    assert np.all(res.confidence[flagged] <= 0.5) and np.all(res.confidence[~flagged] > 0.5)
+    # off, no creepage given, or the paper's method: the look-up's mu as it is
+    for a, creepage in ((dataclasses.replace(acfg, min_creepage_rms=None), xi), (acfg, None),
+                        (dataclasses.replace(acfg, method="paper"), xi)):
+        r = run(a, creepage)
+        assert r.mu == pytest.approx(mu) and not np.any(r.quality & int(Quality.LOW_EXCITATION))

@@ -6,6 +6,7 @@ import dataclasses
 import logging
 
 import numpy as np
+import pytest
 from scipy.signal import butter, sosfilt
 
 from edge.conditioning import reference_filter
@@ -279,3 +280,23 @@ def test_pooled_source_ahead_is_read_at_the_same_rail(est_cfg, sim_dry):
     assert ok.sum() > 1000
     assert np.allclose(m3[delay:][ok], m2[:-delay][ok], rtol=1e-12)
     assert not np.allclose(m3[delay:][ok], m2[delay:][ok], rtol=1e-3)  # not the undelayed one
+
+
+def test_pooled_creepage_rms_is_the_mean_of_the_sources(est_cfg, sim_verylow):
+    """The creepage RMS behind a pooled measure (assessment.min_creepage_rms) is the RMS over the pooled
+    wheelsets, not their sum: wheelset 2 pools itself and wheelset 4 (behind it, read as it is)."""
+    blk = block_from_streams(est_cfg, sim_verylow.sensors, speed=sim_verylow.scenario.speed)
+    out = {}
+    for combine in ("own", "vehicle_trailing"):
+        a = dataclasses.replace(est_cfg.assessment, combine=combine)
+        cfg = dataclasses.replace(est_cfg, assessment=a)
+        est = VehicleEstimator(cfg, keep_series=True)
+        est.process(blk)
+        out[combine] = est.series
+    own, pooled = out["own"], out["vehicle_trailing"]
+    steady = (pooled[2]["quality"].astype(np.int64) & int(Quality.WARMUP)) == 0
+    assert steady.sum() > 1000
+    want = np.sqrt(0.5 * (own[2]["creepage_rms"] ** 2 + own[4]["creepage_rms"] ** 2))
+    assert pooled[2]["creepage_rms"][steady] == pytest.approx(want[steady], rel=1e-9)
+    # the size of the creepage the simulator's very-low run gives (band-limited, m/m): about 1-4e-4
+    assert 5e-5 < np.median(pooled[2]["creepage_rms"][steady]) < 5e-4

@@ -33,10 +33,12 @@ CI_SUITE = CONFIG_DIR / "suites" / "ci"
 # (Before, 20:44, with 4 runs per very-low level and weight 0.5: creep_slope low 100.0 %, very low 87.7 %,
 # dry->low 4.33 s; the more thorough calibration alone gave low 100.0 %, very low 94.1 %.)
 # Re-measured after assessment.dry_return_dwell 0.5 s (new, chosen on the development suite): every figure
-# above unchanged (the CI steps have no short excursion past the dry margin).
+# above unchanged (the CI steps have no short excursion past the dry margin). Then (00:20 on 2026-12-15)
+# after assessment.min_creepage_rms 1.6e-4 (new, chosen on the development suite): creep_slope low
+# 95.68 -> 100.0 %, everything else unchanged.
 # Percentages: rounded down, less one point. Times: plus one output interval (0.1 s).
 FLOORS = {
-    "creep_slope": {"dry": 0.99, "low": 0.94, "very_low": 0.95},
+    "creep_slope": {"dry": 0.99, "low": 0.99, "very_low": 0.95},
     "paper": {"dry": 0.45, "low": 0.35, "very_low": 0.70},
 }
 DETECT_MAX_S = {  # worst 'leaves dry for good' time per step kind
