@@ -33,7 +33,7 @@ CI_SUITE = CONFIG_DIR / "suites" / "ci"
 # (Before, 20:44, with 4 runs per very-low level and weight 0.5: creep_slope low 100.0 %, very low 87.7 %,
 # dry->low 4.33 s; the more thorough calibration alone gave low 100.0 %, very low 94.1 %.)
 # Re-measured after assessment.dry_return_dwell 0.5 s (new, chosen on the development suite): every figure
-# above unchanged (the CI steps have no short excursion past the dry margin). Then (00:20 on 2026-12-15)
+# above unchanged (the CI steps have no short excursion past the dry margin). Then (23:40 on 2026-12-14)
 # after assessment.min_creepage_rms 1.6e-4 (new, chosen on the development suite): creep_slope low
 # 95.68 -> 100.0 %, everything else unchanged.
 # Percentages: rounded down, less one point. Times: plus one output interval (0.1 s).
