@@ -179,6 +179,18 @@ def test_classifier_classes_and_uncalibrated(cfg):
     assert np.all(res.quality & int(Quality.UNCALIBRATED))
 
 
+def _classify_in_parts(clf, measure, parts):
+    """Classify ``measure`` block by block (``parts``: (start, end) pairs), carrying the dry state;
+    returns the classes and the state after the last block."""
+    state, cls = DryState(), []
+    for a, b in parts:
+        res = clf.classify(measure[a:b], np.full(b - a, 0.05), np.full(b - a, 10**6),
+                           np.zeros(b - a, dtype=np.int64), state)
+        state = res.state
+        cls += res.cls.tolist()
+    return cls, state
+
+
 def test_dry_hysteresis_returns_to_dry_only_past_the_margin(cfg):
     # mu = 0.04 x measure / 1e6 on this table (log-log slope 1), so the low threshold 0.15 sits at the
     # measure 3.75e6, and a 20 % margin on the measure (4.5e6) is mu 0.18 exactly
@@ -194,12 +206,7 @@ def test_dry_hysteresis_returns_to_dry_only_past_the_margin(cfg):
     n = mu.size
 
     def run(clf, parts):
-        state, cls = DryState(), []
-        for a, b in parts:
-            res = clf.classify(measure[a:b], np.full(b - a, 0.05), np.full(b - a, 10**6),
-                               np.zeros(b - a, dtype=np.int64), state)
-            state = res.state
-            cls += res.cls.tolist()
+        cls, state = _classify_in_parts(clf, measure, parts)
         return cls, state.below
 
     assert run(c, [(0, n)]) == (want, True)
@@ -226,13 +233,7 @@ def test_dry_return_dwell_needs_the_margin_held_for_that_long(cfg):
     n = mu.size
 
     def run(parts):
-        state, cls = DryState(), []
-        for a, b in parts:
-            res = c.classify(measure[a:b], np.full(b - a, 0.05), np.full(b - a, 10**6),
-                             np.zeros(b - a, dtype=np.int64), state)
-            state = res.state
-            cls += res.cls.tolist()
-        return cls, state
+        return _classify_in_parts(c, measure, parts)
 
     assert run([(0, n)]) == (want, DryState(below=True, above_run=0))
     # the run of ticks past the margin is carried between blocks: any split gives the same classes
