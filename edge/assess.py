@@ -138,8 +138,6 @@ class AssessmentOutput:
     state: DryState = DryState()  # dry hysteresis after the last tick
 
 
-
-
 class Assessor:
     """Band-limiting and windowed moments of one wheelset (stateful)."""
 

@@ -146,13 +146,15 @@ def _safe_options(args: argparse.Namespace, cfg) -> dict:
 
 
 def _assessment_record(cfg, method: str) -> dict:
-    """The assessment settings the measure depends on (the look-up is only valid with them); the class
-    settings (thresholds, dry hysteresis and its dwell) act after the look-up and are left out."""
+    """The assessment settings the measure depends on (the look-up is only valid with them); what acts
+    after the look-up (class thresholds, the dry hysteresis and its dwell, the low-excitation rule) is
+    left out."""
     import dataclasses
 
     rec = dataclasses.asdict(cfg.assessment)
-    class_only = ("classes", "dry_hysteresis", "dry_return_dwell")
-    for key in ("calibration", "calibration_file", "speed_fallback", "min_speed", "output_rate", *class_only):
+    after_lookup = ("classes", "dry_hysteresis", "dry_return_dwell", "min_creepage_rms")
+    not_measure = ("calibration", "calibration_file", "speed_fallback", "min_speed", "output_rate")
+    for key in (*not_measure, *after_lookup):
         rec.pop(key, None)
     rec["method"] = method
     return {k: list(v) if isinstance(v, tuple) else v for k, v in rec.items()}
