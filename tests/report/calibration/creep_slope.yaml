@@ -36,7 +36,6 @@ provenance:
     combine: vehicle_trailing
     fast_window: 1.0
     saturation_weight: 0.25
-    min_creepage_rms: 0.00016
     settle: 2.0
   selection: all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)
   runs:
