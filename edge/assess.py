@@ -222,6 +222,8 @@ class Classifier:
         self.dwell_len = 1
         if cfg.method == "creep_slope":
             self.dwell_len = max(1, int(round(cfg.dry_return_dwell * fs)))
+        # assessment.min_creepage_rms: the mu an unsaturated wet reading is reported as (the lowest level)
+        self.unsaturated_mu = min(p[1] for p in lookup.points) if lookup is not None else None
 
     def _slope(self, mm: np.ndarray, n_eff: float) -> tuple[np.ndarray, np.ndarray]:
         k2 = -mm[:, 2] / mm[:, 3]  # least-squares slope (weights xi^2)
@@ -279,7 +281,7 @@ class Classifier:
             if floor is not None and self.cfg.method == "creep_slope" and creepage_rms is not None:
                 # wet but unsaturated: low and very low read alike, so report the safe side
                 unsaturated = (np.asarray(creepage_rms) < floor) & (mu < self.low)
-                mu = np.where(unsaturated, min(p[1] for p in self.lookup.points), mu)
+                mu = np.where(unsaturated, self.unsaturated_mu, mu)
                 q[unsaturated] |= int(Quality.LOW_EXCITATION)
         weak = (q & int(Quality.LOW_EXCITATION)) != 0
         mu = np.where((q & int(Quality.LOW_SPEED)) != 0, np.nan, mu)

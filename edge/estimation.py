@@ -263,8 +263,7 @@ class VehicleEstimator:
                 q[count < self.window_len] |= int(Quality.WARMUP)
             measure, spread = self.classifier.measure(mm)
             # the pooled moments are sums over the sources in use: their mean creepage RMS (slow window)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                xi_rms = np.sqrt(mm[:, 3] / np.maximum(n_used, 1.0))
+            xi_rms = np.sqrt(mm[:, 3] / np.maximum(n_used, 1.0))
             res = self.classifier.classify(
                 measure, spread, count, q, self._cls_state[ws], creepage_rms=xi_rms
             )

@@ -46,17 +46,17 @@ def main(overrides: list[str] | None = None) -> dict:
     logging.getLogger("edge").setLevel(logging.ERROR)
     cfg = load_config(None, overrides)
     out: dict = {"band_hz": list(BAND), "targets": {"corr_min": CORR_MIN, "err_max": ERR_MAX}, "grades": []}
+    scenarios = {name: load_scenario(name) for name in LEVELS}
+    base = next(iter(scenarios.values())).sensor  # the three cases share the default boxes
     for g, a in GRADES:
-        row: dict = {"gyro_factor": g, "accel_factor": a}
+        row: dict = {"gyro_factor": g, "accel_factor": a, "label": _grade_label(g, a, base)}
         for name, mu in LEVELS.items():
-            sc = load_scenario(name)
-            base = sc.sensor
+            sc = scenarios[name]
             sensor = dataclasses.replace(
-                base,
-                gyro_noise_density=base.gyro_noise_density * g,
-                accel_noise_density=base.accel_noise_density * a,
+                sc.sensor,
+                gyro_noise_density=sc.sensor.gyro_noise_density * g,
+                accel_noise_density=sc.sensor.accel_noise_density * a,
             )
-            row["label"] = _grade_label(g, a, base)
             res = simulate(dataclasses.replace(sc, sensor=sensor), frames=False)
             est = VehicleEstimator(cfg, keep_series=True)
             est.process(block_from_streams(cfg, res.sensors, speed=sc.speed))

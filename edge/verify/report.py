@@ -666,7 +666,6 @@ def write_report(
     Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
-
 def _force_table(ft: dict, label: str | None) -> list[str]:
     """The M_FF tracking table of one variant (``label`` None: the estimator of the first variant)."""
     if not ft:
@@ -689,6 +688,7 @@ def _force_table(ft: dict, label: str | None) -> list[str]:
         )
     lines.append("")
     return lines
+
 
 def _num(v) -> str:
     if v is None:
