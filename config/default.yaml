@@ -63,6 +63,7 @@ dbc:
   gnss: {position_message: GNSS_Position, motion_message: GNSS_Motion}   # GNSS messages on the bus; null = none
 
 # One 6-axis box per axlebox (one instrumented axlebox per wheelset) and per bogie frame, by name.
+# A wheelset may carry two boxes, one per axlebox (position y of opposite sign): config/two-boxes.yaml.
 # role: wheelset or bogie; index: wheelset 1..4 (1 leads bogie 1) or bogie 1..2.
 # position: m from the centre of the body the box is mounted on (wheelset or bogie frame), in vehicle
 # axes; orientation_deg: roll, pitch, yaw that take the box's axes to the vehicle's axes.
@@ -170,6 +171,7 @@ conditioning:                 # the same linear filter on every signal (edge/est
   lowpass_hz: 20.0            # Hz, anti-noise corner before the estimator
   yaw_from_accel_hz: null     # Hz: above it an off-centre box's yaw rate comes from a_x = -psi'' y; null = gyro only
   yaw_from_accel_min_offset: 0.3   # m: boxes nearer the centre line than this keep the gyro only
+  pair_yaw_crossover_hz: 0.1  # Hz: two boxes per wheelset: averaged gyros below it, differential a_x / track of the boxes above; null = gyros only
 
 estimator:
   gain: steady_state          # steady_state (constant Kalman gain) or time_varying
@@ -183,6 +185,7 @@ estimator:
     displacement_noise: 2.0e-4   # integrated displacement measurement sd, m
     angle_noise: 5.0e-5       # integrated angle measurement sd, rad
     discretisation: exact     # model sampling: exact (matrix exponential, input hold) or tustin (trapezoidal)
+    yaw_acceleration_noise: 6.0e-3   # rad/s^2, sd of the wheelset yaw acceleration, the 5th measurement of a two-box wheelset; null = unused
   divergence_limit: 1.0e6     # N: an |F| estimate beyond this restarts the estimator
 
 assessment:

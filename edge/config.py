@@ -617,6 +617,12 @@ class ConditioningConfig:
     yaw_from_accel_hz: float | None = field(default=None, **_positive(max=50.0))
     # m: boxes nearer the centre line than this keep the gyro only
     yaw_from_accel_min_offset: float = field(default=0.3, **_positive(max=5.0))
+    # Hz: a wheelset with two boxes (one per axlebox) takes its yaw rate from the averaged gyros below
+    # this and from the differential longitudinal acceleration (a_x,L - a_x,R) / (y_R - y_L) = psi''
+    # above it (2nd-order complementary pair); null = averaged gyros only. The noise spectra of
+    # BMI088-class boxes 2 m apart cross at ~1.1 Hz; the pair's gyro branch leaks a decade above its
+    # crossover, so it sits below the conditioning's 1 Hz high-pass (docs/sensors.md)
+    pair_yaw_crossover_hz: float | None = field(default=0.1, **_positive(max=50.0))
 
 
 @dataclass(frozen=True)
@@ -631,6 +637,9 @@ class EstimatorTuning:
     # how the model is sampled: "tustin" (trapezoidal, the conditioning filters' own calculus) or
     # "exact" (matrix exponential with the estimator's input hold); see edge/estimate/model.py
     discretisation: Literal["tustin", "exact"] = "exact"
+    # rad/s^2, sd of the wheelset yaw acceleration: the 5th measurement a wheelset with two boxes adds
+    # (null = not used); the BMI088-class pair's differential a_x noise through the conditioning
+    yaw_acceleration_noise: float | None = field(default=6.0e-3, **_positive(max=1.0e3))
 
 
 @dataclass(frozen=True)
@@ -870,6 +879,9 @@ class WaysideConfig:
 # Whole service config
 
 
+MIN_AXLEBOX_SPAN = 0.5  # m: two boxes of one wheelset closer than this are not on opposite axleboxes
+
+
 @dataclass(frozen=True)
 class EdgeConfig:
     vehicle: VehicleParams
@@ -897,9 +909,7 @@ class EdgeConfig:
         names = [n.name for n in self.nodes]
         if len(set(names)) != len(names):
             raise ValueError("node names must be unique")
-        wheelsets = [n.index for n in self.nodes if n.role == "wheelset"]
-        if len(set(wheelsets)) != len(wheelsets):
-            raise ValueError("two nodes claim the same wheelset index")
+        self._check_axlebox_pairs()
         nyquist = 0.5 / self.align.step
         c = self.conditioning
         if not c.lowpass_hz < nyquist:
@@ -913,6 +923,42 @@ class EdgeConfig:
         if self.assessment.output_rate > 1.0 / self.align.step:
             raise ConfigError(f"must be at most the tick rate 1 / align.step ({1.0 / self.align.step:g} /s)",
                               key="assessment.output_rate")
+
+    def _check_axlebox_pairs(self) -> None:
+        """A wheelset carries one box, or two: one on each axlebox (opposite sides of the centre line)."""
+        by_ws: dict[int, list[NodeConfig]] = {}
+        for n in self.nodes:
+            if n.role == "wheelset":
+                by_ws.setdefault(n.index, []).append(n)
+        for ws, group in sorted(by_ws.items()):
+            names = ", ".join(n.name for n in group)
+            if len(group) > 2:
+                raise ConfigError(f"wheelset {ws} has {len(group)} boxes ({names}): at most two, one per "
+                                  "axlebox", key=f"nodes.{group[2].name}.index")
+            if len(group) == 2:
+                ya, yb = (float(n.position[1]) for n in group)
+                if not (ya * yb < 0.0 and abs(ya - yb) >= MIN_AXLEBOX_SPAN):
+                    raise ConfigError(
+                        f"the two boxes of wheelset {ws} ({names}) sit on opposite axleboxes: position y of "
+                        f"opposite sign and at least {MIN_AXLEBOX_SPAN:g} m apart, got {ya:g} and {yb:g} m",
+                        key=f"nodes.{group[1].name}.position",
+                    )
+
+    def axlebox_pairs(self) -> dict[int, tuple[NodeConfig, NodeConfig | None]]:
+        """Per wheelset index: (its box, the box on the other axlebox or None). With two boxes the
+        first is the left-hand one (position y > 0), the second the right-hand one."""
+        out: dict[int, list[NodeConfig]] = {}
+        for n in self.nodes:
+            if n.role == "wheelset":
+                out.setdefault(n.index, []).append(n)
+        pairs: dict[int, tuple[NodeConfig, NodeConfig | None]] = {}
+        for ws, group in out.items():
+            if len(group) == 1:
+                pairs[ws] = (group[0], None)
+            else:
+                left, right = sorted(group, key=lambda n: -float(n.position[1]))
+                pairs[ws] = (left, right)
+        return pairs
 
     def resolve(self, relative: str) -> Path:
         """Resolve a path from the config. Paths set in a file were made absolute at load, against that

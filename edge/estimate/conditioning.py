@@ -36,6 +36,24 @@ Steps, per node (sensor box):
    any mounting misalignment (0.5 deg: ~1 % of it, more than the yaw signal at low adhesion), and
    longitudinal axlebox vibration adds to it. Check both on track data before turning this on.
 
+5. **Two boxes per wheelset** (a node map with a box on each axlebox of a wheelset, e.g.
+   ``config/two-boxes.yaml``; ``partners`` below). The pair is fused into the one column pair the
+   wheelset's estimator reads: the lateral acceleration and the gyro yaw rate are the means of the two
+   boxes (independent white noise: half the noise power; the mirrored lateral offsets cancel the
+   -y r^2 term), the longitudinal accelerations give the yaw acceleration from their difference,
+   psi'' = -(a_x,L - a_x,R) / (y_L - y_R) (the common-mode a_x0, traction and braking, cancels), and the
+   yaw rate is the complementary blend of 4. with that psi'' above ``conditioning.pair_yaw_crossover_hz``.
+   Crossover: the yaw-acceleration noise density of the averaged gyros is 2 pi f n_g / sqrt(2), that of
+   the differential accelerometers sqrt(2) n_a / (y_L - y_R); they cross at f = 2 n_a / (2 pi n_g
+   (y_L - y_R)) = 1.1 Hz for BMI088-class boxes (n_a 1.7e-3 m/s^2/sqrt(Hz), n_g 2.4e-4 rad/s/sqrt(Hz))
+   2 m apart, and the measured spectra (:func:`yaw_noise_crossover`, ``python -m edge.bench sensors``)
+   put it at the same place: the accelerometer pair is the quieter yaw sensor everywhere the
+   conditioning passes (its high-pass is at 1 Hz). The 2nd-order pair's gyro branch L falls off only as
+   2 zeta f_c / f above the crossover, so the crossover goes a decade below that band: 0.1 Hz (the
+   M_FF error at mu 0.072 grows monotonically from 0.1 to 3 Hz, docs/sensors.md). The same caveat as 4. holds for a vehicle (vertical axlebox acceleration leaking into
+   a_x through misalignment does not cancel in the difference unless both boxes are aligned alike).
+   A missing sample of either box is a missing sample of the wheelset.
+
 Filters are stateful (``sosfilt`` with carried ``zi``), so processing a record in one call or in any split
 gives the same output. Per-node resets zero that node's filter states.
 """
@@ -124,25 +142,49 @@ def yaw_blend_sos(crossover_hz: float, fs: float) -> tuple[np.ndarray, np.ndarra
 
 
 class Conditioner:
-    """Stateful conditioning of the nodes of one vehicle (the nodes that feed wheelset estimators)."""
+    """Stateful conditioning of the nodes of one vehicle (the nodes that feed wheelset estimators).
 
-    def __init__(self, cfg: EdgeConfig, fs: float, nodes: list[NodeConfig]) -> None:
+    ``partners`` maps a wheelset node's name to the box on that wheelset's other axlebox: the pair is
+    fused into the node's columns (5. above); the partner has no columns of its own.
+    """
+
+    def __init__(
+        self,
+        cfg: EdgeConfig,
+        fs: float,
+        nodes: list[NodeConfig],
+        partners: dict[str, NodeConfig] | None = None,
+    ) -> None:
         self.cfg = cfg
         self.fs = fs
         self.nodes = list(nodes)
         self.names = [n.name for n in self.nodes]
-        self.R = {n.name: rotation_matrix(n.orientation_deg) for n in self.nodes}
+        self.partners = {k: v.name for k, v in (partners or {}).items()}
+        self.primary_of = {v: k for k, v in self.partners.items()}
+        self.R = {n.name: rotation_matrix(n.orientation_deg) for n in [*self.nodes, *(partners or {}).values()]}
         self.lever = {n.name: float(n.position[0]) for n in self.nodes}
         c = cfg.conditioning
+        # a fused pair: lever arm of the pair's mid-point, lateral distance y_L - y_R of the two boxes
+        self.pair_span: dict[str, float] = {}
+        for name, q in (partners or {}).items():
+            node = self.nodes[self.names.index(name)]
+            self.lever[name] = 0.5 * (float(node.position[0]) + float(q.position[0]))
+            self.pair_span[name] = float(node.position[1]) - float(q.position[1])
         # boxes whose yaw rate blends in -a_x / y (see 4. above)
         self.yaw_arm = {
             n.name: float(n.position[1])
             for n in self.nodes
-            if c.yaw_from_accel_hz is not None and abs(float(n.position[1])) >= c.yaw_from_accel_min_offset
+            if c.yaw_from_accel_hz is not None
+            and abs(float(n.position[1])) >= c.yaw_from_accel_min_offset
+            and n.name not in self.partners
         }
         if self.yaw_arm:
             self.blend = yaw_blend_sos(c.yaw_from_accel_hz, fs)
             self.blend_unit = (fd.sosfilt_zi(self.blend[0]), fd.sosfilt_zi(self.blend[1]))
+        self.pair_blend = None
+        if self.partners and c.pair_yaw_crossover_hz is not None:
+            sos = yaw_blend_sos(c.pair_yaw_crossover_hz, fs)
+            self.pair_blend = (sos, (fd.sosfilt_zi(sos[0]), fd.sosfilt_zi(sos[1])))
         self.sos = {k: design_sos(cfg.conditioning, fs, k) for k in KINDS}
         self.ncol = 2 * len(self.nodes)  # per node: lateral acceleration, yaw rate
         # filter state giving a steady output for a constant unit input (per filter kind)
@@ -159,14 +201,18 @@ class Conditioner:
         if names is None:
             self.zi = {k: np.zeros((s.shape[0], 2, self.ncol)) for k, s in self.sos.items()}
             self.unprimed = np.ones(self.ncol, dtype=bool)
-            self.blend_zi: dict[str, tuple[np.ndarray, np.ndarray] | None] = {n: None for n in self.yaw_arm}
+            self.blend_zi: dict[str, tuple[np.ndarray, np.ndarray] | None] = {
+                n: None for n in [*self.yaw_arm, *self.partners]
+            }
             return
+        # a partner box restarts the columns of the pair it is fused into
+        names = list(dict.fromkeys(self.primary_of.get(n, n) for n in names))
         for name in names:
             j = self.names.index(name)
             for zi in self.zi.values():
                 zi[:, :, 2 * j : 2 * j + 2] = 0.0
             self.unprimed[2 * j : 2 * j + 2] = True
-            if name in self.yaw_arm:
+            if name in self.blend_zi:
                 self.blend_zi[name] = None
 
     def vehicle_axes(self, data: dict[str, np.ndarray]) -> np.ndarray:
@@ -176,21 +222,53 @@ class Conditioner:
             x = data[name]
             acc = x[:, 0:3] @ self.R[name].T
             gyr = x[:, 3:6] @ self.R[name].T
+            if name in self.partners:
+                ay, rate = self._fuse_pair(name, acc, gyr, data[self.partners[name]])
+                cols.append(ay)
+                cols.append(rate)
+                continue
             cols.append(acc[:, 1])
             cols.append(self._yaw_rate(name, gyr[:, 2], acc[:, 0]) if name in self.yaw_arm else gyr[:, 2])
         raw = np.column_stack(cols) if cols else np.zeros((0, 0))
         return np.where(np.isfinite(raw), raw, 0.0)
 
-    def _yaw_rate(self, name: str, rate: np.ndarray, ax: np.ndarray) -> np.ndarray:
-        """Gyro yaw rate blended with -a_x / y above the crossover (stateful, primed like the W filters)."""
+    def _fuse_pair(
+        self, name: str, acc: np.ndarray, gyr: np.ndarray, other: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(lateral acceleration, yaw rate) of a two-box wheelset (5. above), vehicle axes."""
+        q = self.partners[name]
+        acc_q = other[:, 0:3] @ self.R[q].T
+        gyr_q = other[:, 3:6] @ self.R[q].T
+        ay = 0.5 * (acc[:, 1] + acc_q[:, 1])
+        rate = 0.5 * (gyr[:, 2] + gyr_q[:, 2])
+        if self.pair_blend is None:
+            return ay, rate
+        # a_x = a_x0 - psi'' y on each box: the difference over the boxes' lateral distance is -psi''
+        yaw_acc = -(acc[:, 0] - acc_q[:, 0]) / self.pair_span[name]
+        return ay, self._yaw_rate(name, rate, yaw_acc, blend=self.pair_blend, accel_is_yaw_acc=True)
+
+    def _yaw_rate(
+        self,
+        name: str,
+        rate: np.ndarray,
+        ax: np.ndarray,
+        *,
+        blend: tuple | None = None,
+        accel_is_yaw_acc: bool = False,
+    ) -> np.ndarray:
+        """Gyro yaw rate blended with -a_x / y (or a given yaw acceleration) above the crossover
+        (stateful, primed like the W filters)."""
         rate = np.where(np.isfinite(rate), rate, 0.0)
-        yaw_acc = np.where(np.isfinite(ax), -ax / self.yaw_arm[name], 0.0)
+        if accel_is_yaw_acc:
+            yaw_acc = np.where(np.isfinite(ax), ax, 0.0)
+        else:
+            yaw_acc = np.where(np.isfinite(ax), -ax / self.yaw_arm[name], 0.0)
         if rate.shape[0] == 0:
             return rate
-        low, high = self.blend
+        (low, high), unit = blend if blend is not None else (self.blend, self.blend_unit)
         zi = self.blend_zi[name]
         if zi is None:  # steady state for the first sample (L has unit DC gain, H(s)/s none)
-            zi = (self.blend_unit[0] * rate[0], self.blend_unit[1] * 0.0)
+            zi = (unit[0] * rate[0], unit[1] * 0.0)
         r_low, z_low = sosfilt(low, rate, zi=zi[0])
         r_high, z_high = sosfilt(high, yaw_acc, zi=zi[1])
         self.blend_zi[name] = (z_low, z_high)
@@ -222,3 +300,30 @@ class Conditioner:
         vy_b = f["int1"][:, ab] - xb * f["acc"][:, rb]
         u = np.column_stack([y_b, vy_b, f["int1"][:, rb], f["acc"][:, rb]])
         return WheelsetSignals(z=z, u=u, vy_w=vy_w, yaw_acc_w=f["diff"][:, rw])
+
+
+def yaw_noise_crossover(f: np.ndarray, rate_psd: np.ndarray, yaw_acc_psd: np.ndarray) -> float | None:
+    """The frequency (Hz) above which the accelerometer-derived yaw acceleration is the quieter yaw sensor.
+
+    ``rate_psd``: one-sided noise spectrum of the gyro yaw rate, (rad/s)^2/Hz; ``yaw_acc_psd``: that of
+    the accelerometer-derived yaw acceleration, (rad/s^2)^2/Hz, both at the frequencies ``f``. The gyro's
+    noise as a yaw acceleration is (2 pi f)^2 ``rate_psd``; the crossover is where the two spectra cross
+    (log-interpolated between bins), the lowest crossing above which the accelerometers stay quieter.
+    None when they never cross in ``f`` (f > 0 only).
+    """
+    f = np.asarray(f, dtype=float)
+    keep = f > 0
+    f = f[keep]
+    gyro = (2 * np.pi * f) ** 2 * np.asarray(rate_psd, dtype=float)[keep]
+    acc = np.asarray(yaw_acc_psd, dtype=float)[keep]
+    ratio = np.log(np.maximum(gyro, 1e-300)) - np.log(np.maximum(acc, 1e-300))  # > 0: gyro the noisier
+    above = ratio > 0
+    if not above.any() or above.all():
+        return None
+    # the last bin where the gyro is still the quieter, below the first bin after which it never is
+    i = int(np.flatnonzero(~above)[-1])
+    if i + 1 >= f.shape[0]:
+        return None
+    r0, r1 = ratio[i], ratio[i + 1]
+    w = -r0 / (r1 - r0)
+    return float(np.exp(np.log(f[i]) + w * (np.log(f[i + 1]) - np.log(f[i]))))

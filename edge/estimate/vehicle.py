@@ -1,7 +1,8 @@
 """Vehicle estimator: aligned sensor blocks -> per-wheelset contact-force estimates and adhesion.
 
 One estimator per instrumented wheelset (a wheelset with its own box and a box on its bogie frame, from
-the node map). Per block: conditioning (:mod:`edge.estimate.conditioning`) -> constant-gain Kalman
+the node map; a wheelset with a box on each axlebox has the pair fused by the conditioning and its yaw
+acceleration as a 5th measurement, ``estimator.tuning.yaw_acceleration_noise``). Per block: conditioning (:mod:`edge.estimate.conditioning`) -> constant-gain Kalman
 filter of the wheelset model (:mod:`edge.estimate.model`, :mod:`edge.estimate.kalman`) -> assessment
 (:mod:`edge.assess.adhesion`). Estimates are
 emitted at the ticks whose absolute index k = round(t/dt) is a multiple of dt^-1/output_rate, so the
@@ -92,9 +93,12 @@ class VehicleEstimator:
         self.fs = 1.0 / self.dt
         self.keep_series = keep_series
         self.lookup = lookup if lookup is not None else load_lookup(cfg)
-        ws_nodes = {n.index: n for n in cfg.nodes if n.role == "wheelset"}
+        axleboxes = cfg.axlebox_pairs()  # wheelset -> (its box, the box on its other axlebox or None)
+        ws_nodes = {ws: boxes[0] for ws, boxes in axleboxes.items()}
         bg_nodes = {n.index: n for n in cfg.nodes if n.role == "bogie"}
         self.pairs: dict[int, tuple[str, str]] = {}
+        # wheelsets with a second box: its name (fused into the first box's columns by the conditioner)
+        self.partners: dict[int, str] = {}
         for ws in sorted(ws_nodes):
             bg = bg_nodes.get(cfg.bogie_of(ws))
             if bg is None:
@@ -103,9 +107,19 @@ class VehicleEstimator:
                 )
                 continue
             self.pairs[ws] = (ws_nodes[ws].name, bg.name)
+            if axleboxes[ws][1] is not None:
+                self.partners[ws] = axleboxes[ws][1].name
         used = sorted({n for pair in self.pairs.values() for n in pair})
-        self.node_names = used
-        self.conditioner = Conditioner(cfg, self.fs, [cfg.node(n) for n in used])
+        self.node_names = sorted({*used, *self.partners.values()})
+        self.conditioner = Conditioner(
+            cfg,
+            self.fs,
+            [cfg.node(n) for n in used],
+            partners={self.pairs[ws][0]: cfg.node(q) for ws, q in self.partners.items()},
+        )
+        # a two-box wheelset measures its yaw acceleration (5th measurement, docs/sensors.md)
+        sd_yaw_acc = cfg.estimator.tuning.yaw_acceleration_noise
+        self.yaw_acc_measured = {ws: ws in self.partners and sd_yaw_acc is not None for ws in self.pairs}
         self.models = {
             ws: wheelset_model(
                 cfg.vehicle,
@@ -114,6 +128,7 @@ class VehicleEstimator:
                 self.dt,
                 include_damping=cfg.estimator.include_damping,
                 hold=HOLD,
+                yaw_acceleration_noise=sd_yaw_acc if self.yaw_acc_measured[ws] else None,
             )
             for ws in self.pairs
         }
@@ -233,6 +248,8 @@ class VehicleEstimator:
         """Conditioning, Kalman filter and windowed moments per wheelset, in segments split at the ticks
         where a node restarts (its filters restart there); the segments' outputs joined per wheelset."""
         ws_restart = {ws: restart[a] | restart[b] for ws, (a, b) in self.pairs.items()}
+        for ws, q in self.partners.items():
+            ws_restart[ws] = ws_restart[ws] | restart[q]
         cuts = sorted({0, n, *np.flatnonzero(np.any([restart[k] for k in self.node_names], axis=0)).tolist()})
         per_ws: dict[int, dict[str, list[np.ndarray]]] = {ws: {} for ws in self.pairs}
         for s, e in zip(cuts[:-1], cuts[1:], strict=True):
@@ -262,8 +279,12 @@ class VehicleEstimator:
         }
         for ws, (wn, bn) in self.pairs.items():
             badw = bad[wn] | bad[bn]
+            heldw = held[wn] | held[bn]
+            if ws in self.partners:  # either box of a two-box wheelset
+                badw = badw | bad[self.partners[ws]]
+                heldw = heldw | held[self.partners[ws]]
             parts[ws]["quality"][badw] |= int(Quality.MISSING)
-            parts[ws]["quality"][held[wn] | held[bn]] |= int(Quality.HELD)
+            parts[ws]["quality"][heldw] |= int(Quality.HELD)
             parts[ws]["bad"] = badw
 
     def _pooled_moments(self, ws: int, parts: dict, pooled: dict, q: np.ndarray, badw: np.ndarray, n: int):
@@ -391,6 +412,7 @@ class VehicleEstimator:
             self._since_reset[ws] = 0
             self._since_start[ws] = 0
         n = sig.z.shape[0]
+        z = np.column_stack([sig.z, sig.yaw_acc_w]) if self.yaw_acc_measured[ws] else sig.z
         x = np.empty((n, 6))
         diverged = np.zeros(n, dtype=bool)
         k = 0
@@ -398,7 +420,7 @@ class VehicleEstimator:
         span = n  # after a divergence, look ahead in short spans first (keeps repeated resets linear)
         while k < n:
             e = min(n, k + span)
-            xs = kf.run(sig.u[k:e], sig.z[k:e])
+            xs = kf.run(sig.u[k:e], z[k:e])
             forces = xs[:, [I_F, I_M]]
             bad = ~np.all(np.isfinite(forces), axis=1) | np.any(np.abs(forces) > limit, axis=1)
             if not bad.any():
