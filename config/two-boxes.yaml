@@ -137,3 +137,9 @@ nodes:
       ax: {message: WS4R_Sample, signal: AccelX}
       ay: {message: WS4R_Sample, signal: AccelY}
       gz: {message: WS4R_Sample, signal: GyroZ}
+
+conditioning:
+  # the bogie boxes' yaw from their longitudinal accelerometer too (above 0.1 Hz), so that the wheelset's
+  # and the bogie's yaw angles pass the same (accelerometer) filter of the part: M_FF rests on their
+  # small difference, and the gyro's and the accelerometer's filter delays differ (docs/sensors.md)
+  yaw_from_accel_hz: 0.1

@@ -50,8 +50,12 @@ Steps, per node (sensor box):
    put it at the same place: the accelerometer pair is the quieter yaw sensor everywhere the
    conditioning passes (its high-pass is at 1 Hz). The 2nd-order pair's gyro branch L falls off only as
    2 zeta f_c / f above the crossover, so the crossover goes a decade below that band: 0.1 Hz (the
-   M_FF error at mu 0.072 grows monotonically from 0.1 to 3 Hz, docs/sensors.md). The same caveat as 4. holds for a vehicle (vertical axlebox acceleration leaking into
-   a_x through misalignment does not cancel in the difference unless both boxes are aligned alike).
+   M_FF error at mu 0.072 grows monotonically from 0.1 to 3 Hz, docs/sensors.md). M_FF rests on the
+   small difference psi_b - psi_w, and a part's accelerometer and gyro filters differ in delay (BMI088:
+   2.8 against 3.5 ms), so the bogie boxes' yaw should come from their accelerometers as well
+   (``yaw_from_accel_hz``, as config/two-boxes.yaml sets). The same caveat as 4. holds for a vehicle
+   (vertical axlebox acceleration leaking into a_x through misalignment does not cancel in the
+   difference unless both boxes are aligned alike).
    A missing sample of either box is a missing sample of the wheelset.
 
 Filters are stateful (``sosfilt`` with carried ``zi``), so processing a record in one call or in any split
@@ -161,7 +165,8 @@ class Conditioner:
         self.names = [n.name for n in self.nodes]
         self.partners = {k: v.name for k, v in (partners or {}).items()}
         self.primary_of = {v: k for k, v in self.partners.items()}
-        self.R = {n.name: rotation_matrix(n.orientation_deg) for n in [*self.nodes, *(partners or {}).values()]}
+        boxes = [*self.nodes, *(partners or {}).values()]
+        self.R = {n.name: rotation_matrix(n.orientation_deg) for n in boxes}
         self.lever = {n.name: float(n.position[0]) for n in self.nodes}
         c = cfg.conditioning
         # a fused pair: lever arm of the pair's mid-point, lateral distance y_L - y_R of the two boxes

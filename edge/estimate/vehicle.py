@@ -2,11 +2,12 @@
 
 One estimator per instrumented wheelset (a wheelset with its own box and a box on its bogie frame, from
 the node map; a wheelset with a box on each axlebox has the pair fused by the conditioning and its yaw
-acceleration as a 5th measurement, ``estimator.tuning.yaw_acceleration_noise``). Per block: conditioning (:mod:`edge.estimate.conditioning`) -> constant-gain Kalman
-filter of the wheelset model (:mod:`edge.estimate.model`, :mod:`edge.estimate.kalman`) -> assessment
-(:mod:`edge.assess.adhesion`). Estimates are
-emitted at the ticks whose absolute index k = round(t/dt) is a multiple of dt^-1/output_rate, so the
-output instants are on the tick grid and independent of how the ticks were split into blocks.
+acceleration as a 5th measurement, ``estimator.tuning.yaw_acceleration_noise``). Per block:
+conditioning (:mod:`edge.estimate.conditioning`) -> constant-gain Kalman filter of the wheelset model
+(:mod:`edge.estimate.model`, :mod:`edge.estimate.kalman`) -> assessment (:mod:`edge.assess.adhesion`).
+Estimates are emitted at the ticks whose absolute index k = round(t/dt) is a multiple of
+dt^-1/output_rate, so the output instants are on the tick grid and independent of how the ticks were split
+into blocks.
 
 Guards (all per wheelset, flagged with :class:`~edge.records.Quality` bits):
 
