@@ -52,11 +52,12 @@ def _clean(sensor):
     )
 
 
-def _sense(res, params, *, partner: bool = False):
+def _sense(res, params, *, nodes=None, bogie_params=None):
     """Re-sample every box of ``res`` with ``params`` (the simulator's own seeds: same noise as the run).
 
-    ``partner``: instead, the wheelset boxes' partners on the other axlebox (lateral offset mirrored,
-    independent noise seeds); bogie boxes as in the run.
+    ``nodes``: the boxes of another node map instead of the run's (e.g. config/two-boxes.yaml: a box on
+    each axlebox; every box draws from its own seed, by name, as in the simulator); ``bogie_params``:
+    another part on the bogie frames.
     """
     from edge.sim.frames import FrameEncoder
     from edge.sim.run import _SEED_SENSOR, _dbc_scales, _name_tag, _rng
@@ -64,22 +65,17 @@ def _sense(res, params, *, partner: bool = False):
     sc = res.scenario
     enc = FrameEncoder(res.config)
     out = {}
-    for node in res.config.nodes:
+    for node in res.config.nodes if nodes is None else nodes:
         ra, la, rg, lg = _dbc_scales(enc, node)
-        tags = [_SEED_SENSOR, _name_tag(node.name)]
-        placed = node
-        if partner and node.role == "wheelset":
-            x, y, z = node.position
-            placed = dataclasses.replace(node, position=(x, -y, z))
-            tags.append(2)
+        part = bogie_params if bogie_params is not None and node.role == "bogie" else params
         out[node.name] = sense_box(
-            placed,
+            node,
             res.motion,
-            params,
+            part,
             sample_rate=sc.output.sample_rate,
             start_time=sc.start_time,
             duration=sc.duration,
-            rng=_rng(sc.seed, *tags),
+            rng=_rng(sc.seed, _SEED_SENSOR, _name_tag(node.name)),
             accel_resolution=ra,
             accel_limit=la,
             gyro_resolution=rg,

@@ -311,24 +311,30 @@ def yaw_noise_crossover(f: np.ndarray, rate_psd: np.ndarray, yaw_acc_psd: np.nda
     """The frequency (Hz) above which the accelerometer-derived yaw acceleration is the quieter yaw sensor.
 
     ``rate_psd``: one-sided noise spectrum of the gyro yaw rate, (rad/s)^2/Hz; ``yaw_acc_psd``: that of
-    the accelerometer-derived yaw acceleration, (rad/s^2)^2/Hz, both at the frequencies ``f``. The gyro's
-    noise as a yaw acceleration is (2 pi f)^2 ``rate_psd``; the crossover is where the two spectra cross
-    (log-interpolated between bins), the lowest crossing above which the accelerometers stay quieter.
-    None when they never cross in ``f`` (f > 0 only).
+    the accelerometer-derived yaw acceleration, (rad/s^2)^2/Hz, both at the frequencies ``f`` (e.g. from
+    Welch's method). The gyro's noise as a yaw acceleration is (2 pi f)^2 ``rate_psd``. Both spectra are
+    averaged in third-octave bands (an estimated spectrum scatters bin to bin) and the crossover is the
+    lowest band edge where the gyro turns from the quieter to the noisier, log-interpolated between
+    band centres. None when they do not cross that way.
     """
     f = np.asarray(f, dtype=float)
     keep = f > 0
     f = f[keep]
+    if f.shape[0] < 2:
+        return None
     gyro = (2 * np.pi * f) ** 2 * np.asarray(rate_psd, dtype=float)[keep]
     acc = np.asarray(yaw_acc_psd, dtype=float)[keep]
-    ratio = np.log(np.maximum(gyro, 1e-300)) - np.log(np.maximum(acc, 1e-300))  # > 0: gyro the noisier
-    above = ratio > 0
-    if not above.any() or above.all():
-        return None
-    # the last bin where the gyro is still the quieter, below the first bin after which it never is
-    i = int(np.flatnonzero(~above)[-1])
-    if i + 1 >= f.shape[0]:
-        return None
-    r0, r1 = ratio[i], ratio[i + 1]
-    w = -r0 / (r1 - r0)
-    return float(np.exp(np.log(f[i]) + w * (np.log(f[i + 1]) - np.log(f[i]))))
+    edges = f[0] * 2.0 ** (np.arange(0.0, np.log2(f[-1] / f[0]) + 1.0 / 3.0, 1.0 / 3.0))
+    centres, ratio = [], []
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        sel = (f >= lo) & (f < hi)
+        if not sel.any():
+            continue
+        centres.append(np.sqrt(lo * hi))
+        g, a = float(np.mean(gyro[sel])), float(np.mean(acc[sel]))
+        ratio.append(np.log(max(g, 1e-300)) - np.log(max(a, 1e-300)))  # > 0: the gyro the noisier
+    for i in range(1, len(ratio)):
+        if ratio[i - 1] <= 0.0 < ratio[i]:
+            w = -ratio[i - 1] / (ratio[i] - ratio[i - 1])
+            return float(np.exp(np.log(centres[i - 1]) + w * (np.log(centres[i]) - np.log(centres[i - 1]))))
+    return None
