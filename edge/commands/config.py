@@ -141,7 +141,7 @@ def check_summary(loaded: Any) -> str:
     lookup = load_lookup(cfg)
     n_user = sum(1 for s in loaded.origins.by_key.values() if s == loaded.user_file)
     n_set = sum(1 for s in loaded.origins.by_key.values() if s != loaded.user_file)
-    wheelsets = sum(1 for n in cfg.nodes if n.role == "wheelset")
+    wheelsets = len({n.index for n in cfg.nodes if n.role == "wheelset"})  # two boxes may share one
     calib = (
         f"{lookup.method} look-up of {len(lookup.points)} points" if lookup is not None else "uncalibrated"
     )

@@ -270,3 +270,20 @@ def test_noise_free_two_boxes_track_the_simulator_moment(cfg2, sim_two_box_clean
     for c, e, _ in figs["two"]:
         assert c >= 0.99 and e <= 0.13
     assert max(e for _, e, _ in figs["two"]) < max(e for _, e, _ in figs["one"])
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("conditioning.pair_yaw_crossover_hz", "-1.0"), ("estimator.tuning.yaw_acceleration_noise", "0.0")],
+)
+def test_new_keys_are_validated_with_key_and_file(tmp_path, key, value):
+    section, *rest = key.split(".")
+    body = value
+    for part in reversed(rest):
+        body = f"{{{part}: {body}}}"
+    path = tmp_path / "bad.yaml"
+    path.write_text(f"{section}: {body}\n")
+    with pytest.raises(ConfigError) as err:
+        load_config(path)
+    assert err.value.key == key and str(path) in str(err.value)
+    assert load_config(None, [f"{key}=null"])  # null: off
