@@ -55,6 +55,7 @@ def _grade_label(g: float, a: float, base: SensorParams) -> str:
     return f"gyro x{g:g} ({gyro:.2g} deg/s/rtHz), accel x{a:g} ({acc:.3g} ug/rtHz)"
 
 
+TWO_BOX_ACCEL_FACTORS = (0.4, 0.2, 0.1)  # accelerometer noise factors on the BMI088, two boxes per wheelset
 TWO_BOXES = "two-boxes.yaml"  # the two-box node map beside the embedded default config
 # the sensor options in order of cost: a grade's unit price first (GRADE_ORDER), then one box per
 # wheelset before two (four more boxes of a consumer part cost less than one industrial IMU)
@@ -191,9 +192,25 @@ def main(overrides: list[str] | None = None) -> dict:
              f" {verdict}", row)
         if cheapest is None and all(met.values()):
             cheapest = (name, boxes)
-    mixed = track(part("bmi088"), boxes=2, bogie=part("adis16495"))
-    out["two_bmi088_adis16495_bogies"] = mixed
-    show("2 x bmi088 per wheelset, adis16495 on the bogie frames", mixed)
+    # the two-box accelerometer sweep: with the yaw from the accelerometers the gyro matters little
+    out["two_boxes_accel_sweep"] = []
+    for a in TWO_BOX_ACCEL_FACTORS:
+        sensor = dataclasses.replace(part("bmi088"), accel_noise_density=base.accel_noise_density * a)
+        row = {"accel_factor": a, **track(sensor, boxes=2)}
+        out["two_boxes_accel_sweep"].append(row)
+        show(f"2 boxes per wheelset, BMI088 but accel x{a:g}"
+             f" ({base.accel_noise_density * a / 9.80665 * 1e6:.3g} ug/rtHz)", row)
+    # a better part on the bogie frames only: as it is (its own filters), and with the wheelset
+    # boxes' filters (bandwidths), which isolates its noise from the mismatch of filter delays
+    tactical = part("adis16495")
+    matched = dataclasses.replace(
+        tactical, accel_bandwidth=base.accel_bandwidth, gyro_bandwidth=base.gyro_bandwidth
+    )
+    for key, bogie, label in (("two_bmi088_adis16495_bogies", tactical, "its own filters"),
+                              ("two_bmi088_adis16495_bogies_matched", matched, "the BMI088's filters")):
+        row = track(part("bmi088"), boxes=2, bogie=bogie)
+        out[key] = row
+        show(f"2 x bmi088 per wheelset, adis16495 noise on the bogie frames with {label}", row)
     out["least_expensive_meeting_targets"] = list(cheapest) if cheapest else None
     if cheapest:
         print(f"least expensive named option meeting F and M targets at mu {TARGET_LEVELS}: "
