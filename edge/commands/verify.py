@@ -215,7 +215,7 @@ def method_calibrations(cfg, specs: list[str]) -> dict[str, str]:
     out: dict[str, str] = {}
     paper = cfg.resolve("calibration-paper.yaml")
     if paper.is_file():
-        out["paper"] = str(paper)
+        out["paper"] = str(paper.resolve())  # absolute: a relative --config would resolve it twice
     for spec in specs:
         if "=" not in spec:
             raise ConfigError(f"expected METHOD=PATH, got {spec!r}", key="--calibration")
