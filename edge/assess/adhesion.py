@@ -300,6 +300,12 @@ class Classifier:
             # spread of log(mu) = |dlog mu / dlog measure| x relative spread of the measure; confidence is
             # the probability that the class does not change under that spread (normal approximation)
             s_mu = np.abs(self.lookup.log_slope(measure)) * spread + 1e-3
+            if self.lookup.upper is not None:
+                # the calibration laws disagree: mu is the lowest they allow, the upper table the highest;
+                # half that gap (log) counts as one more standard deviation of log(mu)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    gap = np.log(self.lookup.upper_mu(measure) / self.lookup(measure))
+                s_mu = np.sqrt(s_mu**2 + np.where(np.isfinite(gap), 0.5 * gap, 0.0) ** 2)
             lm = np.log(np.where(ok, mu, 1.0))
             d = np.minimum(np.abs(lm - np.log(self.low)), np.abs(lm - np.log(self.very_low)))
             conf = np.where(ok, 0.5 * (1.0 + erf(d / (s_mu * np.sqrt(2.0)))), 0.0)

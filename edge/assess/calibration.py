@@ -9,6 +9,11 @@ free-form provenance record, and is stored as YAML::
     points: [[measure, mu], ...]          # sorted by measure, mu strictly monotone
     classes: {low: 0.15, very_low: 0.05}  # optional; when present they override assessment.classes
     provenance: {...}                     # runs, seeds, dates, code version: whatever the fitter records
+    upper_points: [[measure, mu], ...]    # optional: the highest mu the calibration laws allow (below)
+
+Where the calibration pools several contact laws (:func:`fit_envelope`), ``points`` are the *lowest* μ
+any of those laws allows at a measure (the reported μ: the safe side), and ``upper_points`` the highest
+(the most optimistic law's median); the estimator widens its confidence by the gap between the two.
 
 ``adhesion-edge calibrate`` calls :func:`fit_lookup` with the per-tick measures of runs at known
 adhesion levels and saves the result; the estimator loads it with :func:`load_lookup`.
@@ -38,6 +43,8 @@ class Lookup:
     points: tuple[tuple[float, float], ...]  # (measure, mu), sorted by measure
     classes: dict[str, float] | None = None  # {"low": .., "very_low": ..}
     provenance: dict[str, Any] = field(default_factory=dict)
+    # the highest mu the calibration laws allow at a measure (same form as points); None: one law
+    upper: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -61,6 +68,17 @@ class Lookup:
             if lo is None or vlo is None or not 0 < vlo < lo <= 1:
                 raise ValueError(f"classes need 0 < very_low < low <= 1, got {self.classes}")
         object.__setattr__(self, "points", tuple(pts))
+        if self.upper is not None:
+            up = Lookup(self.method, self.upper)  # validated like points
+            object.__setattr__(self, "upper", up.points)
+
+    def upper_mu(self, measure: np.ndarray | float) -> np.ndarray:
+        """The highest mu the calibration laws allow at ``measure`` (= the reported mu without
+        ``upper_points``); never below the reported mu."""
+        lo = self(measure)
+        if self.upper is None:
+            return lo
+        return np.fmax(Lookup(self.method, self.upper)(measure), lo)
 
     @property
     def measures(self) -> np.ndarray:
@@ -104,6 +122,8 @@ class Lookup:
         }
         if self.classes is not None:
             out["classes"] = dict(self.classes)
+        if self.upper is not None:
+            out["upper_points"] = [[float(f"{m:.7g}"), float(f"{u:.6g}")] for m, u in self.upper]
         out["provenance"] = dict(self.provenance)
         return out
 
@@ -118,15 +138,20 @@ class Lookup:
     def from_dict(cls, data: Any, *, file: str | None = None) -> Lookup:
         if not isinstance(data, dict):
             raise ConfigError("a calibration file must contain a mapping", file=file)
-        unknown = sorted(set(data) - {"method", "points", "classes", "provenance"})
+        unknown = sorted(set(data) - {"method", "points", "classes", "provenance", "upper_points"})
         if unknown:
             raise ConfigError(f"unknown key '{unknown[0]}'", file=file, key=unknown[0])
         for key in ("method", "points"):
             if key not in data:
                 raise ConfigError("missing required value", file=file, key=key)
         pts = data["points"]
-        if not isinstance(pts, list) or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in pts):
-            raise ConfigError("expected a list of [measure, mu] pairs", file=file, key="points")
+        for key in ("points", "upper_points"):
+            v = data.get(key)
+            if key in data and (
+                not isinstance(v, list) or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in v)
+            ):
+                raise ConfigError("expected a list of [measure, mu] pairs", file=file, key=key)
+        upper = data.get("upper_points")
         try:
             return cls(
                 method=str(data["method"]),
@@ -135,6 +160,7 @@ class Lookup:
                 if data.get("classes") is None
                 else {k: float(v) for k, v in data["classes"].items()},
                 provenance=dict(data.get("provenance") or {}),
+                upper=None if upper is None else tuple((float(p[0]), float(p[1])) for p in upper),
             )
         except (TypeError, ValueError) as exc:
             raise ConfigError(str(exc), file=file, key="points") from exc
@@ -287,3 +313,118 @@ def load_lookup(cfg: EdgeConfig) -> Lookup | None:
         )
         return None
     return lk
+
+
+def _level_values(values: Any) -> np.ndarray | None:
+    """A level's finite measures, non-positive ones at a small positive floor (as fit_lookup keeps them);
+    None when there are none (or none positive)."""
+    v = np.asarray(values, dtype=float).ravel()
+    v = v[np.isfinite(v)]
+    if v.size == 0 or not np.any(v > 0):
+        return None
+    return np.maximum(v, 1e-6 * float(np.max(v)))
+
+
+def fit_envelope(
+    measures_by_law: dict[str, dict[float, np.ndarray]],
+    *,
+    method: str = "creep_slope",
+    classes: dict[str, float] | None = None,
+    provenance: dict[str, Any] | None = None,
+    quantile: float = 0.95,
+    quantile_very_low: float = 0.99,
+    low_threshold: float = 0.15,
+    very_low_threshold: float = 0.05,
+    dry_floor: float | None = None,
+    law_margin: float = 0.5,
+    dry_ramp: float = 0.05,
+    wet_ceiling: float = 0.98,
+) -> Lookup:
+    """The safe-side look-up of several contact laws: at each measure, the lowest μ any law allows.
+
+    ``measures_by_law`` maps each calibration law (or a fleet's labelled runs, as one 'law') to its
+    measures per true μ (as :func:`fit_lookup` takes them). Per wet level (μ < ``low_threshold``) every
+    law places the level at its safe-side quantile Q_L (``quantile``; ``quantile_very_low`` below
+    ``very_low_threshold``): 95 % / 99 % of that law's windows read at or below it. The level's point is
+    the largest of them, widened by the laws' disagreement,
+
+        point = max_L Q_L x (max_L Q_L / min_L Q_L) ** law_margin
+
+    so a reading reaches a wet level's μ only where *every* calibration law would read it at or above
+    that μ, and a law that was not calibrated on may lie beyond the known laws by ``law_margin`` of their
+    spread (in log). With one law it is that law's quantile (:func:`fit_lookup` ``safe``).
+
+    Dry levels: with ``dry_floor`` (a measure normalised by the vehicle's dry baseline) a reading is dry
+    only at or above the floor: the points are (floor, ``low_threshold``) and (floor x (1 + ``dry_ramp``),
+    the top calibrated μ); the intermediate dry levels, where the laws disagree most (Polach's slope
+    falls between μ 0.55 and 0.3, Kalker/SHE's only below 0.15), carry no point. Wet points stay at or
+    below ``wet_ceiling`` x floor, so the dry class keeps its margin whatever the wet levels did.
+    Without a floor each dry level's point is the smallest of the laws' (1 - ``quantile``) quantiles.
+
+    ``upper_points`` (two or more laws) are the highest μ the laws allow: per level the smallest of the
+    laws' medians, dry levels included (no floor: where one law's μ 0.3 reads like another's μ 0.05, the
+    interval says so). The estimator widens its confidence by the gap between the two tables.
+    Points are made strictly increasing in μ (running maximum, then a tiny step), as :func:`fit_lookup`.
+    """
+    for qq in (quantile, quantile_very_low):
+        if not 0.5 <= qq < 1.0:
+            raise ValueError(f"quantiles must be in [0.5, 1), got {qq}")
+    if law_margin < 0:
+        raise ValueError(f"law_margin must be >= 0, got {law_margin}")
+    per: dict[float, dict[str, np.ndarray]] = {}
+    for law, levels in measures_by_law.items():
+        for mu, values in levels.items():
+            v = _level_values(values)
+            if v is not None:
+                per.setdefault(float(mu), {})[law] = v
+    if len(per) < 2:
+        raise ValueError("need measures at two or more adhesion levels")
+    mus = sorted(per)
+    top = mus[-1]
+    lower: list[tuple[float, float]] = []
+    upper: list[tuple[float, float]] = []
+    spread: dict[float, dict[str, list]] = {}
+    for mu in mus:
+        laws = per[mu]
+        spread[mu] = {
+            law: [float(np.percentile(v, 5)), float(np.median(v)), float(np.percentile(v, 95)), int(v.size)]
+            for law, v in laws.items()
+        }
+        if mu < low_threshold:
+            q = quantile_very_low if mu < very_low_threshold else quantile
+            qs = [float(np.quantile(v, q)) for v in laws.values()]
+            point = max(qs) * (max(qs) / min(qs)) ** law_margin
+            if dry_floor is not None:
+                point = min(point, wet_ceiling * dry_floor)
+            lower.append((point, mu))
+        elif dry_floor is None:
+            lower.append((min(float(np.quantile(v, 1.0 - quantile)) for v in laws.values()), mu))
+        upper.append((min(float(np.median(v)) for v in laws.values()), mu))
+    if dry_floor is not None and top >= low_threshold:
+        lower += [(dry_floor, low_threshold), (dry_floor * (1.0 + dry_ramp), top)]
+
+    def monotone(pts: list[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+        lm = np.maximum.accumulate(np.log([p[0] for p in pts]))
+        for i in range(1, len(lm)):
+            lm[i] = max(lm[i], lm[i - 1] + 1e-6)
+        return tuple((float(np.exp(m)), u) for m, (_, u) in zip(lm, pts, strict=True))
+
+    prov = {
+        "statistic": "law_envelope",
+        "quantile": quantile,
+        "quantile_very_low": quantile_very_low,
+        "low_threshold": low_threshold,
+        "very_low_threshold": very_low_threshold,
+        "law_margin": law_margin,
+        **({"dry_floor": dry_floor, "dry_ramp": dry_ramp, "wet_ceiling": wet_ceiling} if dry_floor else {}),
+        "measure_p5_median_p95_n": {mu: spread[mu] for mu in mus},
+        **(provenance or {}),
+    }
+    lo_pts, up_pts = monotone(lower), monotone(upper)
+    return Lookup(
+        method=method,
+        points=lo_pts,
+        classes=classes,
+        provenance=prov,
+        upper=up_pts if len(measures_by_law) > 1 and up_pts != lo_pts else None,
+    )

@@ -70,8 +70,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--dry-floor",
         type=float,
         default=None,
-        help="with assessment.dry_baseline set: the dry-class points are at least this fraction of the "
-        "dry slope (edge.assess.calibration.fit_lookup dry_floor)",
+        help="with assessment.dry_baseline set: a reading is dry only at or above this fraction of the "
+        "dry slope (edge.assess.calibration.fit_envelope dry_floor)",
+    )
+    parser.add_argument(
+        "--law-margin",
+        type=float,
+        default=0.5,
+        help="'safe' with --laws: a wet level's point lies this fraction of the laws' spread (in log) beyond "
+        "the largest law's quantile (edge.assess.calibration.fit_envelope; default 0.5)",
     )
     parser.add_argument(
         "--quantile-very-low",
@@ -151,7 +158,7 @@ def labelled_log_measures(
 def _simulated_measures(args, method: str, laws: list[str] | None, normalise: bool):
     """Measures of the --runs suite, once per contact law with --laws (pooled); with ``normalise`` each
     law's measures are divided by that law's own dry baseline first (edge.verify.lolo.dry_baseline).
-    Returns (measures per mu, runs per mu, outcomes, number of runs, dry baselines per law)."""
+    Returns (measures per law per mu, runs per mu, outcomes, number of runs, dry baselines per law)."""
     from tqdm import tqdm
 
     from edge.verify.lolo import dry_baseline, normalised
@@ -164,7 +171,7 @@ def _simulated_measures(args, method: str, laws: list[str] | None, normalise: bo
         method,
         (f"assessment.method={method}", "assessment.calibration_file=null", "assessment.dry_baseline=null"),
     )
-    outcomes, pooled, runs, baselines = [], {}, {}, {}
+    outcomes, per_law, runs, baselines = [], {}, {}, {}
     for law in laws or [None]:
 
         def progress(it, law=law):
@@ -186,18 +193,17 @@ def _simulated_measures(args, method: str, laws: list[str] | None, normalise: bo
         if normalise:
             baselines[law or "default"] = dry_baseline(measures)
             measures = normalised(measures, baselines[law or "default"])
-        for mu, v in measures.items():
-            pooled.setdefault(mu, []).append(v)
+        per_law[law or "default"] = measures
         for mu, names in law_runs.items():
             runs.setdefault(mu, []).extend(f"{law}/{n}" if law else n for n in names)
         outcomes += outs
-    pooled = {mu: np.concatenate(v) for mu, v in pooled.items()}
-    return pooled, runs, outcomes, len(files) * len(laws or [None]), baselines
+    return per_law, runs, outcomes, len(files) * len(laws or [None]), baselines
 
 
 def run(args: argparse.Namespace) -> int:
-    from edge.assess.calibration import fit_lookup
+    from edge.assess.calibration import fit_envelope, fit_lookup
     from edge.sim.contact_laws import LAWS
+    from edge.verify.lolo import pool_measures
 
     started = time.perf_counter()
     cfg = load_config(args.config, args.set)
@@ -215,31 +221,32 @@ def run(args: argparse.Namespace) -> int:
             cfg, Variant(method, (f"assessment.method={method}", "assessment.calibration_file=null"))
         )
         measures, runs = labelled_log_measures(args.labels, bare)
+        per_law = {"labelled": measures}
         source, seeds, n_runs = {"labels": _rel(args.labels)}, None, sum(len(v) for v in runs.values())
     else:
         normalise = method == "creep_slope" and cfg.assessment.dry_baseline is not None
-        measures, runs, outcomes, n_runs, baselines = _simulated_measures(args, method, laws, normalise)
+        per_law, runs, outcomes, n_runs, baselines = _simulated_measures(args, method, laws, normalise)
+        measures = pool_measures(per_law, list(per_law))
         source = {"suite": _rel(args.runs), **({"laws": laws} if laws else {})}
         if normalise:
             # the look-up reads measure / dry baseline; each law's runs were divided by their own
             source["dry_baselines"] = baselines
         seeds = sorted({o.seed for o in outcomes})
+    prov = {
+        "command": "adhesion-edge calibrate",
+        **source,
+        "method": method,
+        "assessment": _assessment_record(cfg, method),
+        "selection": "all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)",
+        "runs": {str(mu): sorted(v) for mu, v in sorted(runs.items())},
+        **({"seeds": seeds} if seeds is not None else {}),
+    }
     try:
-        lookup = fit_lookup(
-            measures,
-            method=method,
-            statistic=statistic,
-            **(_safe_options(args, cfg) if statistic == "safe" else {}),
-            provenance={
-                "command": "adhesion-edge calibrate",
-                **source,
-                "method": method,
-                "assessment": _assessment_record(cfg, method),
-                "selection": "all wheelsets, estimates after the RMS warm-up (Quality.WARMUP clear)",
-                "runs": {str(mu): sorted(v) for mu, v in sorted(runs.items())},
-                **({"seeds": seeds} if seeds is not None else {}),
-            },
-        )
+        if statistic == "safe":
+            # the lowest mu the calibration laws allow (one 'law' without --laws: its safe quantiles)
+            lookup = fit_envelope(per_law, method=method, provenance=prov, **_safe_options(args, cfg))
+        else:
+            lookup = fit_lookup(measures, method=method, statistic=statistic, provenance=prov)
     except ValueError as exc:
         raise ConfigError(f"cannot fit the look-up: {exc}", file=str(args.runs or args.labels)) from exc
     lookup.save(args.out)
@@ -253,13 +260,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _safe_options(args: argparse.Namespace, cfg) -> dict:
-    opts = {"quantile": args.quantile, "low_threshold": cfg.assessment.classes.low}
+    opts = {
+        "quantile": args.quantile,
+        "low_threshold": cfg.assessment.classes.low,
+        "very_low_threshold": cfg.assessment.classes.very_low,
+        "law_margin": getattr(args, "law_margin", 0.5),
+    }
     if getattr(args, "dry_floor", None) is not None:
         opts["dry_floor"] = args.dry_floor
-    if args.quantile_very_low is not None:
-        opts.update(
-            quantile_very_low=args.quantile_very_low, very_low_threshold=cfg.assessment.classes.very_low
-        )
+    opts["quantile_very_low"] = args.quantile if args.quantile_very_low is None else args.quantile_very_low
     return opts
 
 

@@ -78,7 +78,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         help="--lolo with a dry baseline: fit the look-ups with this dry floor "
-        "(edge.assess.calibration.fit_lookup)",
+        "(edge.assess.calibration.fit_envelope)",
+    )
+    parser.add_argument(
+        "--law-margin",
+        type=float,
+        default=0.5,
+        help="--lolo: how far beyond the calibration laws' spread (a fraction of it, in log) a wet level's "
+        "point is placed (edge.assess.calibration.fit_envelope; default 0.5)",
     )
     parser.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -194,6 +201,7 @@ def run_lolo(args: argparse.Namespace, started: float) -> int:
         jobs=args.jobs,
         progress=progress,
         dry_floor=args.dry_floor,
+        law_margin=args.law_margin,
     )
     elapsed = time.perf_counter() - started
     (out_dir / "lolo.json").write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")

@@ -3,7 +3,8 @@
 For every contact law L of the simulator (:mod:`edge.sim.contact_laws`):
 
 1. the calibration suite is run on L (no look-up loaded) and its measures are collected per true μ;
-2. three look-ups are fitted: **in-law** (L's own runs), **left-out** (every law's runs but L's) and the
+2. three look-ups are fitted (:func:`edge.assess.calibration.fit_envelope`: at each measure the lowest
+   μ the fitted laws allow): **in-law** (L's own runs), **left-out** (every law's runs but L's) and the
    **ensemble** (every law's runs, what ``calibrate --laws`` ships);
 3. the held-out suite is run on L and scored under each look-up (and under ``shipped``, the config's
    own ``assessment.calibration_file``, when one is given).
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from edge.assess.calibration import Lookup, fit_lookup
+from edge.assess.calibration import Lookup, fit_envelope
 from edge.config import EdgeConfig, load_config
 from edge.sim.contact_laws import LAWS
 from edge.verify import metrics as m
@@ -28,6 +29,7 @@ from edge.verify.suite import RunOutcome, Variant, run_suite, steady_mask
 LOOKUPS = ("in_law", "left_out", "ensemble")
 DRY_MIN_MU = 0.4  # calibration levels at or above this are 'dry running' for the dry baseline
 MU_NEAR_LOW = 0.1  # the level whose 'classed dry' share the issue asks for (never dry > 1 % of the time)
+LAW_MARGIN = 0.5  # fit_envelope's: an uncalibrated law may lie half the known laws' spread beyond them
 
 
 def collect_measures(outcomes: Sequence[RunOutcome]) -> dict[float, np.ndarray]:
@@ -68,19 +70,24 @@ def normalised(measures: dict[float, np.ndarray], baseline: float) -> dict[float
 
 
 def fit_safe(
-    measures: dict[float, np.ndarray], cfg: EdgeConfig, laws: Sequence[str], dry_floor: float | None = None
+    per_law: dict[str, dict[float, np.ndarray]],
+    cfg: EdgeConfig,
+    laws: Sequence[str],
+    dry_floor: float | None = None,
+    law_margin: float = LAW_MARGIN,
 ) -> Lookup:
-    """The project's safe-side look-up (calibrate's defaults: quantile 0.95, very low 0.99)."""
+    """The project's safe-side look-up of ``laws`` (calibrate's defaults: quantile 0.95, very low 0.99):
+    at each measure the lowest μ any of them allows (:func:`edge.assess.calibration.fit_envelope`)."""
     a = cfg.assessment
-    return fit_lookup(
-        measures,
+    return fit_envelope(
+        {law: per_law[law] for law in laws},
         method=a.method,
-        statistic="safe",
         quantile=0.95,
         low_threshold=a.classes.low,
         quantile_very_low=0.99,
         very_low_threshold=a.classes.very_low,
         dry_floor=dry_floor,
+        law_margin=law_margin,
         provenance={"command": "edge.verify.lolo", "laws": list(laws)},
     )
 
@@ -152,13 +159,15 @@ def run_lolo(
     progress: Callable[[str, Iterator], Iterator] | None = None,
     normalise: bool | None = None,
     dry_floor: float | None = None,
+    law_margin: float = LAW_MARGIN,
 ) -> dict:
     """The whole leave-one-law-out check; writes the look-ups to ``out_dir`` and returns the figures.
 
     ``normalise`` (default: whether the config sets ``assessment.dry_baseline``): every law's measures
     are divided by that law's own dry baseline (:func:`dry_baseline`, from its dry calibration runs: the
     vehicle's own dry running) before the look-ups are fitted, and its held-out runs are scored with
-    ``assessment.dry_baseline`` set to it; ``dry_floor`` is :func:`edge.assess.calibration.fit_lookup`'s."""
+    ``assessment.dry_baseline`` set to it; ``dry_floor`` and ``law_margin`` are
+    :func:`edge.assess.calibration.fit_envelope`'s."""
     cfg = load_config(config_path, list(overrides))
     method = cfg.assessment.method
     if normalise is None:
@@ -194,7 +203,7 @@ def run_lolo(
         per_law = {law: normalised(v, baselines[law]) for law, v in per_law.items()}
     lookups: dict[str, dict[str, Path]] = {}
     floor = dry_floor if normalise else None
-    ens = fit_safe(pool_measures(per_law, laws), cfg, laws, floor)
+    ens = fit_safe(per_law, cfg, laws, floor, law_margin)
     ens_path = out_dir / "lookup-ensemble.yaml"
     ens.save(ens_path)
     for law in laws:
@@ -204,7 +213,7 @@ def run_lolo(
             if not use:
                 continue
             path = out_dir / f"lookup-{name}-{law}.yaml"
-            fit_safe(pool_measures(per_law, use), cfg, use, floor).save(path)
+            fit_safe(per_law, cfg, use, floor, law_margin).save(path)
             paths[name] = path
         if shipped:
             paths["shipped"] = Path(shipped)
