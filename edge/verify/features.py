@@ -9,6 +9,13 @@ measure is computed from (slow and fast window, pooled as ``assessment.combine``
 windowed creepage RMS. Everything the assessment computes is a function of these columns.
 
     python -m edge.verify.features /tmp/lolo/logs /tmp/features.npz
+    python -m edge.verify.features --summary /tmp/features.npz      # the feature table of docs/accuracy.md
+
+:func:`feature_table` derives from them, per law and true μ on the calibration runs, the features a μ
+rule could rest on: the normalised creep slope (the measure over the law's own dry baseline), the
+windowed force RMS over the axle load (F_rms / W: the Coulomb bound says μ >= |F| / W for the creep
+force), the 99 % quantile of |F| / W over the window, the large-creepage slope ratio k4 / k2 (below 1
+when the creep curve saturates) and the creepage RMS.
 """
 
 from __future__ import annotations
@@ -117,12 +124,162 @@ def dump_features(logs: str | Path, out: str | Path, overrides: Sequence[str] = 
     return len(files)
 
 
+def derived(f: dict[str, np.ndarray], cfg: EdgeConfig) -> dict[str, np.ndarray]:
+    """Per row: measure (absolute), s (over the law's dry baseline), F_rms / W, q99 |F| / W, k4 / k2."""
+    from edge.assess.adhesion import Classifier
+    from edge.verify.lolo import DRY_MIN_MU
+
+    mm = f["mm"]
+    measure, _ = Classifier(cfg.assessment, 1.0 / cfg.align.step, None).measure(mm)
+    steady = (f["quality"] & 8) == 0  # Quality.WARMUP clear
+    s = np.full(measure.shape, np.nan)
+    for law in np.unique(f["law"]):
+        sel = (f["law"] == law) & (f["role"] == "calibration") & steady & (f["mu_true"] >= DRY_MIN_MU)
+        sel &= np.isfinite(measure)
+        if sel.any():
+            s[f["law"] == law] = measure[f["law"] == law] / np.median(measure[sel])
+    load = cfg.vehicle.axle_load
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # the pooled moments are sums over the sources in use: their number from the creepage RMS
+        n_used = mm[:, 3] / f["xi_rms"] ** 2
+        out = {
+            "measure": measure,
+            "s": s,
+            "f_rms_w": np.sqrt(mm[:, 0] / n_used) / load,
+            "f_q99_w": f["f_own_q99"] / load,
+            "k4_k2": (mm[:, 5] / mm[:, 6]) / (mm[:, 2] / mm[:, 3]),
+            "xi_rms": f["xi_rms"],
+            "steady": steady & np.isfinite(f["mu_true"]) & np.isfinite(measure),
+        }
+    return out
+
+
+def feature_table(path: str | Path, mus: Sequence[float] = (0.56, 0.15, 0.1, 0.072, 0.038)) -> str:
+    """Markdown: per law and μ (calibration runs, steady), the 5 / 50 / 95 % points of each feature."""
+    f = dict(np.load(path))
+    cfg = load_config(None, list(BARE))
+    d = derived(f, cfg)
+    cols = (
+        ("s", 1.0, "{:.2f}"),
+        ("f_rms_w", 1.0, "{:.3f}"),
+        ("f_q99_w", 1.0, "{:.3f}"),
+        ("k4_k2", 1.0, "{:.2f}"),
+        ("xi_rms", 1e4, "{:.1f}"),
+    )
+    head = (
+        "| law | μ | slope / dry slope | F_rms / W | q99 abs(F) / W | k4 / k2 | creepage RMS (1e-4) |\n"
+        "|---|---|---|---|---|---|---|\n"
+    )
+    rows = []
+    for law in sorted(
+        np.unique(f["law"]),
+        key=lambda x: (
+            ("polach", "kalker_she", "fastsim").index(x) if x in ("polach", "kalker_she", "fastsim") else 9
+        ),
+    ):
+        for mu in mus:
+            sel = (f["law"] == law) & (f["role"] == "calibration") & d["steady"] & (f["mu_true"] == mu)
+            if sel.sum() < 10:
+                continue
+            cells = []
+            for key, scale, fmt in cols:
+                v = d[key][sel] * scale
+                p = np.nanpercentile(v, [5, 50, 95])
+                cells.append(f"{fmt.format(p[1])} [{fmt.format(p[0])}, {fmt.format(p[2])}]")
+            rows.append(f"| {law} | {mu:g} | " + " | ".join(cells) + " |")
+    return head + "\n".join(rows) + "\n"
+
+
+def offline_lolo(
+    path: str | Path,
+    *,
+    overrides: Sequence[str] = (),
+    law_margin: float = 0.5,
+    dry_floor: float | None = 0.75,
+    min_creepage_rms: bool = True,
+) -> dict[str, dict[str, float]]:
+    """Leave-one-law-out on a feature dump, as ``verify --lolo`` scores its constant runs: per look-up
+    (in_law, left_out, ensemble) the worst law's time in region (dry 0.56; low 0.1 and 0.072 pooled;
+    very low 0.038) and share of μ 0.1 classed dry. Seconds instead of minutes; the step, event and
+    patch figures need ``verify --lolo`` itself."""
+    from edge.verify.lolo import fit_safe
+
+    f = dict(np.load(path))
+    cfg = load_config(None, [*BARE, *overrides])
+    d = derived(f, cfg)
+    laws = [x for x in ("polach", "kalker_she", "fastsim") if x in set(f["law"].tolist())]
+    cal = d["steady"] & (f["role"] == "calibration")
+    per_law = {
+        law: {
+            float(mu): d["s"][cal & (f["law"] == law) & (f["mu_true"] == mu)]
+            for mu in np.unique(f["mu_true"][cal & (f["law"] == law)])
+        }
+        for law in laws
+    }
+    const = np.char.startswith(f["run"].astype(str), "lolo-const")
+    held = d["steady"] & (f["role"] == "heldout") & const
+    a = cfg.assessment
+    floor_xi = a.min_creepage_rms if min_creepage_rms else None
+
+    def score(lk, law):
+        sel = held & (f["law"] == law)
+        mu = lk(d["s"][sel])
+        if floor_xi is not None:
+            weak = (f["xi_rms"][sel] < floor_xi) & (mu < a.classes.low)
+            mu = np.where(weak, min(p[1] for p in lk.points), mu)
+        mu = np.where((f["quality"][sel] & 16) != 0, np.nan, mu)  # Quality.LOW_SPEED
+        mt = f["mu_true"][sel]
+        ok = np.isfinite(mu)
+        res = {}
+        for name, lv in (
+            ("dry", mt >= a.classes.low),
+            ("low", (mt < a.classes.low) & (mt >= a.classes.very_low)),
+        ):
+            bound = np.where(name == "dry", 0.8, 1.2) * mt[lv]
+            res[name] = float(np.mean(ok[lv] & ((mu[lv] > bound) if name == "dry" else (mu[lv] < bound))))
+        vl = mt < a.classes.very_low
+        res["very_low"] = float(np.mean(ok[vl] & (mu[vl] < 1.2 * mt[vl])))
+        res["mu_0.1_classed_dry"] = float(np.mean(mu[mt == 0.1] >= a.classes.low))
+        return res
+
+    out: dict[str, dict[str, float]] = {}
+    for name in ("in_law", "left_out", "ensemble"):
+        rows = []
+        for law in laws:
+            use = {"in_law": [law], "left_out": [x for x in laws if x != law], "ensemble": laws}[name]
+            lk = fit_safe(per_law, cfg, use, dry_floor, law_margin)
+            rows.append(score(lk, law))
+        out[name] = {k: (max if k == "mu_0.1_classed_dry" else min)(r[k] for r in rows) for k in rows[0]}
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("logs", help="folder of kept logs: <law>/<role>/<stem>.log + .truth.csv")
-    ap.add_argument("out", help="output .npz")
+    ap.add_argument("logs", nargs="?", help="folder of kept logs: <law>/<role>/<stem>.log + .truth.csv")
+    ap.add_argument("out", nargs="?", help="output .npz")
     ap.add_argument("--set", action="append", default=[], help="config override key.path=value")
+    ap.add_argument("--summary", metavar="NPZ", help="print the feature table of a dump instead")
+    ap.add_argument("--score", metavar="NPZ", help="offline leave-one-law-out of a dump (worst law)")
+    ap.add_argument("--law-margin", type=float, default=0.5, help="--score: fit_envelope's law_margin")
+    ap.add_argument("--dry-floor", type=float, default=0.75, help="--score: fit_envelope's dry_floor")
+    ap.add_argument("--no-min-creepage", action="store_true", help="--score: min_creepage_rms off")
     args = ap.parse_args(argv)
+    if args.summary:
+        print(feature_table(args.summary), end="")
+        return 0
+    if args.score:
+        res = offline_lolo(
+            args.score,
+            overrides=args.set,
+            law_margin=args.law_margin,
+            dry_floor=args.dry_floor,
+            min_creepage_rms=not args.no_min_creepage,
+        )
+        for name, r in res.items():
+            print(f"{name:9s} " + "  ".join(f"{k} {100 * v:.1f} %" for k, v in r.items()))
+        return 0
+    if not (args.logs and args.out):
+        ap.error("give LOGS and OUT, or --summary NPZ")
     dump_features(args.logs, args.out, args.set)
     return 0
 

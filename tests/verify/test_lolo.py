@@ -148,3 +148,38 @@ def test_dry_baseline_divides_the_creep_slope_measure():
     rel, s_rel = Classifier(dataclasses.replace(a, dry_baseline=2.5e6), 200.0, None).measure(mm)
     np.testing.assert_allclose(rel, raw / 2.5e6, rtol=1e-12)
     np.testing.assert_array_equal(s_rel, s_raw)
+
+
+def test_feature_dump_reproduces_the_pipelines_measure(lolo, tmp_path):
+    # the offline design tool must see exactly what the estimator computes
+    from edge.config import load_config
+    from edge.verify.features import BARE, derived, dump_features
+    from edge.verify.suite import Variant, run_suite
+
+    _, out = lolo
+    law = LAWS[0]
+    one = tmp_path / "logs" / law / "calibration"
+    one.mkdir(parents=True)
+    src = sorted((out / "logs" / law / "calibration").glob("*.log"))[0]
+    for p in (src, src.with_suffix(".truth.csv")):
+        (one / p.name).symlink_to(p)
+    assert dump_features(tmp_path / "logs", tmp_path / "f.npz") == 1
+    f = dict(np.load(tmp_path / "f.npz"))
+    d = derived(f, load_config(None, list(BARE)))
+    suite = tmp_path / "suite"
+    suite.mkdir()
+    (suite / (src.stem + ".yaml")).write_text((CI / "calibration" / (src.stem + ".yaml")).read_text())
+    outs = run_suite(
+        suite,
+        [Variant("bare", BARE)],
+        logs=str(one),
+        scenario_overrides={"contact": {"law": law}},
+    )
+    for ws, tr in outs[0].traces.items():
+        sel = f["wheelset"] == ws
+        np.testing.assert_array_equal(f["t"][sel], tr.t)
+        np.testing.assert_allclose(d["measure"][sel], tr.measure, rtol=1e-12, equal_nan=True)
+        np.testing.assert_array_equal(f["mu_true"][sel], tr.mu_true)
+    # the Coulomb bound holds for the creep force: the windowed force RMS stays below mu x axle load
+    steady = d["steady"]
+    assert np.all(d["f_rms_w"][steady] < f["mu_true"][steady])

@@ -43,9 +43,15 @@ CI_SUITE = CONFIG_DIR / "suites" / "ci"
 #                detection worst dry->very low 0.685 s (was 1.185), dry->low 0.73 s (was 1.43); patches
 #                2 of 2; events on the dry run 0. paper: unchanged. Again with assessment.dry_hysteresis
 #                and dry_return_dwell 0 (now the default): every figure identical.
+# Re-measured 22:20 on 2026-12-16 after the look-up became the three laws' envelope (the lowest mu the
+# laws allow, widened by half their spread; the dry class from the floor 0.75 with a 5 % ramp to mu 0.56;
+# edge.assess.calibration.fit_envelope, docs/accuracy.md): creep_slope dry 100.0 % (was 95.81: the dry
+# points no longer sit at the calibration runs' 5 % quantile, which perturbed vehicle A's own slope fell
+# below), low 100.0 %, very low 100.0 %; detection worst dry->very low 0.69 s, dry->low 0.73 s (unchanged);
+# patches 2 of 2; events on the dry run 0. paper: unchanged.
 # Percentages: rounded down, less one point. Times: plus one output interval (0.1 s).
 FLOORS = {
-    "creep_slope": {"dry": 0.94, "low": 0.99, "very_low": 0.99},
+    "creep_slope": {"dry": 0.99, "low": 0.99, "very_low": 0.99},
     "paper": {"dry": 0.45, "low": 0.35, "very_low": 0.70},
 }
 DETECT_MAX_S = {  # worst 'leaves dry for good' time per step kind
