@@ -6,7 +6,6 @@ References are closed forms (quantiles of uniform distributions) and the single-
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
@@ -48,7 +47,8 @@ def test_wet_points_are_the_largest_law_quantile_widened_by_the_laws_spread():
     assert p[0.072] == pytest.approx(q_stiff * (q_stiff / q_soft) ** 0.5, rel=5e-3)
     # no floor: a dry level sits at the smallest of the laws' 5 % quantiles (the soft law's μ 0.3,
     # 0.2535), raised to the wet point below it (running maximum: no point moves to its unsafe side)
-    assert p[0.3] == pytest.approx(p[0.072], rel=1e-5) and p[0.56] == pytest.approx(0.95 + 0.05 * 0.1, rel=5e-3)
+    assert p[0.3] == pytest.approx(p[0.072], rel=1e-5)
+    assert p[0.56] == pytest.approx(0.95 + 0.05 * 0.1, rel=5e-3)
     # law_margin 0: the plain envelope, i.e. the stiffest law's quantile
     p0 = {mu: x for x, mu in fit_envelope(laws, law_margin=0.0).points}
     assert p0[0.038] == pytest.approx(0.99 * 0.30, rel=5e-3)
@@ -97,7 +97,8 @@ def test_upper_table_roundtrip_and_validation(tmp_path):
     lk.save(tmp_path / "c.yaml")
     back = Lookup.load(tmp_path / "c.yaml")
     np.testing.assert_allclose(back.upper_mu(x), lk.upper_mu(x), rtol=1e-5)
-    (tmp_path / "bad.yaml").write_text("method: creep_slope\npoints: [[0.1, 0.05], [1, 0.5]]\nupper_points: 3\n")
+    bad = "method: creep_slope\npoints: [[0.1, 0.05], [1, 0.5]]\nupper_points: 3\n"
+    (tmp_path / "bad.yaml").write_text(bad)
     with pytest.raises(ConfigError, match="upper_points"):
         Lookup.load(tmp_path / "bad.yaml")
 
