@@ -69,8 +69,9 @@ class Lookup:
                 raise ValueError(f"classes need 0 < very_low < low <= 1, got {self.classes}")
         object.__setattr__(self, "points", tuple(pts))
         if self.upper is not None:
-            up = Lookup(self.method, self.upper)  # validated like points
+            up = Lookup(self.method, self.upper)  # validated like points; kept for upper_mu
             object.__setattr__(self, "upper", up.points)
+            object.__setattr__(self, "_upper_table", up)
 
     def upper_mu(self, measure: np.ndarray | float) -> np.ndarray:
         """The highest mu the calibration laws allow at ``measure`` (= the reported mu without
@@ -78,7 +79,7 @@ class Lookup:
         lo = self(measure)
         if self.upper is None:
             return lo
-        return np.fmax(Lookup(self.method, self.upper)(measure), lo)
+        return np.fmax(self._upper_table(measure), lo)
 
     @property
     def measures(self) -> np.ndarray:
