@@ -3,11 +3,13 @@
 Every scenario of ``--runs`` must hold one constant μ (``adhesion.base``, no steps or patches). Each is
 simulated, written as a CAN log and replayed through the full pipeline (the service's own code) with
 the chosen assessment method; the normalised measure of every wheelset after the RMS warm-up is
-collected per μ and handed to :func:`edge.assess.calibration.fit_lookup`. The class thresholds are μ values
+collected per μ (per law with ``--laws``) and handed to :func:`edge.assess.calibration.fit_envelope`
+(``safe``: at each measure the lowest μ the laws allow) or :func:`~edge.assess.calibration.fit_lookup`
+(``median`` / ``mean``). The class thresholds are μ values
 (``assessment.classes``), not fitted: they stay as configured.
 
 ``--laws polach,kalker_she,fastsim`` runs the suite once per simulator contact law and fits one look-up
-on the pooled measures (the ensemble: docs/accuracy.md). ``--labels FILE`` fits on *recorded* logs
+on every law's measures (the ensemble: docs/accuracy.md). ``--labels FILE`` fits on *recorded* logs
 instead (a fleet's own vehicles): FILE lists each log with the μ known for that run::
 
     runs:
@@ -63,7 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         choices=["median", "mean", "safe"],
         default=None,
         help="per-level statistic: the paper's 'mean' (default for paper), 'median', or 'safe' (a quantile "
-        "on the safe side of each level, edge.assess.calibration.fit_lookup; default for creep_slope)",
+        "on the safe side of each level and law, edge.assess.calibration.fit_envelope; creep_slope default)",
     )
     parser.add_argument("--quantile", type=float, default=0.95, help="quantile of the 'safe' statistic")
     parser.add_argument(

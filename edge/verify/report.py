@@ -31,10 +31,10 @@ DRY_RUN_MIN_MU = 0.3
 CAVEATS = (
     "The truth is adhesion-edge's own simulator (nonlinear Polach contact, ERRI track, BMI088-class sensor "
     "boxes), not VAMPIRE: the paper's figures and ours come from different vehicles, tracks and sensors.",
-    "Look-ups are fitted on config/suites/calibration only; the held-out suite has other seeds and speeds, "
-    "intermediate μ and a perturbed vehicle. The paper's method uses the per-level mean of its ratio, as the "
-    "paper does; creep_slope uses the 'safe' quantile statistic of edge.assess.calibration.fit_lookup. "
-    "Both tables "
+    "The paper's look-up is fitted on config/suites/calibration with the per-level mean of its ratio, as "
+    "the paper does; creep_slope's on config/suites/lolo-calibration under three contact laws, at each "
+    "measure the lowest μ the laws allow (edge.assess.calibration.fit_envelope, docs/accuracy.md). The "
+    "held-out suite has other seeds and speeds, intermediate μ and a perturbed vehicle. Both tables "
     "interpolate in log-log (the paper says only 'linear look-up').",
     "Look-ups clamp at their ends (no extrapolation): any reading below the lowest calibrated level "
     "(μ = 0.038) reports 0.038, which is inside the very-low region by construction; a true μ below 0.038 "
