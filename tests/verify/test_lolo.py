@@ -183,3 +183,19 @@ def test_feature_dump_reproduces_the_pipelines_measure(lolo, tmp_path):
     # the Coulomb bound holds for the creep force: the windowed force RMS stays below mu x axle load
     steady = d["steady"]
     assert np.all(d["f_rms_w"][steady] < f["mu_true"][steady])
+
+
+def test_with_the_dry_floor_left_out_and_ensemble_tables_meet_the_targets(lolo, tmp_path):
+    # the CI-sized check with the shipped fitting (dry floor 0.75, law margin 0.5), replaying the logs
+    # the fixture kept. Measured 22:50 on 2026-12-16: every left-out and ensemble figure 100.0 %
+    # (in-law FASTSIM low 95.1 %); the targets are 90 % for dry and low.
+    _, out = lolo
+    report = tmp_path / "report"
+    again = run_lolo(CI / "calibration", CI / "heldout", report, logs=out / "logs", dry_floor=0.75)
+    for name in ("left_out", "ensemble"):
+        t = again["worst"][name]["time_in_region"]
+        assert t["dry"] >= 0.9 and t["low"] >= 0.9, (name, t)
+        assert again["worst"][name]["dry_run_events"] == 0
+    for law in LAWS:
+        assert Lookup.load(tmp_path / "report" / f"lookup-left_out-{law}.yaml").upper is not None
+        assert Lookup.load(tmp_path / "report" / f"lookup-in_law-{law}.yaml").upper is None
