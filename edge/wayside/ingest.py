@@ -20,8 +20,11 @@ import time
 from collections import deque
 from pathlib import Path
 
+import msgspec
 import orjson
+from msgspec import UNSET
 
+from edge.wayside.fastschema import compile_decoder
 from edge.wayside.sites import GOOD_FIXES, SiteIndex, SiteRules
 
 log = logging.getLogger(__name__)
@@ -53,6 +56,10 @@ class FleetIngest:
         self.store = store
         self.sites = SiteIndex(SiteRules.from_config(cfg))
         self._validators = compile_validators()
+        # estimates first go through one msgspec decode built from the same schema (it only accepts
+        # what the schema accepts; anything it refuses takes the full path above)
+        self._estimate_decoder = compile_decoder(
+            json.loads((SCHEMAS / "estimate.schema.json").read_text()), "Estimate")
         self._schema_error = fastjsonschema.JsonSchemaException
         self._id_re = re.compile(cfg.vehicle_id_pattern)
         self._prefix = cfg.key_prefix.strip("/").split("/") if cfg.key_prefix.strip("/") else []
@@ -69,12 +76,28 @@ class FleetIngest:
         self.open_events: dict[str, dict] = {}
         self.statuses: dict[str, dict] = {}
         self._seqs: dict[str, int] = store.event_seqs() if store is not None else {}
+        self.restored = self._restore() if store is not None else {}
         self.delays: deque = deque(maxlen=200_000)  # submit -> committed, s
         self.listeners: list = []  # callables(kind, doc) for new/updated events (the web page's push)
         self.counters = {"received": 0, "estimates": 0, "events_new": 0, "events_updated": 0,
                          "duplicates": 0, "statuses": 0, "dropped": 0, "batches": 0, "store_errors": 0,
                          "ignored_no_position": 0, **{f"rejected_{r}": 0 for r in REJECT_REASONS}}
         self._last_warn = 0.0
+
+    def _restore(self) -> dict[str, int]:
+        """A restarted centre carries on from its store: the sites (their full evidence state, so
+        confirmations, passes and the age of every report are as before and the confidence keeps
+        decaying from the reports' own times), the vehicles' last positions and the open events."""
+        n_sites = self.sites.restore(self.store.site_states())
+        for veh, row in self.store.vehicles().items():
+            self.vehicles[veh] = {**row, "mu": None}  # the vehicle row keeps no mu; the next estimate does
+        for doc in self.store.events():
+            if doc.get("state") != "closed":
+                self.open_events[doc["event_id"]] = doc
+        out = {"sites": n_sites, "vehicles": len(self.vehicles), "open_events": len(self.open_events)}
+        if n_sites or self.vehicles:
+            log.info("restored from the fleet store: %s", out)
+        return out
 
     # ------------------------------------------------------------------ any thread
     def submit(self, key: str, payload: bytes) -> bool:
@@ -115,8 +138,27 @@ class FleetIngest:
         ev_rows: list[tuple] = []
         pushed: list[tuple[str, dict]] = []
         recv = time.time()
+        decode = self._estimate_decoder.decode if self._estimate_decoder is not None else None
         with self.lock:
             for _t, key, payload in items:
+                if decode is not None:
+                    try:
+                        e = decode(payload)
+                    except msgspec.MsgspecError:  # not a valid estimate: the full path decides
+                        pass
+                    else:
+                        if self._key_ok(key, e.fleet, e.vehicle):
+                            pos = e.position
+                            if pos is UNSET:
+                                lat = lon = fix = None
+                            else:
+                                lat, lon, fix = pos.lat, pos.lon, pos.fix
+                                lat = None if lat is UNSET else lat
+                                lon = None if lon is UNSET else lon
+                                fix = None if fix is UNSET else fix
+                            self._estimate(e.fleet, e.vehicle, e.wheelset, e.t, e.mu, e.adhesion_class, lat,
+                                           lon, fix, recv, est_rows)
+                        continue
                 self._apply(key, payload, recv, est_rows, ev_rows, pushed)
             self._dirty |= self.sites.take_changed()
         if self.store is not None:
@@ -130,7 +172,7 @@ class FleetIngest:
         done = time.monotonic()
         if done - self._last_flush >= self.cfg.store_sites_interval:
             self.flush()
-        self.delays.extend(done - t for t, _k, _p in items)
+        self.delays.extend([done - t for t, _k, _p in items])
         self.counters["batches"] += 1
         self._busy = False
         for kind, doc in pushed:
@@ -141,7 +183,30 @@ class FleetIngest:
                     log.debug("listener: %s", exc)
         return len(items)
 
+    def _estimate(self, fleet, veh, wheelset, t, mu, cls, lat, lon, fix, recv, est_rows) -> None:
+        """One checked estimate: its row, its site, its vehicle's last position."""
+        self.counters["estimates"] += 1
+        est_rows.append((fleet, veh, wheelset, t, mu, cls, lat, lon, fix, recv))
+        placed = lat is not None and lon is not None and fix in GOOD_FIXES
+        if placed:
+            self.sites.observe(veh, t, lat, lon, cls, mu)
+        else:
+            self.counters["ignored_no_position"] += 1
+        v = self.vehicles.get(veh)
+        if v is None:
+            v = self.vehicles[veh] = {"fleet": fleet, "t": t, "lat": lat if placed else None,
+                                      "lon": lon if placed else None, "class": cls, "mu": mu,
+                                      "received": recv}
+            self._touched[veh] = v
+        elif t >= v["t"]:  # in place: readers take the lock
+            v["fleet"], v["t"], v["class"], v["mu"], v["received"] = fleet, t, cls, mu, recv
+            if placed:
+                v["lat"], v["lon"] = lat, lon
+            self._touched[veh] = v
+
     def _apply(self, key, payload, recv, est_rows, ev_rows, pushed) -> None:
+        """The full path: any message the estimate decoder did not accept (events, statuses, bad
+        input, and estimates only the JSON Schema's own rules accept, e.g. a wheelset of 2.0)."""
         try:
             doc = orjson.loads(payload)
         except ValueError:  # orjson.JSONDecodeError (also bad UTF-8, NaN literals) is a ValueError
@@ -159,28 +224,13 @@ class FleetIngest:
         except self._schema_error as exc:
             self._reject("schema", key, getattr(exc, "message", str(exc)))
             return
-        if not self._key_ok(key, doc):
+        if not self._key_ok(key, doc["fleet"], doc["vehicle"]):
             return
         veh = doc["vehicle"]
         if kind == "estimate":
-            self.counters["estimates"] += 1
             pos = doc.get("position") or {}
-            lat, lon, fix = pos.get("lat"), pos.get("lon"), pos.get("fix")
-            cls = doc["adhesion_class"]
-            est_rows.append((doc["fleet"], veh, doc["wheelset"], doc["t"], doc["mu"], cls, lat, lon, fix,
-                             recv))
-            placed = lat is not None and lon is not None and fix in GOOD_FIXES
-            if placed:
-                self.sites.observe(veh, doc["t"], lat, lon, cls, doc["mu"])
-            else:
-                self.counters["ignored_no_position"] += 1
-            v = self.vehicles.get(veh)
-            if v is None or doc["t"] >= v["t"]:
-                v = self.vehicles[veh] = {
-                    "fleet": doc["fleet"], "t": doc["t"], "lat": lat if placed else (v or {}).get("lat"),
-                    "lon": lon if placed else (v or {}).get("lon"), "class": cls, "mu": doc["mu"],
-                    "received": recv}
-                self._touched[veh] = v
+            self._estimate(doc["fleet"], veh, doc["wheelset"], doc["t"], doc["mu"], doc["adhesion_class"],
+                           pos.get("lat"), pos.get("lon"), pos.get("fix"), recv, est_rows)
         elif kind == "event":
             eid, seq = doc["event_id"], doc["seq"]
             prev = self._seqs.get(eid)
@@ -200,18 +250,18 @@ class FleetIngest:
             self.counters["statuses"] += 1
             self.statuses[veh] = doc
 
-    def _key_ok(self, key: str, doc: dict) -> bool:
+    def _key_ok(self, key: str, fleet: str, veh: str) -> bool:
         ok = self._keys_ok.get(key)
-        if ok is not None and ok == (doc["fleet"], doc["vehicle"]):
+        if ok is not None and ok[0] == fleet and ok[1] == veh:
             return True
         parts = key.split("/")
         n = len(self._prefix)
         if parts[:n] != self._prefix or len(parts) < n + 3:
             self._reject("key", key, "outside the key space")
             return False
-        fleet, veh = parts[n], parts[n + 1]
-        if fleet != doc["fleet"] or veh != doc["vehicle"]:
-            self._reject("key", key, f"payload says {doc['fleet']}/{doc['vehicle']}")
+        kf, kv = parts[n], parts[n + 1]
+        if kf != fleet or kv != veh:
+            self._reject("key", key, f"payload says {fleet}/{veh}")
             return False
         if not (self._id_re.match(veh) and self._id_re.match(fleet)):
             self._reject("key", key, "vehicle or fleet id outside vehicle_id_pattern")
@@ -237,7 +287,8 @@ class FleetIngest:
             self._dirty |= self.sites.take_changed()
             dirty, self._dirty = self._dirty, set()
             now = self.now()
-            site_rows = [self.sites.sites[s].summary(now, self.sites.rules) for s in dirty]
+            sites, rules = self.sites.sites, self.sites.rules
+            site_rows = [(sites[s].summary(now, rules), sites[s].state()) for s in dirty]
             veh_rows = [(v, d["fleet"], d["t"], d["lat"], d["lon"], d["class"], d["received"])
                         for v, d in self._touched.items()]
             self._touched = {}

@@ -86,23 +86,27 @@ def noisy_or(weights) -> float:
     return 1.0 - prod
 
 
-@dataclass
+@dataclass(slots=True)
 class Pass:
     vehicle: str
     start: float
     end: float
     worst: int  # CLASS_RANK
     min_mu: float | None = None
+    closed: bool = False
+
+    def state(self) -> list:
+        return [self.vehicle, self.start, self.end, self.worst, self.min_mu]
 
 
-@dataclass
+@dataclass(slots=True)
 class Report:
     t: float
     rank: int
     mu: float | None
 
 
-@dataclass
+@dataclass(slots=True)
 class Site:
     site_id: str
     row: int
@@ -120,6 +124,7 @@ class Site:
     vehicles: set[str] = field(default_factory=set)
     reports: dict[str, Report] = field(default_factory=dict)
     recent: deque = field(default_factory=deque)
+    open: dict[str, Pass] = field(default_factory=dict)  # vehicle -> its pass in progress here
 
     @property
     def status(self) -> str:
@@ -148,6 +153,17 @@ class Site:
             "first_seen": self.first_seen, "last_seen": self.last_seen, "cleared_at": self.cleared_at,
         }
 
+    def state(self) -> dict:
+        """Everything the evidence rules need to carry on after a restart (``SiteIndex.restore``):
+        the summary can be recomputed from it at any later time (confidence decays by age)."""
+        return {"v": 1, "first_seen": self.first_seen, "last_seen": self.last_seen,
+                "latest_class": self.latest_class, "latest_mu": self.latest_mu, "worst_rank": self.worst_rank,
+                "passes": self.passes, "dry_since_report": self.dry_since_report,
+                "cleared_at": self.cleared_at,
+                "vehicles": sorted(self.vehicles),
+                "reports": {v: [r.t, r.rank, r.mu] for v, r in self.reports.items()},
+                "recent": [p.state() for p in self.recent], "open": [p.state() for p in self.open.values()]}
+
 
 class SiteIndex:
     """All sites of the network, fed observation by observation (in any vehicle interleaving)."""
@@ -155,10 +171,12 @@ class SiteIndex:
     def __init__(self, rules: SiteRules | None = None) -> None:
         self.rules = rules or SiteRules()
         self.sites: dict[str, Site] = {}
-        self._open: dict[tuple[str, str], Pass] = {}  # (site_id, vehicle) -> its pass in progress
+        self._with_open: set[str] = set()  # ids of the sites with a pass in progress
         self.changed: set[str] = set()  # site ids changed since the last take_changed()
         self.hot: set[str] = set()  # ids of the sites with reports (amber or red)
-        self._last_cell: dict[str, tuple] = {}  # vehicle -> (lat, lon, site) of its latest observation
+        # vehicle -> [lat, lon, site, pass] of its latest observation: the other wheelsets of the same
+        # fix, and the next fixes inside the same cell, skip the grid arithmetic and the lookups
+        self._last: dict[str, list] = {}
         self.data_time = 0.0  # the latest observation time seen (the 'data clock')
         self.counters = {"observations": 0, "passes": 0, "passes_closed": 0, "clears": 0,
                          "ignored_unknown": 0, "ignored_no_position": 0}
@@ -176,34 +194,46 @@ class SiteIndex:
             return None
         self.counters["observations"] += 1
         r = self.rules
-        last = self._last_cell.get(vehicle)
+        last = self._last.get(vehicle)
         if last is not None and last[0] == lat and last[1] == lon:
             site = last[2]  # the other wheelsets of the same fix: same cell
-            sid = site.site_id
         else:
             row, col = cell_of(lat, lon, r.cell_m)
             sid = site_id(row, col, r.cell_m)
-            site = self.sites.get(sid)
-            if site is None:
-                clat, clon = cell_centre(row, col, r.cell_m)
-                site = self.sites[sid] = Site(sid, row, col, clat, clon, first_seen=t, last_seen=t)
-            self._last_cell[vehicle] = (lat, lon, site)
-        self.data_time = max(self.data_time, t)
-        key = (sid, vehicle)
-        p = self._open.get(key)
+            if last is not None and last[2].site_id == sid:
+                site = last[2]
+            else:
+                site = self.sites.get(sid)
+                if site is None:
+                    clat, clon = cell_centre(row, col, r.cell_m)
+                    site = self.sites[sid] = Site(sid, row, col, clat, clon, first_seen=t, last_seen=t)
+                last = None
+            if last is None:
+                last = self._last[vehicle] = [lat, lon, site, None]
+            else:
+                last[0], last[1] = lat, lon
+        sid = site.site_id
+        if t > self.data_time:
+            self.data_time = t
+        p = last[3]
+        if p is None or p.closed:
+            p = last[3] = site.open.get(vehicle)
         if p is not None and t - p.end > r.pass_gap:
-            self._close(site, self._open.pop(key))
+            self._close(site, site.open.pop(vehicle))
             p = None
         if p is None:
-            p = self._open[key] = Pass(vehicle, t, t, rank, mu)
+            p = last[3] = site.open[vehicle] = Pass(vehicle, t, t, rank, mu)
+            self._with_open.add(sid)
             site.passes += 1
             site.vehicles.add(vehicle)
             self.counters["passes"] += 1
         else:
-            p.end = max(p.end, t)
-            p.worst = max(p.worst, rank)
-            if mu is not None:
-                p.min_mu = mu if p.min_mu is None else min(p.min_mu, mu)
+            if t > p.end:
+                p.end = t
+            if rank > p.worst:
+                p.worst = rank
+            if mu is not None and (p.min_mu is None or mu < p.min_mu):
+                p.min_mu = mu
         if rank >= 1:
             prev = site.reports.get(vehicle)
             if prev is None or t >= prev.t:
@@ -212,12 +242,14 @@ class SiteIndex:
                 site.reports[vehicle] = Report(t, max(rank, prev.rank) if same_pass else rank, mu)
             site.dry_since_report = 0
             self.hot.add(sid)
-        site.worst_rank = max(site.worst_rank, rank)
+        if rank > site.worst_rank:
+            site.worst_rank = rank
         if t >= site.last_seen:
             site.last_seen = t
             site.latest_class = adhesion_class
             site.latest_mu = mu
-        site.first_seen = min(site.first_seen, t)
+        elif t < site.first_seen:
+            site.first_seen = t
         self.changed.add(sid)
         return site
 
@@ -247,12 +279,19 @@ class SiteIndex:
     def tick(self, now: float | None = None) -> int:
         """Close the passes silent for longer than ``pass_gap`` at ``now`` (default: data time)."""
         now = self.data_time if now is None else now
-        done = [k for k, p in self._open.items() if now - p.end > self.rules.pass_gap]
-        for k in done:
-            self._close(self.sites[k[0]], self._open.pop(k))
-        return len(done)
+        gap = self.rules.pass_gap
+        n = 0
+        for sid in list(self._with_open):
+            site = self.sites[sid]
+            for veh in [v for v, p in site.open.items() if now - p.end > gap]:
+                self._close(site, site.open.pop(veh))
+                n += 1
+            if not site.open:
+                self._with_open.discard(sid)
+        return n
 
     def _close(self, site: Site, p: Pass) -> None:
+        p.closed = True
         self.counters["passes_closed"] += 1
         site.recent.append(p)
         while len(site.recent) > self.rules.recent_passes:
@@ -266,6 +305,35 @@ class SiteIndex:
                 site.cleared_at = p.end
                 self.counters["clears"] += 1
         self.changed.add(site.site_id)
+
+    def restore(self, states: dict[str, dict]) -> int:
+        """Rebuild sites from their ``Site.state()`` (site id -> state), e.g. from the fleet store
+        after a restart; returns how many. Rows of another grid (``cell_m``) are skipped."""
+        n = 0
+        prefix = f"g{int(self.rules.cell_m)}:"
+        for sid, st in states.items():
+            if not sid.startswith(prefix) or not st or st.get("v") != 1:
+                continue
+            _g, row, col = sid.split(":")
+            row, col = int(row), int(col)
+            clat, clon = cell_centre(row, col, self.rules.cell_m)
+            site = Site(sid, row, col, clat, clon, first_seen=st["first_seen"], last_seen=st["last_seen"],
+                        latest_class=st["latest_class"], latest_mu=st["latest_mu"],
+                        worst_rank=st["worst_rank"], passes=st["passes"],
+                        dry_since_report=st["dry_since_report"], cleared_at=st["cleared_at"],
+                        vehicles=set(st["vehicles"]),
+                        reports={v: Report(*r) for v, r in st["reports"].items()},
+                        recent=deque(Pass(*p) for p in st["recent"]),
+                        open={p[0]: Pass(*p) for p in st["open"]})
+            self.sites[sid] = site
+            if site.reports:
+                self.hot.add(sid)
+            if site.open:
+                self._with_open.add(sid)
+            if site.last_seen > self.data_time:
+                self.data_time = site.last_seen
+            n += 1
+        return n
 
     # ------------------------------------------------------------------ reading
     def take_changed(self) -> set[str]:

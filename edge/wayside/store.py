@@ -14,6 +14,8 @@ import sqlite3
 from pathlib import Path
 from typing import Protocol
 
+import orjson
+
 ESTIMATE_COLUMNS = ("fleet", "vehicle", "wheelset", "t", "mu", "class", "lat", "lon", "fix", "received")
 
 _SQLITE_SCHEMA = """
@@ -30,9 +32,11 @@ CREATE TABLE IF NOT EXISTS fleet_vehicles (
     vehicle TEXT PRIMARY KEY, fleet TEXT, t REAL, lat REAL, lon REAL, class TEXT, received REAL
 );
 CREATE TABLE IF NOT EXISTS fleet_sites (
-    site_id TEXT PRIMARY KEY, status TEXT, lat REAL, lon REAL, last_seen REAL, doc TEXT NOT NULL
+    site_id TEXT PRIMARY KEY, status TEXT, lat REAL, lon REAL, last_seen REAL, doc TEXT NOT NULL, state TEXT
 );
 """
+# a store made before the site state was kept gets the column (its old rows have none: not restored)
+_SITE_STATE_COLUMN = "ALTER TABLE fleet_sites ADD COLUMN state TEXT"
 
 _PG_SCHEMA = _SQLITE_SCHEMA.replace(" REAL", " DOUBLE PRECISION").replace("INTEGER", "BIGINT")
 
@@ -40,10 +44,20 @@ _PG_SCHEMA = _SQLITE_SCHEMA.replace(" REAL", " DOUBLE PRECISION").replace("INTEG
 class FleetStore(Protocol):
     """What the ingest needs from a store; both back ends implement exactly this."""
 
-    def write_batch(self, estimates: list[tuple], events: list[dict], vehicles: list[tuple],
-                    sites: list[dict]) -> None: ...
+    def write_batch(self, estimates: list[tuple], events: list[tuple[dict, float]], vehicles: list[tuple],
+                    sites: list[tuple[dict, dict]]) -> None:
+        """One transaction: estimate rows (``ESTIMATE_COLUMNS``), events ``(doc, received)`` (the highest
+        seq wins), vehicle rows, sites ``(summary, state)``."""
 
     def events(self) -> list[dict]: ...
+
+    def sites(self) -> list[dict]: ...
+
+    def site_states(self) -> dict[str, dict]:
+        """Site id -> the state ``SiteIndex.restore`` rebuilds the site from."""
+
+    def vehicles(self) -> dict[str, dict]:
+        """Vehicle -> its last position row (fleet, t, lat, lon, class, received)."""
 
     def event_seqs(self) -> dict[str, int]: ...
 
@@ -59,8 +73,21 @@ def _event_row(doc: dict, received: float) -> tuple:
             doc.get("adhesion_class"), doc.get("start_time"), doc.get("end_time"), json.dumps(doc), received)
 
 
-def _site_row(s: dict) -> tuple:
-    return (s["site_id"], s["status"], s["lat"], s["lon"], s["last_seen"], json.dumps(s))
+def _site_row(summary_state: tuple[dict, dict | None]) -> tuple:
+    s, state = summary_state  # orjson: ~10x json's speed; every observed site is rewritten each second
+    return (s["site_id"], s["status"], s["lat"], s["lon"], s["last_seen"], orjson.dumps(s).decode(),
+            orjson.dumps(state).decode() if state is not None else None)
+
+
+VEHICLE_COLUMNS = ("vehicle", "fleet", "t", "lat", "lon", "class", "received")
+
+
+def _vehicle_rows(rows) -> dict[str, dict]:
+    return {r[0]: dict(zip(VEHICLE_COLUMNS[1:], r[1:], strict=True)) for r in rows}
+
+
+def _states(rows) -> dict[str, dict]:
+    return {sid: orjson.loads(st) for sid, st in rows if st}
 
 
 class SqliteFleetStore:
@@ -74,6 +101,8 @@ class SqliteFleetStore:
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: durable across a process crash
         self.db.executescript(_SQLITE_SCHEMA)
+        if "state" not in {r[1] for r in self.db.execute("PRAGMA table_info(fleet_sites)")}:
+            self.db.execute(_SITE_STATE_COLUMN)
 
     def write_batch(self, estimates, events, vehicles, sites) -> None:
         db = self.db
@@ -90,7 +119,7 @@ class SqliteFleetStore:
             if vehicles:
                 db.executemany("INSERT OR REPLACE INTO fleet_vehicles VALUES(?,?,?,?,?,?,?)", vehicles)
             if sites:
-                db.executemany("INSERT OR REPLACE INTO fleet_sites VALUES(?,?,?,?,?,?)",
+                db.executemany("INSERT OR REPLACE INTO fleet_sites VALUES(?,?,?,?,?,?,?)",
                                [_site_row(s) for s in sites])
             db.execute("COMMIT")
         except BaseException:
@@ -105,6 +134,12 @@ class SqliteFleetStore:
 
     def sites(self) -> list[dict]:
         return [json.loads(d) for (d,) in self.db.execute("SELECT doc FROM fleet_sites")]
+
+    def site_states(self) -> dict[str, dict]:
+        return _states(self.db.execute("SELECT site_id, state FROM fleet_sites"))
+
+    def vehicles(self) -> dict[str, dict]:
+        return _vehicle_rows(self.db.execute(f"SELECT {', '.join(VEHICLE_COLUMNS)} FROM fleet_vehicles"))
 
     def count(self, table: str) -> int:
         if table not in self.TABLES:
@@ -129,6 +164,7 @@ class PostgresFleetStore:
         self.conn = psycopg.connect(dsn, autocommit=False, connect_timeout=5)
         with self.conn.cursor() as cur:
             cur.execute(_PG_SCHEMA)
+            cur.execute(_SITE_STATE_COLUMN.replace("ADD COLUMN", "ADD COLUMN IF NOT EXISTS"))
         self.conn.commit()
 
     def write_batch(self, estimates, events, vehicles, sites) -> None:
@@ -150,8 +186,9 @@ class PostgresFleetStore:
                                               s=_excluded(["fleet", "t", "lat", "lon", "class", "received"])),
                                     vehicles)
                 if sites:
-                    cur.executemany(up.format(t="fleet_sites", v=",".join(["%s"] * 6), k="site_id",
-                                              s=_excluded(["status", "lat", "lon", "last_seen", "doc"])),
+                    cols = ["status", "lat", "lon", "last_seen", "doc", "state"]
+                    cur.executemany(up.format(t="fleet_sites", v=",".join(["%s"] * 7), k="site_id",
+                                              s=_excluded(cols)),
                                     [_site_row(s) for s in sites])
             self.conn.commit()
         except BaseException:
@@ -173,6 +210,12 @@ class PostgresFleetStore:
 
     def sites(self) -> list[dict]:
         return [json.loads(d) for (d,) in self._all("SELECT doc FROM fleet_sites")]
+
+    def site_states(self) -> dict[str, dict]:
+        return _states(self._all("SELECT site_id, state FROM fleet_sites"))
+
+    def vehicles(self) -> dict[str, dict]:
+        return _vehicle_rows(self._all(f"SELECT {', '.join(VEHICLE_COLUMNS)} FROM fleet_vehicles"))
 
     def count(self, table: str) -> int:
         if table not in self.TABLES:
