@@ -1,75 +1,135 @@
 """Fleet ingest at fleet scale: 5 000 vehicles x 4 wheelsets x 1 Hz = 20 000 estimates/s.
 
-A publisher *process* plays the fleet: every vehicle runs along its own line at 30 m/s and
-publishes one schema-valid estimate per wheelset per second on ``rail/bench/<vehicle>/adhesion/<ws>``
-(Zenoh peer session, TCP loopback, congestion control BLOCK so the publisher never drops), paced in
-20 slices a second. This process runs the control centre's ingest exactly as ``serve`` does: a
-Zenoh subscriber whose callback calls ``FleetIngest.submit``, one worker thread doing JSON, the
-JSON Schema, the key check, the track sites and one SQLite transaction per batch.
+``live``: the control centre runs in a process of its own, exactly as ``serve`` runs it
+(``ControlCentre``: a Zenoh peer listening on TCP loopback, the subscriber callback handing bytes to
+``FleetIngest.submit``, one worker thread doing the checks, the track sites and one SQLite
+transaction per batch; the web server up as well). Sender processes play the fleet: each owns a
+share of the vehicles, every vehicle runs along its own line at 30 m/s and publishes one
+schema-valid estimate per wheelset per second on ``rail/bench/<vehicle>/adhesion/<ws>`` (Zenoh peer
+session, congestion control BLOCK so nothing is dropped on the way: a slow ingest slows the
+senders, which shows in the rate sent), paced in 20 slices a second. The payloads are encoded
+before the run (only the slice's timestamp is joined in at send time), so a sender costs little
+CPU on the shared cores; the rate each sender achieved is measured and printed.
 
-Also ``capacity``: the CPU per estimate of the same ingest fed from memory (the core's ceiling,
-independent of other load on the machine), and ``web``: the page API's response times over HTTP
-with 50 000 sites and 5 000 vehicles in memory.
+Printed: the rate sent (all senders, over their sending span), estimates stored, the rate achieved
+(stored over first send -> last commit), dropped (queue overflow + sent but never received; must be
+0), the ingest process's CPU (its own ``getrusage``: all its threads, Zenoh's included) per
+estimate and as % of one core, p50/p99 ingest delay (Zenoh callback -> committed), publish ->
+applied p99, the senders' CPU, and the machine's load average (2 cores shared with other jobs).
 
-Printed: the rate achieved (estimates committed / s over the measured span), this process's CPU
-(all its threads, % of one core), p50/p99 ingest delay (Zenoh callback -> committed) and the
-publish -> committed delay, drops (queue overflow + published but never received; must be 0),
-rejections, and the sites formed.
-Run: ``python -m edge.bench ingest`` (env ``BENCH_INGEST_SECONDS``, ``BENCH_INGEST_VEHICLES``).
+``capacity``: the CPU per estimate of the same ingest fed from memory (no Zenoh, no pacing, the
+sites and vehicles written once per second of data as the live ingest does every
+``store_sites_interval``): the core's ceiling, best and median of 3 runs. ``web``: the page API's
+response times over HTTP with 50 000 sites and 5 000 vehicles in memory.
+Run: ``python -m edge.bench ingest`` (env ``BENCH_INGEST_SECONDS``, ``BENCH_INGEST_VEHICLES``,
+``BENCH_INGEST_SENDERS``).
 """
 
 from __future__ import annotations
 
 import json
 import os
-import resource
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-PUBLISHER = r'''
-import json, math, sys, time
+# one estimate as the vehicle service publishes it; {t} is joined in at send time
+ESTIMATE = ('{{"schema":"adhesion-edge/estimate","schema_version":1,"fleet":"bench","vehicle":"veh{v:05d}",'
+            '"t":{t},"wheelset":{w},"mu":{mu:.4f},"adhesion_class":"{cls}","confidence":0.9,"quality":0,'
+            '"speed":30.0,"position":{{"fix":"3d","lat":{lat:.7f},"lon":{lon:.7f},"fix_age":0.2}}}}')
+SLICES = 20  # sends per second
+
+
+def fleet_estimate(v: int, sec: int, w: int, t: float | str) -> str:
+    """Vehicle ``v`` in second ``sec``: on its own line, 30 m/s north; every 7th vehicle sees low
+    adhesion in seconds 2 and 3 of every 5."""
+    low = (v % 7 == 0) and sec % 5 in (2, 3)
+    return ESTIMATE.format(v=v, t=t, w=w, mu=0.06 if low else 0.3, cls="low" if low else "dry",
+                           lat=50.0 + (v % 100) * 0.05 + sec * 30.0 / 111320.0, lon=-4.0 + (v // 100) * 0.08)
+
+
+SENDER = r'''
+import json, math, resource, sys, time
 import zenoh
-port, vehicles, wheelsets, seconds = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), float(sys.argv[4])
+from edge.bench.ingest import SLICES, fleet_estimate
+port, v0, v1, wheelsets, seconds = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
 c = zenoh.Config()
 c.insert_json5("mode", '"peer"')
-c.insert_json5("listen/endpoints", json.dumps([f"tcp/127.0.0.1:{port}"]))
+c.insert_json5("connect/endpoints", json.dumps([f"tcp/127.0.0.1:{port}"]))
 c.insert_json5("scouting/multicast/enabled", "false")
 c.insert_json5("scouting/gossip/enabled", "false")
 s = zenoh.open(c)
-pubs = {}
-for v in range(vehicles):
-    for w in range(1, wheelsets + 1):
-        pubs[(v, w)] = s.declare_publisher(f"rail/bench/veh{v:05d}/adhesion/{w}",
-                                           congestion_control=zenoh.CongestionControl.BLOCK)
-print("READY", flush=True)
-sys.stdin.readline()  # the subscriber is up
-tmpl = ('{{"schema":"adhesion-edge/estimate","schema_version":1,"fleet":"bench","vehicle":"veh{v:05d}",'
-        '"t":{t:.3f},"wheelset":{w},"mu":{mu:.4f},"adhesion_class":"{cls}","confidence":0.9,"quality":0,'
-        '"speed":30.0,"position":{{"fix":"3d","lat":{lat:.7f},"lon":{lon:.7f},"fix_age":0.2}}}}')
-n = 0
-t0 = time.time()
-slices = 20
-per_slice = math.ceil(vehicles / slices)
-for sec in range(int(seconds)):
-    for k in range(slices):
-        due = t0 + sec + k / slices
-        time.sleep(max(0.0, due - time.time()))
-        now = time.time()
-        for v in range(k * per_slice, min(vehicles, (k + 1) * per_slice)):
-            lat = 50.0 + (v % 100) * 0.05 + (now - t0) * 30.0 / 111320.0
-            lon = -4.0 + (v // 100) * 0.08
-            low = (v % 7 == 0) and sec % 5 in (2, 3)
+pubs = {(v, w): s.declare_publisher(f"rail/bench/veh{v:05d}/adhesion/{w}",
+                                    congestion_control=zenoh.CongestionControl.BLOCK)
+        for v in range(v0, v1) for w in range(1, wheelsets + 1)}
+# every payload encoded now, split around its timestamp: (publisher, head, tail) per slice
+per_slice = math.ceil((v1 - v0) / SLICES)
+plan = []
+for sec in range(seconds):
+    for k in range(SLICES):
+        items = []
+        for v in range(v0 + k * per_slice, min(v1, v0 + (k + 1) * per_slice)):
             for w in range(1, wheelsets + 1):
-                pubs[(v, w)].put(tmpl.format(v=v, t=now, w=w, mu=0.06 if low else 0.3,
-                                             cls="low" if low else "dry", lat=lat, lon=lon))
-                n += 1
-print(f"PUBLISHED {n} {time.time() - t0:.3f}", flush=True)
+                head, tail = fleet_estimate(v, sec, w, "@").encode().split(b"@")
+                items.append((pubs[(v, w)].put, head, tail))
+        plan.append((sec + k / SLICES, items))
+deadline = time.monotonic() + 20
+probe = pubs[(v0, 1)]
+while not probe.matching_status.matching and time.monotonic() < deadline:
+    time.sleep(0.01)  # the control centre's subscription has not reached this session yet
+print("READY" if probe.matching_status.matching else "NO-SUBSCRIBER", flush=True)
+t0 = float(sys.stdin.readline().split()[1])
+time.sleep(max(0.0, t0 - time.time()))
+r0 = resource.getrusage(resource.RUSAGE_SELF)
+n = 0
+first = time.time()
+for offset, items in plan:
+    time.sleep(max(0.0, t0 + offset - time.time()))
+    tb = b"%.3f" % time.time()
+    for put, head, tail in items:
+        put(head + tb + tail)
+    n += len(items)
+last = time.time()
+r1 = resource.getrusage(resource.RUSAGE_SELF)
+cpu = r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime
+print(json.dumps({"sent": n, "first": first, "last": last, "cpu_s": cpu}), flush=True)
 sys.stdin.readline()
 s.close()
+'''
+
+INGEST = r'''
+import json, resource, sys, time
+from edge.config import WaysideConfig
+from edge.wayside.server import ControlCentre
+port, store = int(sys.argv[1]), sys.argv[2]
+cc = ControlCentre(WaysideConfig(), connect=[], listen=[f"tcp/127.0.0.1:{port}"], store_url=store,
+                   http_port=0).start()
+ing = cc.ingest
+print("READY", cc.url, flush=True)
+def cpu():
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+for line in sys.stdin:
+    cmd = line.split()[0]
+    if cmd == "mark":
+        print(json.dumps({"cpu_s": cpu(), "wall": time.time(), "received": ing.counters["received"],
+                          "backlog": ing.backlog(), "idle": ing.idle(), "last_batch": ing.last_batch_at}),
+              flush=True)
+    elif cmd == "final":
+        c = dict(ing.counters)
+        print(json.dumps({"counters": c, "p50": ing.delay_percentile(0.5), "p99": ing.delay_percentile(0.99),
+                          "sites": len(ing.sites.sites), "stored": cc.store.count("fleet_estimates"),
+                          "publish_to_applied_p99": cc.store.db.execute(
+                              "SELECT received - t FROM fleet_estimates ORDER BY received - t LIMIT 1 OFFSET "
+                              "(SELECT CAST(0.99 * (count(*) - 1) AS INTEGER) FROM fleet_estimates)").fetchone()[0]}),
+              flush=True)
+    elif cmd == "bye":
+        break
+cc.close()
 '''
 
 
@@ -79,33 +139,42 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def capacity(vehicles: int = 5000, wheelsets: int = 4, seconds: int = 3) -> dict:
-    """CPU per estimate of submit + process + SQLite, no Zenoh, no pacing: one core's capacity."""
+def capacity(vehicles: int = 5000, wheelsets: int = 4, seconds: int = 3, repeats: int = 3) -> dict:
+    """CPU per estimate of submit + process + SQLite fed from memory (no Zenoh, no pacing), the
+    sites and vehicles flushed once per second of data as live: one core's ceiling."""
     from edge.config import WaysideConfig
     from edge.wayside.ingest import FleetIngest
     from edge.wayside.store import SqliteFleetStore
 
-    tmpl = ('{{"schema":"adhesion-edge/estimate","schema_version":1,"fleet":"bench","vehicle":"veh{v:05d}",'
-            '"t":{t:.3f},"wheelset":{w},"mu":0.3,"adhesion_class":"dry","confidence":0.9,"quality":0,'
-            '"speed":30.0,"position":{{"fix":"3d","lat":{lat:.7f},"lon":{lon:.7f},"fix_age":0.2}}}}')
-    msgs = [(f"rail/bench/veh{v:05d}/adhesion/{w}",
-             tmpl.format(v=v, t=1.8e9 + s, w=w, lat=50.0 + (v % 100) * 0.05 + s * 30 / 111320.0,
-                         lon=-4.0 + (v // 100) * 0.08).encode())
-            for s in range(seconds) for v in range(vehicles) for w in range(1, wheelsets + 1)]
-    tmp = Path(tempfile.mkdtemp(prefix="bench-ingest-"))
-    ing = FleetIngest(WaysideConfig(clock="data", queue_max=len(msgs) + 1),
-                      SqliteFleetStore(tmp / "c.sqlite"))
-    t0 = time.process_time()
-    for k, p in msgs:
-        ing.submit(k, p)
-    while ing.process():
-        pass
-    ing.flush()
-    us = (time.process_time() - t0) / len(msgs) * 1e6
-    out = {"messages": len(msgs), "cpu_us_per_estimate": round(us, 2),
-           "one_core_capacity_per_s": round(1e6 / us)}
-    print(f"capacity: {us:.1f} us of CPU per estimate (JSON, schema, key check, sites, SQLite) -> "
-          f"{1e6 / us:.0f} estimates/s on one core", flush=True)
+    per_sec = [[(f"rail/bench/veh{v:05d}/adhesion/{w}", fleet_estimate(v, s, w, f"{1.8e9 + s:.3f}").encode())
+                for v in range(vehicles) for w in range(1, wheelsets + 1)] for s in range(seconds + 1)]
+    runs = []
+    for _r in range(repeats):
+        tmp = Path(tempfile.mkdtemp(prefix="bench-ingest-"))
+        # sites and vehicles flushed below once per second of data (as live), not by the wall clock
+        ing = FleetIngest(WaysideConfig(clock="data", queue_max=len(per_sec[0]) + 1, store_sites_interval=1e9),
+                          SqliteFleetStore(tmp / "c.sqlite"))
+        cpu, n = 0.0, 0
+        for s, msgs in enumerate(per_sec):
+            t0 = time.process_time()
+            for k, p in msgs:
+                ing.submit(k, p)
+            while ing.process():
+                pass
+            ing.flush()
+            if s:  # the first second warms the key cache and creates the sites: not counted
+                cpu += time.process_time() - t0
+                n += len(msgs)
+        assert ing.counters["estimates"] == len(per_sec) * len(per_sec[0]) and ing.counters["dropped"] == 0
+        ing.store.close()
+        runs.append(cpu / n * 1e6)
+    best, med = min(runs), statistics.median(runs)
+    out = {"messages_per_run": n, "runs": repeats, "cpu_us_per_estimate_best": round(best, 2),
+           "cpu_us_per_estimate_median": round(med, 2), "one_core_capacity_per_s_best": round(1e6 / best),
+           "one_core_capacity_per_s_median": round(1e6 / med), "load_average_1min": round(os.getloadavg()[0], 2)}
+    print(f"capacity: {best:.1f} us (best of {repeats}; median {med:.1f}) of CPU per estimate (JSON, schema, key "
+          f"check, sites, vehicles, SQLite) -> {1e6 / best:.0f} ({1e6 / med:.0f}) estimates/s on one core; "
+          f"load average {os.getloadavg()[0]:.1f}", flush=True)
     return out
 
 
@@ -166,78 +235,92 @@ def main(seconds: float | None = None, vehicles: int | None = None, wheelsets: i
     return {"capacity": capacity(), "live": live(seconds, vehicles, wheelsets), "web": web()}
 
 
-def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: int = 4) -> dict:
-    import zenoh
-
-    from edge.config import WaysideConfig
-    from edge.wayside.ingest import FleetIngest, IngestWorker
-    from edge.wayside.store import SqliteFleetStore
-    from edge.wayside.watch import watcher_zenoh_config
-
-    seconds = float(seconds or os.environ.get("BENCH_INGEST_SECONDS", 10))
+def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: int = 4,
+         senders: int | None = None) -> dict:
+    seconds = int(seconds or os.environ.get("BENCH_INGEST_SECONDS", 10))
     vehicles = int(vehicles or os.environ.get("BENCH_INGEST_VEHICLES", 5000))
+    senders = int(senders or os.environ.get("BENCH_INGEST_SENDERS", 2))
     port = _free_port()
     tmp = Path(tempfile.mkdtemp(prefix="bench-ingest-"))
-    pub = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(port), str(vehicles), str(wheelsets),
-                            str(seconds)], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-    assert pub.stdout.readline().strip() == "READY", "publisher did not start"
-    cfg = WaysideConfig(clock="data")
-    store = SqliteFleetStore(tmp / "fleet.sqlite")
-    ingest = FleetIngest(cfg, store)
-    session = zenoh.open(watcher_zenoh_config([f"tcp/127.0.0.1:{port}"]))
-    sub = session.declare_subscriber(
-        "rail/**", lambda s: ingest.submit(str(s.key_expr), s.payload.to_bytes()))
-    worker = IngestWorker(ingest).start()
-    time.sleep(1.0)  # the subscription reaches the publisher's session
-    cpu0, wall0 = _cpu(), time.monotonic()
-    pub.stdin.write("go\n")
-    pub.stdin.flush()
-    line = pub.stdout.readline().split()
-    published = int(line[1])
-    deadline = time.monotonic() + 30
-    while (ingest.counters["received"] < published or ingest.backlog()) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    while ingest.backlog():
-        time.sleep(0.01)
-    time.sleep(0.1)  # the last batch commits
-    wall, cpu = time.monotonic() - wall0, _cpu() - cpu0
-    pub.stdin.write("bye\n")
-    pub.stdin.flush()
-    pub.wait(20)
-    worker.stop()
-    sub.undeclare()
-    session.close()
-    stored = store.count("fleet_estimates")
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
+    cc = subprocess.Popen([sys.executable, "-c", INGEST, str(port), str(tmp / "fleet.sqlite")], env=env,
+                          stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+
+    def ask(cmd: str) -> dict:
+        cc.stdin.write(cmd + "\n")
+        cc.stdin.flush()
+        return json.loads(cc.stdout.readline())
+
+    pubs = []
+    try:
+        ready = cc.stdout.readline().split()
+        assert ready and ready[0] == "READY", f"the control centre did not start: {ready}"
+        share = -(-vehicles // senders)
+        for i in range(senders):
+            v0, v1 = i * share, min(vehicles, (i + 1) * share)
+            pubs.append(subprocess.Popen([sys.executable, "-c", SENDER, str(port), str(v0), str(v1),
+                                          str(wheelsets), str(seconds)], env=env, stdin=subprocess.PIPE,
+                                         stdout=subprocess.PIPE, text=True))
+        for p in pubs:
+            line = p.stdout.readline().strip()
+            assert line == "READY", f"a sender did not see the control centre's subscription: {line!r}"
+        start = ask("mark")
+        t0 = time.time() + 0.3
+        for p in pubs:
+            p.stdin.write(f"go {t0}\n")
+            p.stdin.flush()
+        sent = [json.loads(p.stdout.readline()) for p in pubs]
+        total = sum(x["sent"] for x in sent)
+        deadline = time.monotonic() + 120
+        while True:  # until everything sent has arrived and been committed (or the deadline)
+            end = ask("mark")
+            if (end["received"] - start["received"] >= total and end["idle"]) or time.monotonic() > deadline:
+                break
+            time.sleep(0.05)
+        final = ask("final")
+        cc.stdin.write("bye\n")
+        cc.stdin.flush()
+        cc.wait(30)
+    finally:
+        for p in pubs:
+            try:
+                p.stdin.write("bye\n")
+                p.stdin.flush()
+            except (BrokenPipeError, ValueError):
+                pass
+            p.wait(20)
+        if cc.poll() is None:
+            cc.kill()
+    c = final["counters"]
+    first, last = min(x["first"] for x in sent), max(x["last"] for x in sent)
+    span = max(end["last_batch"], last) - first
+    cpu = end["cpu_s"] - start["cpu_s"]
     load = os.getloadavg()
-    c = ingest.counters
-    e2e = [r[0] for r in store.db.execute("SELECT received - t FROM fleet_estimates")]
-    e2e.sort()
-    store.close()
     out = {
-        "vehicles": vehicles, "wheelsets": wheelsets, "seconds": seconds, "published": published,
-        "received": c["received"], "stored": stored,
-        "rate_per_s": round(stored / wall, 1),
-        "cpu_percent_of_one_core": round(100 * cpu / wall, 1),
-        "ingest_delay_p50_ms": round(1e3 * ingest.delay_percentile(0.5), 2),
-        "ingest_delay_p99_ms": round(1e3 * ingest.delay_percentile(0.99), 2),
-        "publish_to_stored_p99_ms": round(1e3 * e2e[int(0.99 * (len(e2e) - 1))], 2) if e2e else None,
-        "drops": c["dropped"] + (published - c["received"]),
+        "vehicles": vehicles, "wheelsets": wheelsets, "seconds": seconds, "senders": senders,
+        "sent": total, "sent_rate_per_s": round(total / (last - first), 1),
+        "senders_cpu_percent_of_one_core": round(100 * sum(x["cpu_s"] for x in sent) / (last - first), 1),
+        "received": c["received"], "stored": final["stored"],
+        "rate_per_s": round(final["stored"] / span, 1),
+        "ingest_cpu_us_per_estimate": round(1e6 * cpu / max(1, final["stored"]), 2),
+        "ingest_cpu_percent_of_one_core": round(100 * cpu / (end["wall"] - start["wall"]), 1),
+        "ingest_delay_p50_ms": round(1e3 * final["p50"], 2),
+        "ingest_delay_p99_ms": round(1e3 * final["p99"], 2),
+        "publish_to_applied_p99_ms": round(1e3 * final["publish_to_applied_p99"], 2),
+        "drops": c["dropped"] + (total - c["received"]),
         "rejected": sum(v for k, v in c.items() if k.startswith("rejected_")),
-        "batches": c["batches"], "sites": len(ingest.sites.sites), "load_average_1min": round(load[0], 2),
+        "batches": c["batches"], "sites": final["sites"], "load_average_1min": round(load[0], 2),
         "cores": os.cpu_count(),
     }
-    print(f"ingest: {out['rate_per_s']:.0f} estimates/s stored ({stored} of {published} published, "
-          f"{vehicles} vehicles x {wheelsets} wheelsets x 1 Hz for {seconds:.0f} s); "
-          f"CPU {out['cpu_percent_of_one_core']} % of one core; ingest delay p50 "
-          f"{out['ingest_delay_p50_ms']} ms p99 {out['ingest_delay_p99_ms']} ms; publish->stored p99 "
-          f"{out['publish_to_stored_p99_ms']} ms; drops {out['drops']}; rejected {out['rejected']}; "
-          f"{out['sites']} sites; machine load average {load[0]:.1f} on {os.cpu_count()} cores", flush=True)
+    print(f"ingest: sent {total} at {out['sent_rate_per_s']:.0f}/s by {senders} sender process(es) "
+          f"(their CPU {out['senders_cpu_percent_of_one_core']} % of one core); stored {final['stored']}, "
+          f"{out['rate_per_s']:.0f} estimates/s (first send -> last commit); dropped {out['drops']}; "
+          f"ingest process CPU {out['ingest_cpu_us_per_estimate']} us/estimate, "
+          f"{out['ingest_cpu_percent_of_one_core']} % of one core; ingest delay p50 "
+          f"{out['ingest_delay_p50_ms']} ms p99 {out['ingest_delay_p99_ms']} ms; publish->applied p99 "
+          f"{out['publish_to_applied_p99_ms']} ms; rejected {out['rejected']}; {out['sites']} sites; "
+          f"load average {load[0]:.1f} on {os.cpu_count()} cores", flush=True)
     return out
-
-
-def _cpu() -> float:
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime
 
 
 if __name__ == "__main__":

@@ -83,6 +83,7 @@ class FleetIngest:
                          "duplicates": 0, "statuses": 0, "dropped": 0, "batches": 0, "store_errors": 0,
                          "ignored_no_position": 0, **{f"rejected_{r}": 0 for r in REJECT_REASONS}}
         self._last_warn = 0.0
+        self.last_batch_at: float | None = None  # wall time the latest batch was committed
 
     def _restore(self) -> dict[str, int]:
         """A restarted centre carries on from its store: the sites (their full evidence state, so
@@ -174,6 +175,7 @@ class FleetIngest:
             self.flush()
         self.delays.extend([done - t for t, _k, _p in items])
         self.counters["batches"] += 1
+        self.last_batch_at = time.time()
         self._busy = False
         for kind, doc in pushed:
             for fn in list(self.listeners):

@@ -95,8 +95,6 @@ class Pass:
     min_mu: float | None = None
     closed: bool = False
 
-    def state(self) -> list:
-        return [self.vehicle, self.start, self.end, self.worst, self.min_mu]
 
 
 @dataclass(slots=True)
@@ -140,16 +138,29 @@ class Site:
         return SEVERITY[self.status] * self.confidence(now, rules)
 
     def summary(self, now: float, rules: SiteRules) -> dict:
-        conf = self.confidence(now, rules)
-        status = self.status
-        mus = [r.mu for r in self.reports.values() if r.mu is not None]
+        # one loop for status, confidence and the lowest μ: every observed site is summarised each
+        # store_sites_interval (same arithmetic, in the same order, as confidence() and status)
+        reports = self.reports
+        if reports:
+            p, h = rules.report_confidence, rules.half_life
+            prod, top, mu_min = 1.0, 0, None
+            for r in reports.values():
+                prod *= 1.0 - decayed(p, now - r.t, h)
+                if r.rank > top:
+                    top = r.rank
+                if r.mu is not None and (mu_min is None or r.mu < mu_min):
+                    mu_min = r.mu
+            conf = 1.0 - prod
+            status = "red" if top >= 2 else "amber"
+        else:
+            conf, status, mu_min = 0.0, "green", None
         return {
             "site_id": self.site_id, "lat": round(self.lat, 6), "lon": round(self.lon, 6),
             "status": status, "latest_class": self.latest_class, "worst_class": RANK_CLASS[self.worst_rank],
-            "latest_mu": self.latest_mu, "report_min_mu": min(mus) if mus else None,
+            "latest_mu": self.latest_mu, "report_min_mu": mu_min,
             "confidence": round(conf, 4), "risk": round(SEVERITY[status] * conf, 4),
             "vehicles": len(self.vehicles), "passes": self.passes,
-            "confirmations": len(self.reports), "dry_passes_since_report": self.dry_since_report,
+            "confirmations": len(reports), "dry_passes_since_report": self.dry_since_report,
             "first_seen": self.first_seen, "last_seen": self.last_seen, "cleared_at": self.cleared_at,
         }
 
@@ -159,10 +170,10 @@ class Site:
         return {"v": 1, "first_seen": self.first_seen, "last_seen": self.last_seen,
                 "latest_class": self.latest_class, "latest_mu": self.latest_mu, "worst_rank": self.worst_rank,
                 "passes": self.passes, "dry_since_report": self.dry_since_report,
-                "cleared_at": self.cleared_at,
-                "vehicles": sorted(self.vehicles),
+                "cleared_at": self.cleared_at, "vehicles": sorted(self.vehicles),
                 "reports": {v: [r.t, r.rank, r.mu] for v, r in self.reports.items()},
-                "recent": [p.state() for p in self.recent], "open": [p.state() for p in self.open.values()]}
+                "recent": [[p.vehicle, p.start, p.end, p.worst, p.min_mu] for p in self.recent],
+                "open": [[p.vehicle, p.start, p.end, p.worst, p.min_mu] for p in self.open.values()]}
 
 
 class SiteIndex:
