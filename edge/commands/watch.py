@@ -8,6 +8,12 @@ connected (and keeps retrying), fetches the event history it missed on connect, 
 to ``--db``, and on exit writes the requested exports. ``--config``/``--set`` give the ``watch``
 limits and the key layout (``zenoh.key_prefix`` ...). ``--export-only`` skips the network and only
 exports what ``--db`` already holds.
+
+``--http 127.0.0.1:8080`` also serves the control centre's web page (the live map, the sites by
+risk, the RHTT lists, ``/metrics``) from this process: the same ``ControlCentre`` that ``serve``
+runs, without a Zenoh session of its own: the watcher hands it every message it receives (live,
+history, delivered event states), and its fleet store is ``--store``. ``serve`` remains the verb
+for a control centre that does not also record and acknowledge like ``watch``.
 """
 
 from __future__ import annotations
@@ -39,6 +45,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--export-geojson", metavar="F.geojson")
     parser.add_argument("--map", metavar="F.png", help="route map with the events drawn (PNG)")
     parser.add_argument("--export-only", action="store_true", help="no network: export --db and exit")
+    parser.add_argument("--http", metavar="HOST:PORT",
+                        help="also serve the control centre's web page here (as serve --http does)")
+    parser.add_argument("--store", default="control-centre.sqlite",
+                        help="the web page's fleet store with --http: SQLite file or postgresql://... "
+                             "(default control-centre.sqlite)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -53,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError("watch needs --connect tcp/HOST:PORT (or --export-only)")
         cfg = load_config(args.config, args.set)
         watcher = Watcher(args.connect, args.db, key=args.key, refresh=args.refresh, cfg=cfg)
+        centre = _start_centre(args, cfg, watcher) if args.http else None
         stop = threading.Event()
 
         def handler(signum, _frame):
@@ -63,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             watcher.open()
         except Exception as exc:
+            if centre is not None:
+                centre.close()
             raise ConfigError(f"cannot open a Zenoh session to {args.connect}: {exc}") from None
         try:
             watcher.run(args.duration, stop)
@@ -80,6 +94,8 @@ def run(args: argparse.Namespace) -> int:
             if watcher.session is not None:
                 watcher.session.close()
                 watcher.session = None
+            if centre is not None:
+                centre.close()
         db = watcher.db
     try:
         if args.export_csv:
@@ -92,3 +108,23 @@ def run(args: argparse.Namespace) -> int:
     finally:
         db.close()
     return 0
+
+
+def _start_centre(args: argparse.Namespace, cfg, watcher):
+    """The web page of ``serve``, fed by the watcher's session (``Watcher.tap``)."""
+    from edge.commands.serve import parse_http
+    from edge.errors import ConfigError
+    from edge.wayside.server import ControlCentre
+
+    host, port = parse_http(args.http)
+    try:
+        centre = ControlCentre(cfg.wayside, connect=[], store_url=args.store, http_host=host, http_port=port)
+    except Exception as exc:
+        raise ConfigError(f"cannot open the fleet store {args.store!r}: {exc}") from None
+    try:
+        centre.start(zenoh_on=False)
+    except Exception as exc:
+        raise ConfigError(f"cannot start the control centre's web page: {exc}") from None
+    watcher.tap = centre.ingest.submit
+    print(f"control centre: {centre.url} (metrics {centre.url}metrics)", flush=True)
+    return centre

@@ -411,6 +411,10 @@ class Watcher:
         self._since = time.monotonic()  # when the connection state last changed
         self._t_prune = 0.0
         self._t_state = 0.0
+        # tap(key, payload): every message's bytes once past the size cap, on the Zenoh thread (live,
+        # history and delivered states); ``watch --http`` sets it to the control centre's
+        # ``FleetIngest.submit``, so the page gets the same stream the watcher records
+        self.tap = None
 
     # ------------------------------------------------------------------ zenoh side
     def open(self) -> None:
@@ -479,6 +483,8 @@ class Watcher:
         # Zenoh callback thread: size check, copy out and enqueue only
         key = str(sample.key_expr)
         data = self._payload("live", key, sample.payload)
+        if data is not None and self.tap is not None:
+            self.tap(key, data)
         if data is not None and not self._enqueue(("live", key, data), len(data)):
             self._rlog.warn("queue_full", "live messages dropped: the watcher's queue is full")
 
@@ -495,6 +501,8 @@ class Watcher:
         data = self._payload("delivery", key, query.payload)
         if data is None:
             return  # no reply: the vehicle's query times out (nothing acknowledged)
+        if self.tap is not None:
+            self.tap(key, data)
         if not self._enqueue(("delivery", key, data, query), len(data)):
             self._rlog.warn("queue_full", "delivery dropped (the vehicle sends it again)")
 
@@ -503,6 +511,8 @@ class Watcher:
             return
         key = str(reply.ok.key_expr)
         data = self._payload("history", key, reply.ok.payload)
+        if data is not None and self.tap is not None:
+            self.tap(key, data)
         if data is not None:
             with self._q_lock:
                 self.counters["history_replies"] += 1
@@ -529,6 +539,8 @@ class Watcher:
             if reply.ok is not None:
                 data = self._payload("history", str(reply.ok.key_expr), reply.ok.payload)
                 if data is not None:
+                    if self.tap is not None:
+                        self.tap(str(reply.ok.key_expr), data)
                     self._handle("history", str(reply.ok.key_expr), data)
                 n += 1
         self.counters["history_replies"] += n

@@ -248,3 +248,44 @@ def test_serve_command_prints_the_address_and_serves_the_page(tmp_path):
         out, err = proc.communicate(timeout=20)
     assert proc.returncode == 0, err
     assert out.startswith("serve: 0 estimate(s)")
+
+
+def test_watch_with_http_serves_the_same_page_fed_by_the_watcher(tmp_path):
+    """``watch --http``: the watcher's own session feeds the control centre's page (no second
+    session): an estimate put by a vehicle-side session shows on the page's vehicles and sites."""
+    import subprocess
+    import sys
+
+    from edge.wayside.watch import watcher_zenoh_config
+
+    zport, hport = ws.free_port(), ws.free_port(17500, 17599)
+    vehicle = zenoh.open(watcher_zenoh_config([], [f"tcp/127.0.0.1:{zport}"]))
+    proc = subprocess.Popen([sys.executable, "-m", "edge.cli", "watch", "--connect", f"tcp/127.0.0.1:{zport}",
+                             "--http", f"127.0.0.1:{hport}", "--store", str(tmp_path / "cc.sqlite"),
+                             "--db", str(tmp_path / "watch.sqlite"), "--refresh", "0",
+                             "--set", "wayside.clock=data"],
+                            cwd=ws.REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline().strip()  # printed once the page is up
+        base = f"http://127.0.0.1:{hport}/"
+        assert line == f"control centre: {base} (metrics {base}metrics)", (line, proc.stderr.read())
+        page = urllib.request.urlopen(base, timeout=10).read().decode()
+        assert "leaflet.js" in page and "cdn" not in page.lower()
+        pub = vehicle.declare_publisher("rail/f/v7/adhesion/1",
+                                        congestion_control=zenoh.CongestionControl.BLOCK)
+        assert ws.wait_for(lambda: pub.matching_status.matching, 10.0)  # the watcher subscribed
+
+        def vehicles() -> list:
+            return json.loads(urllib.request.urlopen(base + "api/vehicles", timeout=10).read())["vehicles"]
+
+        pub.put(json.dumps(est("v7", T0, LAT, LON, "low", 0.08)))
+        assert ws.wait_for(lambda: [v[0] for v in vehicles()] == ["v7"], 20.0)
+        sites = json.loads(urllib.request.urlopen(base + "api/sites?hours=all", timeout=10).read())
+        assert [(s["status"], s["confirmations"]) for s in sites["items"]] == [("amber", 1)]
+        assert sites["items"][0]["confidence"] == 0.5  # one fresh report (data clock)
+    finally:
+        vehicle.close()
+        proc.terminate()
+        out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    assert "watch: 0 new event(s)" in out
