@@ -217,7 +217,8 @@ class FleetIngest:
         if not isinstance(doc, dict):
             self._reject("json", key, "not an object")
             return
-        kind = KINDS.get(doc.get("schema"))
+        name = doc.get("schema")
+        kind = KINDS.get(name) if isinstance(name, str) else None  # a list or object is unhashable
         if kind is None:
             self._reject("unknown_schema", key, str(doc.get("schema"))[:40])
             return
