@@ -56,7 +56,7 @@ SENDER = r'''
 import json, math, resource, sys, time
 import zenoh
 from edge.bench.ingest import SLICES, fleet_estimate
-port, v0, v1, wheelsets, seconds = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
+port, v0, v1, wheelsets, seconds = (int(a) for a in sys.argv[1:6])
 c = zenoh.Config()
 c.insert_json5("mode", '"peer"')
 c.insert_json5("connect/endpoints", json.dumps([f"tcp/127.0.0.1:{port}"]))
@@ -120,16 +120,42 @@ for line in sys.stdin:
                           "backlog": ing.backlog(), "idle": ing.idle(), "last_batch": ing.last_batch_at}),
               flush=True)
     elif cmd == "final":
-        c = dict(ing.counters)
-        print(json.dumps({"counters": c, "p50": ing.delay_percentile(0.5), "p99": ing.delay_percentile(0.99),
-                          "sites": len(ing.sites.sites), "stored": cc.store.count("fleet_estimates"),
-                          "publish_to_applied_p99": cc.store.db.execute(
-                              "SELECT received - t FROM fleet_estimates ORDER BY received - t LIMIT 1 OFFSET "
-                              "(SELECT CAST(0.99 * (count(*) - 1) AS INTEGER) FROM fleet_estimates)").fetchone()[0]}),
+        e2e = sorted(r[0] for r in cc.store.db.execute("SELECT received - t FROM fleet_estimates"))
+        print(json.dumps({"counters": dict(ing.counters), "p50": ing.delay_percentile(0.5),
+                          "p99": ing.delay_percentile(0.99), "sites": len(ing.sites.sites),
+                          "stored": len(e2e),
+                          "publish_to_applied_p99": e2e[int(0.99 * (len(e2e) - 1))] if e2e else None}),
               flush=True)
     elif cmd == "bye":
         break
 cc.close()
+'''
+
+# the Zenoh receive floor: the same session and subscription with a callback that only counts
+FLOOR = r'''
+import json, resource, sys, time
+import zenoh
+from edge.wayside.watch import watcher_zenoh_config
+port = int(sys.argv[1])
+s = zenoh.open(watcher_zenoh_config([], [f"tcp/127.0.0.1:{port}"]))
+n = [0, None]
+def cb(sample):
+    n[0] += 1
+    n[1] = time.time()
+sub = s.declare_subscriber("rail/**", cb)
+print("READY", flush=True)
+for line in sys.stdin:
+    cmd = line.split()[0]
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    if cmd == "mark":
+        print(json.dumps({"cpu_s": r.ru_utime + r.ru_stime, "wall": time.time(), "received": n[0],
+                          "idle": True, "last_batch": n[1]}), flush=True)
+    elif cmd == "final":
+        print(json.dumps({"counters": {"received": n[0], "dropped": 0}}), flush=True)
+    elif cmd == "bye":
+        break
+sub.undeclare()
+s.close()
 '''
 
 
@@ -152,8 +178,8 @@ def capacity(vehicles: int = 5000, wheelsets: int = 4, seconds: int = 3, repeats
     for _r in range(repeats):
         tmp = Path(tempfile.mkdtemp(prefix="bench-ingest-"))
         # sites and vehicles flushed below once per second of data (as live), not by the wall clock
-        ing = FleetIngest(WaysideConfig(clock="data", queue_max=len(per_sec[0]) + 1, store_sites_interval=1e9),
-                          SqliteFleetStore(tmp / "c.sqlite"))
+        cfg = WaysideConfig(clock="data", queue_max=len(per_sec[0]) + 1, store_sites_interval=1e9)
+        ing = FleetIngest(cfg, SqliteFleetStore(tmp / "c.sqlite"))
         cpu, n = 0.0, 0
         for s, msgs in enumerate(per_sec):
             t0 = time.process_time()
@@ -169,12 +195,13 @@ def capacity(vehicles: int = 5000, wheelsets: int = 4, seconds: int = 3, repeats
         ing.store.close()
         runs.append(cpu / n * 1e6)
     best, med = min(runs), statistics.median(runs)
+    load = round(os.getloadavg()[0], 2)
     out = {"messages_per_run": n, "runs": repeats, "cpu_us_per_estimate_best": round(best, 2),
            "cpu_us_per_estimate_median": round(med, 2), "one_core_capacity_per_s_best": round(1e6 / best),
-           "one_core_capacity_per_s_median": round(1e6 / med), "load_average_1min": round(os.getloadavg()[0], 2)}
-    print(f"capacity: {best:.1f} us (best of {repeats}; median {med:.1f}) of CPU per estimate (JSON, schema, key "
-          f"check, sites, vehicles, SQLite) -> {1e6 / best:.0f} ({1e6 / med:.0f}) estimates/s on one core; "
-          f"load average {os.getloadavg()[0]:.1f}", flush=True)
+           "one_core_capacity_per_s_median": round(1e6 / med), "load_average_1min": load}
+    print(f"capacity: {best:.1f} us (best of {repeats}; median {med:.1f}) of CPU per estimate (JSON, schema, "
+          f"key check, sites, vehicles, SQLite) -> {1e6 / best:.0f} ({1e6 / med:.0f}) estimates/s on one "
+          f"core; load average {load:.1f}", flush=True)
     return out
 
 
@@ -232,18 +259,16 @@ def web(n_sites: int = 50_000, n_vehicles: int = 5000, repeats: int = 5) -> dict
 
 
 def main(seconds: float | None = None, vehicles: int | None = None, wheelsets: int = 4) -> dict:
-    return {"capacity": capacity(), "live": live(seconds, vehicles, wheelsets), "web": web()}
+    return {"capacity": capacity(), "live": live(seconds, vehicles, wheelsets),
+            "zenoh_floor": floor(seconds, vehicles, wheelsets), "web": web()}
 
 
-def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: int = 4,
-         senders: int | None = None) -> dict:
-    seconds = int(seconds or os.environ.get("BENCH_INGEST_SECONDS", 10))
-    vehicles = int(vehicles or os.environ.get("BENCH_INGEST_VEHICLES", 5000))
-    senders = int(senders or os.environ.get("BENCH_INGEST_SENDERS", 2))
-    port = _free_port()
-    tmp = Path(tempfile.mkdtemp(prefix="bench-ingest-"))
+def _drive(child: str, args: list[str], seconds: int, vehicles: int, wheelsets: int, senders: int,
+           port: int) -> tuple[list[dict], dict, dict, dict]:
+    """Start ``child`` (the receiving process), then the senders; run the fleet once. Returns what
+    each sender reports, the child's marks before and after, and its final report."""
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
-    cc = subprocess.Popen([sys.executable, "-c", INGEST, str(port), str(tmp / "fleet.sqlite")], env=env,
+    cc = subprocess.Popen([sys.executable, "-c", child, str(port), *args], env=env,
                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
 
     def ask(cmd: str) -> dict:
@@ -254,7 +279,7 @@ def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: i
     pubs = []
     try:
         ready = cc.stdout.readline().split()
-        assert ready and ready[0] == "READY", f"the control centre did not start: {ready}"
+        assert ready and ready[0] == "READY", f"the receiving process did not start: {ready}"
         share = -(-vehicles // senders)
         for i in range(senders):
             v0, v1 = i * share, min(vehicles, (i + 1) * share)
@@ -263,7 +288,7 @@ def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: i
                                          stdout=subprocess.PIPE, text=True))
         for p in pubs:
             line = p.stdout.readline().strip()
-            assert line == "READY", f"a sender did not see the control centre's subscription: {line!r}"
+            assert line == "READY", f"a sender did not see the subscription: {line!r}"
         start = ask("mark")
         t0 = time.time() + 0.3
         for p in pubs:
@@ -291,6 +316,22 @@ def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: i
             p.wait(20)
         if cc.poll() is None:
             cc.kill()
+    return sent, start, end, final
+
+
+def _settings(seconds, vehicles, senders) -> tuple[int, int, int]:
+    return (int(seconds or os.environ.get("BENCH_INGEST_SECONDS", 10)),
+            int(vehicles or os.environ.get("BENCH_INGEST_VEHICLES", 5000)),
+            int(senders or os.environ.get("BENCH_INGEST_SENDERS", 2)))
+
+
+def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: int = 4,
+         senders: int | None = None) -> dict:
+    seconds, vehicles, senders = _settings(seconds, vehicles, senders)
+    tmp = Path(tempfile.mkdtemp(prefix="bench-ingest-"))
+    sent, start, end, final = _drive(INGEST, [str(tmp / "fleet.sqlite")], seconds, vehicles, wheelsets,
+                                     senders, _free_port())
+    total = sum(x["sent"] for x in sent)
     c = final["counters"]
     first, last = min(x["first"] for x in sent), max(x["last"] for x in sent)
     span = max(end["last_batch"], last) - first
@@ -320,6 +361,22 @@ def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: i
           f"{out['ingest_delay_p50_ms']} ms p99 {out['ingest_delay_p99_ms']} ms; publish->applied p99 "
           f"{out['publish_to_applied_p99_ms']} ms; rejected {out['rejected']}; {out['sites']} sites; "
           f"load average {load[0]:.1f} on {os.cpu_count()} cores", flush=True)
+    return out
+
+
+def floor(seconds: float | None = None, vehicles: int | None = None, wheelsets: int = 4,
+          senders: int | None = None) -> dict:
+    """The same fleet into a process that only receives (a counting Zenoh callback): the part of the
+    ingest process's CPU that is Zenoh's and the Python callback's, not the ingest's."""
+    seconds, vehicles, senders = _settings(seconds, vehicles, senders)
+    sent, start, end, final = _drive(FLOOR, [], seconds, vehicles, wheelsets, senders, _free_port())
+    total = sum(x["sent"] for x in sent)
+    cpu = end["cpu_s"] - start["cpu_s"]
+    out = {"sent": total, "received": final["counters"]["received"],
+           "cpu_us_per_message": round(1e6 * cpu / max(1, final["counters"]["received"]), 2),
+           "load_average_1min": round(os.getloadavg()[0], 2)}
+    print(f"zenoh floor: a subscriber that only counts: {out['cpu_us_per_message']} us of CPU per message "
+          f"({out['received']} of {total}); load average {out['load_average_1min']:.1f}", flush=True)
     return out
 
 
