@@ -313,6 +313,7 @@ wayside:
   max_payload_bytes: 65536   # bytes; larger messages are rejected
   queue_max: 200000          # messages waiting for ingest; more are counted as drops
   batch_max: 5000            # messages per store transaction
+  batch_wait: 0.02           # s the ingest waits after a batch shorter than batch_max (fewer, larger commits)
   store_sites_interval: 1.0  # s between writes of the changed sites and vehicles to the store
   estimate_retention: 86400.0  # s of raw estimates kept in the store
   map_max_features: 4000     # map items per reply before the server clusters them

@@ -858,6 +858,7 @@ class WaysideConfig:
     max_payload_bytes: int = field(default=65536, metadata={"min": 256})  # larger messages are rejected
     queue_max: int = field(default=200_000, metadata={"min": 1000})  # messages waiting for ingest
     batch_max: int = field(default=5000, metadata={"min": 1})  # messages per store transaction
+    batch_wait: float = field(default=0.02, metadata={"min": 0.0})  # s a short batch waits for more
     store_sites_interval: float = field(default=1.0, **_positive())  # s between writes of changed sites
     estimate_retention: float = field(default=86400.0, **_positive())  # s of raw estimates kept in the store
     map_max_features: int = field(default=4000, metadata={"min": 10})  # map items per reply before clustering

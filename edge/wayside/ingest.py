@@ -339,9 +339,13 @@ class IngestWorker:
 
     def _run(self) -> None:
         last_tick = time.monotonic()
+        cfg = self.ingest.cfg
         while not self._stop.is_set():
-            if self.ingest.process() == 0:
+            n = self.ingest.process()
+            if n == 0:
                 self._stop.wait(0.01)
+            elif n < cfg.batch_max and cfg.batch_wait > 0:
+                self._stop.wait(cfg.batch_wait)  # let the next batch fill: one commit per ~batch_wait
             if time.monotonic() - last_tick >= 1.0:
                 last_tick = time.monotonic()
                 self.ingest.tick()
