@@ -140,6 +140,7 @@ class FleetIngest:
         pushed: list[tuple[str, dict]] = []
         recv = time.time()
         decode = self._estimate_decoder.decode if self._estimate_decoder is not None else None
+        keys_ok = self._keys_ok
         with self.lock:
             for _t, key, payload in items:
                 if decode is not None:
@@ -148,7 +149,9 @@ class FleetIngest:
                     except msgspec.MsgspecError:  # not a valid estimate: the full path decides
                         pass
                     else:
-                        if self._key_ok(key, e.fleet, e.vehicle):
+                        ok = keys_ok.get(key)  # a key already checked for this fleet and vehicle
+                        if (ok is not None and ok[0] == e.fleet and ok[1] == e.vehicle) or \
+                                self._key_ok(key, e.fleet, e.vehicle):
                             pos = e.position
                             if pos is UNSET:
                                 lat = lon = fix = None
