@@ -1,12 +1,15 @@
 """Fleet ingest: Zenoh samples -> checks -> track sites + the fleet store, in batches.
 
 ``submit()`` is what a Zenoh callback calls: it only checks the size and appends to a bounded
-queue (a full queue is a counted drop). ``process()`` runs on one worker thread: JSON, the
-project's JSON Schemas (``config/schemas``, compiled by fastjsonschema: ~5 us a message, where a
-generic validator costs ~140 us and would not keep up with 20 000 estimates/s), the key check
-(fleet and vehicle in the key must be the payload's, and match ``vehicle_id_pattern``), then
-the site index and one store transaction per batch. Every rejection is counted by reason and
-logged (rate-limited); nothing rejected is stored or shown.
+queue (a full queue is a counted drop). ``process()`` runs on one worker thread. An estimate is
+first decoded by one msgspec call built from its JSON Schema (``fastschema``: parse and check in
+C, ~1.3 us); whatever that refuses, and every event and status, takes the full path: JSON
+(orjson), the project's JSON Schemas (``config/schemas``, compiled by fastjsonschema; a generic
+validator costs ~140 us), which give the verdict. Then the key check (fleet and vehicle in the key
+must be the payload's, and match ``vehicle_id_pattern``), the site index and one store
+transaction per batch. Every rejection is counted by reason and logged (rate-limited); nothing
+rejected is stored or shown. On start the sites, vehicles and open events are restored from the
+store (``_restore``).
 """
 
 from __future__ import annotations

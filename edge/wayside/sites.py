@@ -18,6 +18,10 @@ Evidence rules (constants in ``WaysideConfig``):
   returns to green only after ``dry_passes_to_clear`` finished dry passes after its last report:
   silence lowers the confidence but never clears a site.
 * Risk (the table's order): severity (red 1, amber 0.5, green 0) times confidence.
+
+``Site.state()`` is everything these rules need to carry on (reports, passes open and recent,
+counts); ``SiteIndex.restore`` rebuilds sites from it, so a restarted control centre continues
+from its store exactly where it stopped.
 """
 
 from __future__ import annotations
