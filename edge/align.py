@@ -216,24 +216,30 @@ def concat_blocks(blocks: list[AlignedBlock]) -> AlignedBlock | None:
 # Vectorised path
 
 
-def _segments(ts: np.ndarray, gap: float) -> tuple[np.ndarray, np.ndarray]:
-    """Segment start flags and the in-segment running max before each item (``now`` at arrival)."""
+def _segments(ts: np.ndarray, gap: float, now0: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Segment start flags and the in-segment running max before each item (``now`` at arrival).
+
+    ``now0``: the running max of the segment still open before these items (None: none is open)."""
     m = ts.shape[0]
     starts = np.zeros(m, dtype=bool)
     prev_max = np.empty(m)
     if m == 0:
         return starts, prev_max
-    cm = np.maximum.accumulate(ts)
-    prev_max[0] = ts[0]
+    if now0 is None:
+        cm = np.maximum.accumulate(ts)
+        prev_max[0] = ts[0]
+        starts[0] = True
+    else:
+        cm = np.maximum(np.maximum.accumulate(ts), now0)
+        prev_max[0] = now0
     prev_max[1:] = cm[:-1]
-    starts[0] = True
     backwards = ts < prev_max - gap
     if not backwards.any():
         # forward gaps start at a new maximum, so the global running max is the in-segment one
         starts |= ts > prev_max + gap
         return starts, prev_max
-    now = ts[0]
-    for i in range(1, m):  # rare: a clock went backwards; the running max restarts per segment
+    now = ts[0] if now0 is None else now0
+    for i in range(0 if now0 is not None else 1, m):  # rare: a clock went backwards; the max restarts
         x = ts[i]
         prev_max[i] = now
         if x > now + gap or x < now - gap:
@@ -363,6 +369,183 @@ def align_arrays(
         if nt:
             blocks.append(AlignedBlock(t=t, data=data, quality=quality, speed=spd, reset=reset))
     return blocks, counters
+
+
+class _OpenSegment:
+    """What the chunked aligner carries of the open segment between chunks."""
+
+    def __init__(self, ts: float, dt: float, cols: dict[str, list[int]]) -> None:
+        self.k_first = self.k_next = math.ceil(ts / dt)
+        self.now = ts
+        empty = np.zeros(0)
+        # per node, per channel: the samples still needed (the last one at or before the next tick, and
+        # every later one); the same for the GNSS speed
+        self.tails = {n: {c: (empty, empty) for c in cs} for n, cs in cols.items()}
+        self.speed = (empty, empty)
+
+
+def _append_monotone(tail: tuple[np.ndarray, np.ndarray], s: np.ndarray, v: np.ndarray) -> tuple:
+    """Samples appended in arrival order; a sample older than one before it is dropped (counted)."""
+    ts0, vs0 = tail
+    if s.shape[0] == 0:
+        return ts0, vs0, 0
+    if ts0.shape[0]:
+        run_max = np.maximum(np.maximum.accumulate(s), ts0[-1])
+        mono = np.empty(s.shape[0], dtype=bool)
+        mono[0] = s[0] >= ts0[-1]
+        mono[1:] = s[1:] >= run_max[:-1]
+    else:
+        run_max = np.maximum.accumulate(s)
+        mono = np.ones(s.shape[0], dtype=bool)
+        mono[1:] = s[1:] >= run_max[:-1]
+    dropped = 0
+    if not mono.all():
+        dropped = int((~mono).sum())
+        s, v = s[mono], v[mono]
+    if ts0.shape[0]:
+        return np.concatenate([ts0, s]), np.concatenate([vs0, v]), dropped
+    return s, v, dropped
+
+
+def _keep_from(s: np.ndarray, v: np.ndarray, t_next: float) -> tuple[np.ndarray, np.ndarray]:
+    """Drop the samples no later tick can use (keep the last one at or before ``t_next``)."""
+    cut = max(0, int(np.searchsorted(s, t_next, side="right")) - 1)
+    return (s[cut:], v[cut:]) if cut else (s, v)
+
+
+class ChunkAligner:
+    """The vectorised aligner, resumable: ``push`` the decoded items of successive chunks (arrays in
+    arrival order, as :func:`align_arrays` takes them), get the ticks that are due after each; at the
+    end ``flush``. Any split of the items gives the ticks, values, flags and counters of the streaming
+    :class:`Aligner` (and of :func:`align_arrays`) on the same items; the memory carried is the open
+    segment's last samples (a few per channel), whatever the length of the input."""
+
+    def __init__(self, cfg: EdgeConfig) -> None:
+        self.p = _Params(cfg)
+        self.counters = new_counters()
+        self.seg: _OpenSegment | None = None
+
+    def stats(self) -> dict[str, int]:
+        return dict(self.counters)
+
+    def push(
+        self, ts: np.ndarray, node_idx: np.ndarray, values: np.ndarray, speed: np.ndarray
+    ) -> list[AlignedBlock]:
+        """Add items; the blocks of the ticks that became due (one per segment touched)."""
+        p = self.p
+        ts = np.asarray(ts, dtype=float)
+        m = ts.shape[0]
+        if m == 0:
+            return []
+        seg = self.seg
+        starts, prev_max = _segments(ts, p.reset_gap, seg.now if seg is not None else None)
+        vals_t = np.ascontiguousarray(np.asarray(values, dtype=float).T)
+        bounds = np.flatnonzero(starts).tolist()
+        if not bounds or bounds[0] != 0:
+            bounds = [0, *bounds]
+        bounds.append(m)
+        out: list[AlignedBlock] = []
+        for b, e in zip(bounds[:-1], bounds[1:], strict=True):
+            new = bool(starts[b])
+            if new:
+                if self.seg is not None:
+                    self._close(out)
+                    self.counters["time_backwards" if ts[b] < prev_max[b] else "gaps"] += 1
+                self.seg = _OpenSegment(float(ts[b]), p.dt, p.cols)
+                self.counters["segments"] += 1
+            self._advance(out, ts[b:e], node_idx[b:e], vals_t[:, b:e], speed[b:e], prev_max[b:e], new)
+        return out
+
+    def flush(self) -> list[AlignedBlock]:
+        """End of input: the remaining ticks of the open segment (up to the newest item time)."""
+        out: list[AlignedBlock] = []
+        if self.seg is not None:
+            self._close(out)
+            self.seg = None
+        return out
+
+    def _close(self, out: list[AlignedBlock]) -> None:
+        seg = self.seg
+        self._emit(out, seg, math.floor(seg.now / self.p.dt))
+
+    def _advance(self, out, seg_ts, seg_nodes, seg_vals_t, seg_speed, pm, new: bool) -> None:
+        p = self.p
+        dt, lat = p.dt, p.latency
+        seg = self.seg
+        k_prev = np.floor((pm - lat) / dt)
+        late = (k_prev >= seg.k_first) & (seg_ts <= k_prev * dt + lat)
+        if new:
+            late[0] = False
+        n_late = int(late.sum())
+        if n_late:
+            self.counters["late"] += n_late
+            keep = ~late
+            seg_ts, seg_nodes, seg_vals_t, seg_speed = (
+                seg_ts[keep], seg_nodes[keep], seg_vals_t[:, keep], seg_speed[keep]
+            )
+        # group the kept items by node, arrival order kept (int16 keys: numpy's radix sort)
+        order = np.argsort(seg_nodes.astype(np.int16), kind="stable")
+        kn_sorted = seg_nodes[order]
+        for ni, name in enumerate(p.nodes):
+            lo, hi = np.searchsorted(kn_sorted, [ni, ni + 1])
+            if hi <= lo:
+                continue
+            rows = order[lo:hi]
+            node_ts = seg_ts[rows]
+            node_vals = seg_vals_t[:, rows]
+            tails = seg.tails[name]
+            for c in p.cols[name]:
+                col = node_vals[c]
+                ok = ~np.isnan(col)
+                s, v, dropped = _append_monotone(tails[c], node_ts[ok], col[ok])
+                self.counters["late_channel"] += dropped
+                tails[c] = (s, v)
+        sp_ok = (seg_nodes < 0) & np.isfinite(seg_speed)
+        if sp_ok.any():
+            s, v, _ = _append_monotone(seg.speed, seg_ts[sp_ok], seg_speed[sp_ok])
+            seg.speed = (s, v)
+        if seg_ts.shape[0]:
+            top = float(np.max(seg_ts))
+            if top > seg.now:
+                seg.now = top
+        self._emit(out, seg, math.floor((seg.now - lat) / dt))
+
+    def _emit(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
+        p = self.p
+        if k_end < seg.k_next:
+            return
+        k = np.arange(seg.k_next, k_end + 1, dtype=np.int64)
+        t = k * p.dt
+        nt = t.shape[0]
+        data, quality = {}, {}
+        for name in p.nodes:
+            arr = np.zeros((nt, 6))
+            q = np.zeros(nt, dtype=np.uint8)
+            for c, (s, v) in seg.tails[name].items():
+                arr[:, c], f = _values_at(s, v, t, p.latency, p.hold)
+                q |= f
+            data[name] = arr
+            quality[name] = q
+        ss, sv = seg.speed
+        spd = np.full(nt, np.nan)
+        if ss.shape[0]:
+            j = np.searchsorted(ss, t, side="right")
+            okj = j > 0
+            jj = np.maximum(j - 1, 0)
+            fresh = okj & (t - ss[jj] <= p.stale_after)
+            spd[fresh] = sv[jj][fresh]
+        reset = k == seg.k_first
+        self.counters["ticks"] += nt
+        self.counters["resets"] += int(reset.sum())
+        out.append(AlignedBlock(t=t, data=data, quality=quality, speed=spd, reset=reset))
+        seg.k_next = k_end + 1
+        t_next = seg.k_next * p.dt
+        for tails in seg.tails.values():
+            for c, (s, v) in tails.items():
+                if s.shape[0] > 1:
+                    tails[c] = _keep_from(s, v, t_next)
+        if ss.shape[0] > 1:
+            seg.speed = _keep_from(ss, sv, t_next)
 
 
 def block_equal(a: AlignedBlock | None, b: AlignedBlock | None) -> dict[str, Any]:

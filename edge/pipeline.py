@@ -1,14 +1,21 @@
-"""decode -> align -> estimate: the per-frame live path and log replay (batch or per-frame).
+"""decode -> align -> estimate: the live path and log replay, in chunks or frame by frame.
 
-``Pipeline.feed(msg)`` is the live path: one frame at a time through the cantools
-:class:`~edge.decode.frame.FrameDecoder`, the streaming :class:`~edge.align.Aligner` and the
-``edge.estimate.vehicle.VehicleEstimator`` (pure numerics, chunk-invariant).
+Two ways through one :class:`Pipeline` (use one of them per instance):
 
-``replay(path, cfg)`` runs a recorded log. With ``batch=True`` (default) it uses the vectorised
-:mod:`edge.decode.batch` and :func:`edge.align.align_arrays` and feeds whole segments to the
-estimator; with ``batch=False`` (or ``pace="recorded"``) it feeds the frames one by one to a
-:class:`Pipeline`. Both give the same ticks and, the estimator being chunk-invariant, the same
-estimates (to floating-point rounding; tested).
+* ``Pipeline.feed_batch(frames)`` -- the chunked path, used live (the reader thread hands over
+  the frames that have arrived, :meth:`edge.sources.bus.LiveFrameSource.get_batch`) and by
+  ``replay`` (successive chunks of the log, :class:`edge.decode.batch.LogChunks`): the vectorised,
+  resumable :class:`~edge.decode.batch.BatchDecoder` and :class:`~edge.align.ChunkAligner` carry
+  their state from one chunk to the next, so any split of the frames gives the same items and ticks;
+  the estimator runs as soon as at least ``align.block_ticks`` ticks are due.
+* ``Pipeline.feed(msg)`` -- the per-frame reference: the cantools
+  :class:`~edge.decode.frame.FrameDecoder` per frame and the streaming :class:`~edge.align.Aligner`.
+
+The ``edge.estimate.vehicle.VehicleEstimator`` is pure numerics and chunk-invariant, so both ways
+give the same estimates (tested: bit-identical on the test logs, 1e-12 relative at worst).
+
+``replay(path, cfg)`` runs a recorded log: chunked (``batch=True``, default; memory bounded by the
+chunk, not by the log) or per frame (``batch=False`` or ``pace="recorded"``).
 """
 
 from __future__ import annotations
@@ -19,9 +26,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from edge.align import Aligner, align_arrays, concat_blocks
+from edge.align import Aligner, ChunkAligner, concat_blocks
 from edge.config import EdgeConfig
-from edge.decode.batch import BatchDecoder, read_frames
+from edge.decode.batch import BatchDecoder, FrameArrays, LogChunks, arrays_from_messages
 from edge.decode.frame import FrameDecoder
 from edge.errors import EdgeError
 from edge.records import AdhesionEstimate, AlignedBlock, Frame, GnssFix
@@ -42,7 +49,7 @@ def make_estimator(cfg: EdgeConfig, keep_series: bool = False) -> Estimator:
 
 
 class Pipeline:
-    """Per-frame path: ``feed`` frames as they arrive, ``finish`` at the end."""
+    """``feed_batch`` chunks of frames (or ``feed`` single frames) as they arrive, ``finish`` at the end."""
 
     def __init__(
         self,
@@ -64,6 +71,30 @@ class Pipeline:
         self.block_ticks = cfg.align.block_ticks
         self._pending: list[AlignedBlock] = []
         self._pending_ticks = 0
+        self._batch: BatchDecoder | None = None  # the chunked path, made on first use
+        self._chunks: ChunkAligner | None = None
+
+    def feed_batch(self, frames: list[Frame] | FrameArrays) -> list[AdhesionEstimate]:
+        """The chunked path: decode and align these frames (arrival order) in one go, carrying the
+        state to the next call; the estimates of the ticks that became due (once >= block_ticks)."""
+        fa = frames if isinstance(frames, FrameArrays) else arrays_from_messages(frames)
+        if not len(fa):
+            return []
+        if self._batch is None:
+            self._batch = BatchDecoder(self.cfg, ref=self.decoder)
+            self._chunks = ChunkAligner(self.cfg)
+        self.frames += len(fa)
+        items = self._batch.decode(fa)
+        if self.decoder.latest_fix is not None:
+            self.latest_fix = self.decoder.latest_fix
+        blocks = self._chunks.push(items.ts, items.node_idx, items.values, items.speed)
+        if not blocks:
+            return []
+        self._pending.extend(blocks)
+        self._pending_ticks += sum(len(b) for b in blocks)
+        if self._pending_ticks < self.block_ticks:
+            return []
+        return self._run(self._take_pending())
 
     def feed(self, msg: Frame) -> list[AdhesionEstimate]:
         self.frames += 1
@@ -89,6 +120,8 @@ class Pipeline:
         return blocks[0] if len(blocks) == 1 else concat_blocks(blocks)
 
     def finish(self) -> list[AdhesionEstimate]:
+        if self._chunks is not None:
+            self._pending.extend(self._chunks.flush())
         last = self.aligner.flush()
         if last is not None:
             self._pending.append(last)
@@ -110,7 +143,7 @@ class Pipeline:
             "ticks": self.ticks,
             "estimates": self.estimates,
             "decoder": self.decoder.stats(),
-            "aligner": self.aligner.stats(),
+            "aligner": (self._chunks or self.aligner).stats(),
         }
 
 
@@ -133,48 +166,48 @@ def replay(
     keep_blocks: bool = False,
     stop: threading.Event | None = None,
     progress: Callable[[int, int | None], None] | None = None,
+    on_estimates: Callable[[list[AdhesionEstimate]], None] | None = None,
+    chunk_frames: int | None = None,
 ) -> ReplayResult:
     """Run a recorded ``.log``/``.asc``/``.blf`` through the pipeline (see the module doc).
 
-    ``progress(done, total)`` is called as the work goes: ticks estimated of all ticks (batch), or
-    frames fed so far with ``total`` None (per frame, which streams the log).
+    ``progress(done, None)`` is called as the work goes (frames so far). ``on_estimates(batch)``
+    receives the estimates as they are made, and then ``ReplayResult.estimates`` stays empty (so a
+    long log needs no memory for them). ``chunk_frames``: frames per chunk of the chunked path
+    (default :data:`edge.decode.batch.CHUNK_FRAMES`).
     """
     if pace not in ("fast", "recorded"):
         raise EdgeError(f"pace must be 'fast' or 'recorded', got {pace!r}")
     est = estimator if estimator is not None else make_estimator(cfg, keep_series)
     blocks: list[AlignedBlock] = []
     estimates: list[AdhesionEstimate] = []
+    sink = on_estimates if on_estimates is not None else estimates.extend
+    pipe = Pipeline(cfg, estimator=est, on_block=blocks.append if keep_blocks else None)
     if batch and pace == "fast":
-        fa = read_frames(path)
-        dec = BatchDecoder(cfg)
-        items = dec.decode(fa)
-        aligned, align_stats = align_arrays(cfg, items.ts, items.node_idx, items.values, items.speed)
-        total_ticks = sum(len(b) for b in aligned)
-        done = 0
-        for block in aligned:
-            if keep_blocks:
-                blocks.append(block)
-            estimates.extend(est.process(block))
-            done += len(block)
+        chunks = LogChunks(path) if chunk_frames is None else LogChunks(path, chunk_frames)
+        for fa in chunks:
+            if stop is not None and stop.is_set():
+                break
+            out = pipe.feed_batch(fa)
+            if out:
+                sink(out)
             if progress is not None:
-                progress(done, total_ticks)
-        stats = {
-            "path": "batch",
-            "read": fa.read_stats,
-            "frames": len(fa),
-            "ticks": total_ticks,
-            "estimates": len(estimates),
-            "decoder": dec.stats(),
-            "aligner": align_stats,
-        }
+                progress(pipe.frames, None)
+        read = chunks.read_stats
+        path_name = "batch"
     else:
-        pipe = Pipeline(cfg, estimator=est, on_block=blocks.append if keep_blocks else None)
         frames = read_log(path)
         for msg in paced(frames, pace, stop=stop):
-            estimates.extend(pipe.feed(msg))
+            out = pipe.feed(msg)
+            if out:
+                sink(out)
             if progress is not None and pipe.frames % 4096 == 0:
                 progress(pipe.frames, None)
-        estimates.extend(pipe.finish())
-        stats = {"path": "per-frame", "read": frames.stats, **pipe.stats()}
+        read = frames.stats
+        path_name = "per-frame"
+    out = pipe.finish()
+    if out:
+        sink(out)
+    stats = {"path": path_name, "read": read, **pipe.stats()}
     series = getattr(est, "series", None) if keep_series else None
     return ReplayResult(estimates=estimates, stats=stats, series=series, blocks=blocks)

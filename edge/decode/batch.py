@@ -29,6 +29,7 @@ from __future__ import annotations
 import binascii
 import logging
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,12 +37,18 @@ from typing import Any
 import numpy as np
 
 from edge.config import EdgeConfig
-from edge.decode.frame import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec
+from edge.decode.frame import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec, _IdState
 from edge.decode.integrity import COUNTER_MODULO, frame_crc_batch
 from edge.errors import SourceError
 from edge.records import CHANNELS, DecodedFrame, Frame, GnssFix
 from edge.sources.bus import read_log
-from edge.sources.logformats import LogFormatError, blf_uniform_columns, read_blf_blob
+from edge.sources.logformats import (
+    BLF_V1_CAN,
+    LogFormatError,
+    blf_uniform_columns,
+    iter_blf_payloads,
+    read_blf_blob,
+)
 
 log = logging.getLogger(__name__)
 
@@ -78,24 +85,30 @@ class FrameArrays:
 
 
 def arrays_from_messages(msgs: list[Frame], read_stats: dict[str, Any] | None = None) -> FrameArrays:
+    """Frames (or anything with their attribute names) as :class:`FrameArrays`, in the given order."""
     n = len(msgs)
-    width = max([8] + [len(m.data) for m in msgs])
-    data = np.zeros((n, width), dtype=np.uint8)
-    lengths = np.zeros(n, dtype=np.int64)
-    for i, m in enumerate(msgs):
-        b = bytes(m.data)
-        lengths[i] = len(b)
-        if b:
-            data[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
+    payloads = [bytes(m.data) for m in msgs]
+    lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
+    width = max(8, int(lengths.max(initial=0)))
+    if n and width == 8 and bool(np.all(lengths == 8)):
+        # the usual case (classic 8-byte frames): one buffer, no per-frame copy
+        data = np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(n, 8).copy()
+    else:
+        data = np.zeros((n, width), dtype=np.uint8)
+        for i, b in enumerate(payloads):
+            if b:
+                data[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
     return FrameArrays(
-        ts=np.array([m.timestamp for m in msgs], dtype=float),
-        key=np.array(
-            [m.arbitration_id | (EXTENDED_FLAG if m.is_extended_id else 0) for m in msgs], dtype=np.int64
+        ts=np.fromiter((m.timestamp for m in msgs), dtype=float, count=n),
+        key=np.fromiter(
+            (m.arbitration_id | EXTENDED_FLAG if m.is_extended_id else m.arbitration_id for m in msgs),
+            dtype=np.int64,
+            count=n,
         ),
         length=lengths,
         data=data,
-        error=np.array([m.is_error_frame for m in msgs], dtype=bool),
-        remote=np.array([m.is_remote_frame for m in msgs], dtype=bool),
+        error=np.fromiter((m.is_error_frame for m in msgs), dtype=bool, count=n),
+        remote=np.fromiter((m.is_remote_frame for m in msgs), dtype=bool, count=n),
         read_stats=read_stats or {"frames": n, "read_errors": 0, "malformed": 0, "error": None},
     )
 
@@ -233,7 +246,11 @@ def _frame_arrays(ts_us: np.ndarray, keys: np.ndarray, lengths: np.ndarray, data
 
 def _read_candump_fast(path: Path) -> FrameArrays | None:
     """Parse plain candump -L file; None if any line is unusual (edge.sources.bus.read_log reads it then)."""
-    raw = path.read_bytes()
+    return _parse_candump_bytes(path.read_bytes())
+
+
+def _parse_candump_bytes(raw: bytes) -> FrameArrays | None:
+    """Whole candump -L lines (``raw`` ends with a newline) as arrays; None if any line is unusual."""
     if not raw.endswith(b"\n"):
         return None  # a truncated last line: let the careful reader count it
     if b"\r" not in raw:
@@ -312,6 +329,141 @@ def read_frames(path: str | Path) -> FrameArrays:
     return arrays_from_messages(msgs, frames.stats)
 
 
+CHUNK_FRAMES = 1 << 16  # frames per chunk of the streaming replay (~27 s of the default 6-node bus)
+_CANDUMP_LINE_BYTES = 48  # a typical candump -L line, to turn CHUNK_FRAMES into bytes to read
+
+
+class LogChunks:
+    """A ``.log``/``.asc``/``.blf`` log as successive :class:`FrameArrays` of about ``chunk_frames``
+    frames each, read as they are needed (memory bounded by the chunk, not by the log).
+
+    The fast readers of :func:`read_frames` run per chunk (candump text cut at a line end, BLF
+    containers joined and cut at an object boundary); at the first piece they cannot read (an unusual
+    line, damage, a cut file) the rest of the file goes through :func:`edge.sources.bus.read_log`,
+    which names and counts the damage -- it re-reads the frames already handed out and skips them,
+    so the frames and ``read_stats`` are those of :func:`read_frames` on the same file.
+    ``read_stats`` is complete once the iteration has ended.
+    """
+
+    def __init__(self, path: str | Path, chunk_frames: int = CHUNK_FRAMES) -> None:
+        self.path = Path(path)
+        self.chunk_frames = max(1, int(chunk_frames))
+        self.read_stats: dict[str, Any] = {"frames": 0, "read_errors": 0, "malformed": 0, "error": None}
+
+    def __iter__(self) -> Iterator[FrameArrays]:
+        suffix = self.path.suffix.lower()
+        if suffix == ".log" and self.path.is_file():
+            yield from self._candump()
+        elif suffix == ".blf" and self.path.is_file():
+            yield from self._blf()
+        else:
+            yield from self._careful(0)
+
+    def _fast_done(self, frames: int) -> None:
+        self.read_stats = {
+            "frames": frames, "read_errors": 0, "malformed": 0, "error": None, "fast_reader": True
+        }
+
+    def _candump(self) -> Iterator[FrameArrays]:
+        size = self.chunk_frames * _CANDUMP_LINE_BYTES
+        done = 0
+        rest = b""
+        try:
+            fh = open(self.path, "rb")  # noqa: SIM115 - closed below
+        except OSError as exc:
+            raise SourceError(f"{self.path}: cannot read log: {exc}") from exc
+        complete = True
+        with fh:
+            while True:
+                try:
+                    block = fh.read(size)
+                except OSError as exc:
+                    raise SourceError(f"{self.path}: cannot read log: {exc}") from exc
+                if not block:
+                    break
+                buf = rest + block if rest else block
+                cut = buf.rfind(b"\n") + 1
+                if cut == 0:
+                    rest = buf
+                    continue
+                piece, rest = buf[:cut], buf[cut:]
+                fa = _parse_candump_bytes(piece)
+                if fa is None:
+                    complete = False
+                    break
+                done += len(fa)
+                yield fa
+        if complete and not rest and done:  # (a cut last line, or an empty file: the careful reader)
+            self._fast_done(done)
+            return
+        yield from self._careful(done)
+
+    def _blf(self) -> Iterator[FrameArrays]:
+        size = self.chunk_frames * BLF_V1_CAN
+        done = 0
+        try:
+            start, payloads = iter_blf_payloads(self.path)
+        except (OSError, LogFormatError):
+            yield from self._careful(0)
+            return
+        acc = b""
+        try:
+            for payload in payloads:
+                acc = acc + payload if acc else payload
+                if len(acc) < size:
+                    continue
+                n = len(acc) - len(acc) % BLF_V1_CAN
+                fa = _blf_arrays(start, acc[:n])
+                if fa is None:
+                    raise LogFormatError("not uniform", done)
+                acc = acc[n:]
+                done += len(fa)
+                yield fa
+            fa = _blf_arrays(start, acc) if acc else None
+            if (acc and fa is None) or (not acc and not done):
+                raise LogFormatError("not uniform", done)
+            if fa is not None:
+                done += len(fa)
+                yield fa
+        except (OSError, LogFormatError):
+            payloads.close()
+            yield from self._careful(done)
+            return
+        self._fast_done(done)
+
+    def _careful(self, skip: int) -> Iterator[FrameArrays]:
+        frames = read_log(self.path)
+        buf: list[Frame] = []
+        seen = 0
+        for msg in frames:
+            seen += 1
+            if seen <= skip:
+                continue  # handed out already by the fast reader
+            buf.append(msg)
+            if len(buf) >= self.chunk_frames:
+                yield arrays_from_messages(buf, frames.stats)
+                buf = []
+        if buf:
+            yield arrays_from_messages(buf, frames.stats)
+        self.read_stats = frames.stats
+
+
+def _blf_arrays(start: float, blob: bytes) -> FrameArrays | None:
+    cols = blf_uniform_columns(start, blob)
+    if cols is None:
+        return None
+    n = cols["ts"].shape[0]
+    return FrameArrays(
+        ts=np.round(cols["ts"] * 1e6) / 1e6,  # the same normalisation as edge.sources.bus.read_log
+        key=np.where(cols["ext"], cols["id"] | EXTENDED_FLAG, cols["id"]),
+        length=cols["length"],
+        data=cols["data"],
+        error=np.zeros(n, dtype=bool),
+        remote=np.zeros(n, dtype=bool),
+        read_stats={"frames": n, "read_errors": 0, "malformed": 0, "error": None, "fast_reader": True},
+    )
+
+
 # ------------------------------------------------------------------------------------------------
 
 
@@ -364,17 +516,32 @@ def _raw(words: np.ndarray, f: _Field) -> np.ndarray:
     return raw
 
 
-def _time_mask(t: np.ndarray, gen: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _time_mask(
+    t: np.ndarray, gen: np.ndarray | None = None, st: _IdState | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The per-frame time-order rule over one id: (accepted, rebased); ``gen`` the timeline
-    generation of each frame (a clock step restarts the id's time order)."""
-    ok = np.ones(t.shape[0], dtype=bool)
-    reb = np.zeros(t.shape[0], dtype=bool)
-    if t.shape[0] < 2 or np.all(t[1:] >= t[:-1]):
+    generation of each frame (a clock step restarts the id's time order). ``st`` is the id's state
+    carried from the frames before (the per-frame decoder's :class:`_IdState`); it is updated, so
+    successive chunks of a log give the same verdicts as the whole log."""
+    n = t.shape[0]
+    ok = np.ones(n, dtype=bool)
+    reb = np.zeros(n, dtype=bool)
+    if st is None:
+        st = _IdState()
+        st.gen = int(gen[0]) if gen is not None and n else 0
+    if n == 0:
         return ok, reb
-    last = None
-    back = 0
-    gens = gen.tolist() if gen is not None else [0] * t.shape[0]
-    g_prev = gens[0]
+    same_gen = gen is None or bool(np.all(gen == st.gen))
+    if (
+        same_gen
+        and (st.last_ts is None or t[0] >= st.last_ts)
+        and (n < 2 or bool(np.all(t[1:] >= t[:-1])))
+    ):
+        st.last_ts = float(t[-1])
+        st.back_run = 0
+        return ok, reb
+    last, back, g_prev = st.last_ts, st.back_run, st.gen
+    gens = gen.tolist() if gen is not None else [g_prev] * n
     for i, x in enumerate(t.tolist()):
         if gens[i] != g_prev:
             g_prev, last, back = gens[i], None, 0
@@ -386,6 +553,7 @@ def _time_mask(t: np.ndarray, gen: np.ndarray | None = None) -> tuple[np.ndarray
             reb[i] = True
         back = 0
         last = x
+    st.last_ts, st.back_run, st.gen = last, back, g_prev
     return ok, reb
 
 
@@ -451,6 +619,7 @@ class BatchDecoder:
         rare: list[np.ndarray] = []
         deferred: list[tuple] = []
         self._positions: tuple[np.ndarray, ...] | None = None
+        self._pos_before = ref._position  # the last position of the chunks before (GNSS pairing)
         unknown_order = []
         for b, e in zip(starts, ends, strict=True):
             if b >= e:
@@ -632,7 +801,12 @@ class BatchDecoder:
         if not tlk.all():  # counted by _timeline
             idx, t, words = idx[tlk], t[tlk], words[tlk]
         gen = self._gen[idx]
-        tok, reb = _time_mask(t, gen)
+        st = ref._ids.get(spec.key)
+        if st is None:
+            st = ref._ids[spec.key] = _IdState()
+        # the counter carried from the frames before (None after a clock step: re-synchronise)
+        prev_c, prev_c_ts, prev_gen = st.last_counter, st.last_counter_ts, st.gen
+        tok, reb = _time_mask(t, gen, st)
         if not tok.all():
             ref.count(node, "time_backwards", int((~tok).sum()), detail=f"({m.name})")
             idx, t, words, reb, gen = idx[tok], t[tok], words[tok], reb[tok], gen[tok]
@@ -644,9 +818,13 @@ class BatchDecoder:
             c = _raw(words, f)
             resync = np.ones(t.shape[0], dtype=bool)
             resync[1:] = (np.diff(t) > spec.timeout) | (np.diff(reb_pass) > 0) | (np.diff(gen) != 0)
-            # the first frame re-synchronises unless it is not the first of the id (never, here)
             step = np.zeros(t.shape[0], dtype=np.int64)
             step[1:] = (c[1:] - c[:-1]) % COUNTER_MODULO
+            if prev_c is not None and int(gen[0]) == prev_gen:
+                # the first frame against the last one of the chunk before (same timeline)
+                resync[0] = bool(reb[0]) or float(t[0]) - prev_c_ts > spec.timeout
+                step[0] = (int(c[0]) - prev_c) % COUNTER_MODULO
+            st.last_counter, st.last_counter_ts = int(c[-1]), float(t[-1])
             repeat = ~resync & (step == 0)
             jump = ~resync & (step > 1)
             if jump.any():
@@ -770,12 +948,11 @@ class BatchDecoder:
         if self._positions is not None and self._positions[0].shape[0]:
             pidx, pt, plat, plon = self._positions
             j = int(np.searchsorted(pidx, idx[-1])) - 1  # the last position that arrived before it
-            if j >= 0 and 0.0 <= ts - float(pt[j]) <= POSITION_MAX_AGE:
-                lat, lon = float(plat[j]), float(plon[j])
+            pos = (float(pt[j]), float(plat[j]), float(plon[j])) if j >= 0 else self._pos_before
         else:
             pos = self.ref._position
-            if pos is not None and 0.0 <= ts - pos[0] <= POSITION_MAX_AGE:
-                _, lat, lon = pos
+        if pos is not None and 0.0 <= ts - pos[0] <= POSITION_MAX_AGE:
+            _, lat, lon = pos
         md = int(mode[-1])
 
         def last(name: str) -> float | None:

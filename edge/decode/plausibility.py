@@ -363,6 +363,11 @@ class PlausibilityGate:
                 if peer not in yaw_rows:
                     continue
                 pr, pt, pyaw = yaw_rows[peer]
+                carried = self._yaw.get(peer)  # the peer's last valid yaw rate before these items
+                if carried is not None:  # (so that successive chunks judge as the whole log)
+                    pr = np.concatenate([[-1], pr])
+                    pt = np.concatenate([[carried[0]], pt])
+                    pyaw = np.concatenate([[carried[1]], pyaw])
                 if pr.shape[0] == 0:
                     continue
                 j = np.searchsorted(pr, yr) - 1  # the peer's last valid item before this one

@@ -344,6 +344,24 @@ def read_blf_blob(path: Path) -> tuple[float, bytes]:
         return start, b"".join(walker.containers(f))
 
 
+def iter_blf_payloads(path: Path) -> tuple[float, Iterator[bytes]]:
+    """The measurement start and the decompressed payload of each container in turn (the chunked
+    array reader joins them as it goes; objects may span containers). Damage raises
+    :class:`LogFormatError` from the iterator, where it is found."""
+    f = open(path, "rb")  # noqa: SIM115 - closed by the generator below
+    try:
+        start = blf_start(f, path)
+    except BaseException:
+        f.close()
+        raise
+
+    def payloads() -> Iterator[bytes]:
+        with f:
+            yield from _BlfWalker(path).containers(f)
+
+    return start, payloads()
+
+
 BLF_V1_CAN = 48  # base header 16 + v1 header 16 + CAN_MESSAGE 16: python-can's and CANoe's usual object
 
 
