@@ -2,9 +2,9 @@
 
 One loop thread does everything in frame order (no locks in the data path)::
 
-    frame = source.get()            # LiveFrameSource: bounded queue, counted drops
-    recorder.record(frame)          # black-box recorder, when enabled
-    estimates = pipeline.feed(frame)   # decode -> align -> estimator
+    frames = source.get_batch()     # LiveFrameSource: bounded queue, counted drops; all queued
+    recorder.record(frame)          # black-box recorder, when enabled (each frame)
+    estimates = pipeline.feed_batch(frames)   # decode -> align (chunked) -> estimator
     position  = tracker.tag()       # GNSS from CAN / gpsd / NMEA, with fix quality and age
     publisher.publish_estimates(...)   # rate-limited, DROP
     for event in detector.push(estimates, position):   # AdhesionEvent records
@@ -173,12 +173,21 @@ class EdgeService:
         without frames after at least one frame)."""
         t_end = None if duration is None else time.monotonic() + duration
         last_frame = time.monotonic()
+        # frames in batches (everything queued) through the chunked pipeline, where both offer it
+        batched = hasattr(self.source, "get_batch") and hasattr(self.pipeline, "feed_batch")
         while not stop_event.is_set():
-            msg = self.source.get(0.05)
+            if batched:
+                frames = self.source.get_batch(0.05)
+                msg = frames[-1] if frames else None
+            else:
+                msg = self.source.get(0.05)
             now = time.monotonic()
             if msg is not None:
                 last_frame = now
-                self.handle_frame(msg)
+                if batched:
+                    self.handle_frames(frames)
+                else:
+                    self.handle_frame(msg)
             elif idle_exit is not None and self.frames and now - last_frame > idle_exit:
                 break
             self.housekeeping(now)
@@ -198,6 +207,25 @@ class EdgeService:
             return []
         if isinstance(self.position, CanPositionSource):
             self.position.observe(msg.timestamp)
+        if estimates:
+            self.handle_estimates(estimates)
+        return estimates
+
+    def handle_frames(self, frames: list) -> list[AdhesionEstimate]:
+        """A batch of frames (arrival order) through the chunked pipeline (``feed_batch``)."""
+        self.frames += len(frames)
+        self.frame_time = frames[-1].timestamp
+        if self.recorder is not None:
+            for msg in frames:
+                self.recorder.record(msg)
+        try:
+            estimates = self.pipeline.feed_batch(frames)
+        except Exception:
+            # a pipeline bug must be visible but must not stop the service; the frames are counted
+            log.exception("pipeline failed on a batch of %d frames", len(frames))
+            return []
+        if isinstance(self.position, CanPositionSource):
+            self.position.observe(frames[-1].timestamp)
         if estimates:
             self.handle_estimates(estimates)
         return estimates

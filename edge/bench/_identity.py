@@ -7,8 +7,10 @@
 
 ``write`` simulates every scenario of the held-out suite once (kept as ``<stem>.log`` in ``--logs``,
 reused when present) and replays each log through ``edge.pipeline.replay`` of ``--tree`` in batch mode,
-and the short ones (``--per-frame-max`` s) also frame by frame (the live path), writing every estimate
-field with ``repr`` floats. ``check`` replays the same logs with this tree and compares field by field:
+and the short ones (``--per-frame-max`` s) also frame by frame (the per-frame reference), writing every
+estimate field with ``repr`` floats. ``check`` replays the same logs with this tree (the short ones also
+through the live chunked path, ``Pipeline.feed_batch`` in batches of 8-64 frames, against the
+per-frame reference) and compares field by field:
 integers and classes exactly, floats to ``--rtol`` relative (default 1e-12) of the larger magnitude of
 the two, that magnitude floored at 1e-3 of the column's largest magnitude in that file (a value that
 passes through zero has no meaningful relative error). It prints the worst deviation per column
@@ -25,21 +27,36 @@ import math
 import sys
 from pathlib import Path
 
-from edge.commands.replay import COLUMNS
+
+def _tree_first() -> None:
+    """``--tree DIR``: import ``edge`` from DIR (ahead of an editable install's finder) -- before the
+    first ``edge`` import below, or this tree's package would be the one used."""
+    argv = sys.argv[1:]
+    tree = next((argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--tree"), None)
+    tree = tree or next((a.split("=", 1)[1] for a in argv if a.startswith("--tree=")), None)
+    if tree:
+        sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in type(f).__name__.lower()
+                            and "editable" not in getattr(f, "__name__", "").lower()]
+        sys.path.insert(0, str(Path(tree).resolve()))
+
+
+if __name__ == "__main__":
+    _tree_first()
+
+from edge.commands.replay import COLUMNS  # noqa: E402 - after the import path is set
 
 FIELDS = tuple(c for c in COLUMNS if c != "quality_flags")  # the flag names follow from quality
 EXACT = ("wheelset", "adhesion_class", "quality")
 
 
 def _use_tree(tree: str | None) -> Path:
-    """Import ``edge`` from ``tree`` (ahead of an editable install's finder); returns the tree's root."""
-    if tree:
-        sys.meta_path[:] = [f for f in sys.meta_path if "editable" not in type(f).__name__.lower()
-                            and "editable" not in getattr(f, "__name__", "").lower()]
-        sys.path.insert(0, str(Path(tree).resolve()))
+    """The root of the tree whose ``edge`` is imported (``--tree``: set up by :func:`_tree_first`)."""
     import edge
 
-    return Path(edge.__file__).resolve().parent.parent
+    root = Path(edge.__file__).resolve().parent.parent
+    if tree and root != Path(tree).resolve():
+        raise SystemExit(f"--tree {tree}: edge was imported from {root} instead")
+    return root
 
 
 def _rows(estimates) -> list[list[str]]:
@@ -57,7 +74,7 @@ def _rows(estimates) -> list[list[str]]:
     return out
 
 
-def _replays(root: Path, logs: Path, per_frame_max: float):
+def _replays(root: Path, logs: Path, per_frame_max: float, live_batches: bool = False):
     """(name, mode, estimates) for every held-out scenario; simulates missing logs."""
     from edge.config import load_config
     from edge.pipeline import replay
@@ -79,6 +96,29 @@ def _replays(root: Path, logs: Path, per_frame_max: float):
         yield path.stem, "batch", replay(log_path, cfg, batch=True).estimates
         if float(scenario.duration) <= per_frame_max:
             yield path.stem, "per-frame", replay(log_path, cfg, batch=False).estimates
+            if live_batches:
+                yield path.stem, "live-batches", _live_batches(log_path, cfg)
+
+
+def _live_batches(log_path: Path, cfg, seed: int = 16) -> list:
+    """The live chunked path (``Pipeline.feed_batch``) over the log in small uneven batches, as a
+    reader thread hands them over (8-64 frames); compared with the per-frame reference."""
+    import numpy as np
+
+    from edge.decode.batch import LogChunks
+    from edge.pipeline import Pipeline
+
+    rng = np.random.default_rng(seed)
+    pipe = Pipeline(cfg)
+    out: list = []
+    for fa in LogChunks(log_path):
+        i = 0
+        while i < len(fa):
+            j = min(len(fa), i + int(rng.integers(8, 65)))
+            out.extend(pipe.feed_batch(fa.slice(i, j)))
+            i = j
+    out.extend(pipe.finish())
+    return out
 
 
 def write(args: argparse.Namespace) -> int:
@@ -124,8 +164,8 @@ def check(args: argparse.Namespace) -> int:
     worst: dict[str, float] = {}
     failed = 0
     n = 0
-    for name, mode, est in _replays(root, Path(args.logs), args.per_frame_max):
-        ref_path = ref_dir / f"{name}.{mode}.csv"
+    for name, mode, est in _replays(root, Path(args.logs), args.per_frame_max, live_batches=True):
+        ref_path = ref_dir / f"{name}.{'per-frame' if mode == 'live-batches' else mode}.csv"
         with open(ref_path, encoding="utf-8") as fh:
             ref = list(csv.reader(fh))[1:]
         mine: dict[str, float] = {}

@@ -74,20 +74,28 @@ def _fmt(v: Any) -> Any:
     return v
 
 
-def write_csv(estimates: list, path: str | Path) -> None:
-    from edge.records import Quality
+class CsvWriter:
+    """The CSV of estimates, written as they come (``write`` batch by batch, then ``close``)."""
 
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    flags: dict[int, str] = {}  # quality bits -> names, built once per distinct value (as as_dict names them)
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(COLUMNS)
+    def __init__(self, path: str | Path) -> None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        self._fh = open(path, "w", newline="", encoding="utf-8")  # noqa: SIM115 - closed in close()
+        self._w = csv.writer(self._fh)
+        self._w.writerow(COLUMNS)
+        self._flags: dict[int, str] = {}  # quality bits -> names, once per distinct value (as as_dict)
+        self.rows = 0
+
+    def write(self, estimates: list) -> None:
+        from edge.records import Quality
+
+        flags = self._flags
+        rows = []
         for e in estimates:
             q = int(e.quality)
             names = flags.get(q)
             if names is None:
                 names = flags[q] = "|".join(f.name for f in Quality if f and (q & f))
-            w.writerow(
+            rows.append(
                 [
                     _fmt(e.t),
                     e.wheelset,
@@ -104,17 +112,46 @@ def write_csv(estimates: list, path: str | Path) -> None:
                     _fmt(e.speed),
                 ]
             )
+        self._w.writerows(rows)
+        self.rows += len(rows)
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+class JsonlWriter:
+    """JSON lines of estimates (``AdhesionEstimate.as_dict()``), written as they come."""
+
+    def __init__(self, path: str | Path) -> None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        self._fh = open(path, "w", encoding="utf-8")  # noqa: SIM115 - closed in close()
+
+    def write(self, estimates: list) -> None:
+        for e in estimates:
+            d = e.as_dict()
+            self._fh.write(
+                json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()})
+            )
+            self._fh.write("\n")
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def write_csv(estimates: list, path: str | Path) -> None:
+    w = CsvWriter(path)
+    try:
+        w.write(estimates)
+    finally:
+        w.close()
 
 
 def write_jsonl(estimates: list, path: str | Path) -> None:
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", encoding="utf-8") as fh:
-        for e in estimates:
-            d = e.as_dict()
-            fh.write(
-                json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in d.items()})
-            )
-            fh.write("\n")
+    w = JsonlWriter(path)
+    try:
+        w.write(estimates)
+    finally:
+        w.close()
 
 
 def summary(stats: dict[str, Any]) -> str:
@@ -145,7 +182,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.set)
     if not Path(args.log).is_file():
         raise SourceError(f"{args.log}: log file not found")
-    # SIGINT/SIGTERM stop a per-frame or paced replay cleanly: what was estimated so far is written
+    # SIGINT/SIGTERM stop a replay cleanly (between chunks or frames): what was estimated so far is written
     stop = threading.Event()
     previous = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -154,26 +191,50 @@ def run(args: argparse.Namespace) -> int:
             previous[sig] = signal.signal(sig, lambda *_: stop.set())
     show = sys.stderr.isatty() if args.progress is None else args.progress
     bar = _progress_bar(args.log, show)
+    # the estimates go to the files as they are made (a long log needs no memory for them); the
+    # files are written to temporary names and moved into place only when something was read
+    out_tmp = Path(str(args.out) + ".part")
+    writers = [CsvWriter(out_tmp)]
+    jsonl_tmp = Path(str(args.jsonl) + ".part") if args.jsonl else None
+    if jsonl_tmp is not None:
+        writers.append(JsonlWriter(jsonl_tmp))
+
+    def sink(estimates: list) -> None:
+        for w in writers:
+            w.write(estimates)
+
     try:
         result = replay(
             args.log, cfg, batch=not args.per_frame, pace=args.pace, stop=stop,
-            progress=bar.step if bar else None,
+            progress=bar.step if bar else None, on_estimates=sink,
         )
+    except BaseException:
+        for w in writers:
+            w.close()
+        out_tmp.unlink(missing_ok=True)
+        if jsonl_tmp is not None:
+            jsonl_tmp.unlink(missing_ok=True)
+        raise
     finally:
         if bar is not None:
             bar.close()
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+    for w in writers:
+        w.close()
     read = result.stats["read"]
     if result.stats["frames"] == 0:
+        out_tmp.unlink(missing_ok=True)
+        if jsonl_tmp is not None:
+            jsonl_tmp.unlink(missing_ok=True)
         detail = f": {read['error']}" if read.get("error") else " (empty, or not a candump -L/ASC/BLF log)"
         raise SourceError(f"{args.log}: no frame read{detail}; nothing written")
-    write_csv(result.estimates, args.out)
-    if args.jsonl:
-        write_jsonl(result.estimates, args.jsonl)
+    out_tmp.replace(args.out)
+    if jsonl_tmp is not None:
+        jsonl_tmp.replace(args.jsonl)
     print(summary(result.stats))
     print(
-        f"wrote {len(result.estimates)} estimates to {args.out}"
+        f"wrote {writers[0].rows} estimates to {args.out}"
         + (f" and {args.jsonl}" if args.jsonl else "")
     )
     if stop.is_set():

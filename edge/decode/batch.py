@@ -70,6 +70,18 @@ class FrameArrays:
     def __len__(self) -> int:
         return int(self.ts.shape[0])
 
+    def slice(self, start: int, stop: int) -> FrameArrays:
+        """Frames ``start:stop`` (views, no copy)."""
+        return FrameArrays(
+            self.ts[start:stop],
+            self.key[start:stop],
+            self.length[start:stop],
+            self.data[start:stop],
+            self.error[start:stop],
+            self.remote[start:stop],
+            self.read_stats,
+        )
+
     def message(self, i: int) -> Frame:
         key = int(self.key[i])
         ext = bool(key & EXTENDED_FLAG)

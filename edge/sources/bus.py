@@ -106,8 +106,20 @@ def open_virtual_sender(channel: str) -> can.BusABC:
     return can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
 
 
+READ_BATCH = 256  # frames the reader thread takes off the bus at most before handing them over
+GET_BATCH = 4096  # frames get_batch hands the consumer at most in one call
+
+
 class LiveFrameSource:
-    """Reader thread: bus -> bounded queue, with counters; survives bus errors."""
+    """Reader thread: bus -> bounded queue, with counters; survives bus errors.
+
+    The reader hands frames over in batches: after each frame it takes whatever else the bus already
+    holds (``recv(0)``, up to ``read_batch``) and queues the list, so a loaded bus costs one queue
+    operation per batch, not per frame, while a frame on a quiet bus is handed over at once. The
+    queue is bounded in frames (``can.receive_queue``); frames that do not fit are dropped and
+    counted. The consumer takes every queued batch at once (:meth:`get_batch`) or frame by frame
+    (:meth:`get`).
+    """
 
     def __init__(
         self,
@@ -117,14 +129,20 @@ class LiveFrameSource:
         *,
         recv_timeout: float = 0.1,
         backoff: tuple[float, float] = (0.1, 5.0),
+        read_batch: int = READ_BATCH,
     ) -> None:
         self.can_cfg = can_cfg
         self.frame_ids = frame_ids
         self.recv_timeout = recv_timeout
         self.backoff = backoff
+        self.read_batch = max(1, int(read_batch))
         self._own_bus = bus is None
         self._bus: can.BusABC | None = bus if bus is not None else open_bus(can_cfg, frame_ids)
-        self._queue: queue.Queue[Frame] = queue.Queue(maxsize=can_cfg.receive_queue)
+        self.capacity = max(1, int(can_cfg.receive_queue))  # frames
+        self._queue: queue.SimpleQueue[list[Frame]] = queue.SimpleQueue()
+        self._queued = 0  # frames in the queue (under _qlock)
+        self._qlock = threading.Lock()
+        self._local: list[Frame] = []  # consumer side of get(): the rest of the batch being handed out
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self.counters = {
@@ -186,15 +204,35 @@ class LiveFrameSource:
                 continue
             last_rx = time.monotonic()
             delay = self.backoff[0]
+            batch = [frame_from_message(msg)]
             try:
-                self._queue.put_nowait(frame_from_message(msg))
-                self.counters["received"] += 1
-            except queue.Full:
-                self.counters["dropped"] += 1
-                now = time.monotonic()
-                if now - self._last_drop_log > 10.0:
-                    self._last_drop_log = now
-                    log.warning("receive queue full: %d frames dropped so far", self.counters["dropped"])
+                while len(batch) < self.read_batch:
+                    more = bus.recv(0.0)  # what the bus holds already; no waiting
+                    if more is None:
+                        break
+                    batch.append(frame_from_message(more))
+            except Exception as exc:  # the next blocking recv meets the error again and recovers
+                log.debug("CAN receive while batching: %s", exc)
+            self._offer(batch)
+
+    def _offer(self, batch: list[Frame]) -> None:
+        """Queue what fits of ``batch``; the rest is dropped (the newest frames) and counted."""
+        n = len(batch)
+        with self._qlock:
+            room = self.capacity - self._queued
+            if room < n:
+                batch = batch[: max(room, 0)]
+            self._queued += len(batch)
+        if batch:
+            self._queue.put(batch)
+            self.counters["received"] += len(batch)
+        lost = n - len(batch)
+        if lost:
+            self.counters["dropped"] += lost
+            now = time.monotonic()
+            if now - self._last_drop_log > 10.0:
+                self._last_drop_log = now
+                log.warning("receive queue full: %d frames dropped so far", self.counters["dropped"])
 
     def _shutdown_bus(self) -> None:
         with self._lock:
@@ -207,12 +245,38 @@ class LiveFrameSource:
 
     # -- consumer side --------------------------------------------------------------------------
 
-    def get(self, timeout: float) -> Frame | None:
-        """Next frame, or None after ``timeout`` seconds without one."""
+    def _take(self, timeout: float) -> list[Frame] | None:
         try:
-            return self._queue.get(timeout=timeout) if timeout > 0 else self._queue.get_nowait()
+            batch = self._queue.get(timeout=timeout) if timeout > 0 else self._queue.get_nowait()
         except queue.Empty:
             return None
+        with self._qlock:
+            self._queued -= len(batch)
+        return batch
+
+    def get(self, timeout: float) -> Frame | None:
+        """Next frame, or None after ``timeout`` seconds without one."""
+        if not self._local:
+            batch = self._take(timeout)
+            if batch is None:
+                return None
+            batch.reverse()  # handed out from the end: pop() is O(1)
+            self._local = batch
+        return self._local.pop()
+
+    def get_batch(self, timeout: float, max_frames: int = GET_BATCH) -> list[Frame]:
+        """Every frame queued (up to about ``max_frames``), in arrival order; waits up to
+        ``timeout`` seconds for the first; [] if none came."""
+        if self._local:
+            out, self._local = self._local[::-1], []
+        else:
+            out = self._take(timeout) or []
+        while out and len(out) < max_frames:
+            more = self._take(0.0)
+            if more is None:
+                break
+            out.extend(more)
+        return out
 
     @property
     def alive(self) -> bool:
@@ -221,7 +285,7 @@ class LiveFrameSource:
     def stats(self) -> dict[str, Any]:
         return {
             **self.counters,
-            "queued": self._queue.qsize(),
+            "queued": self._queued + len(self._local),
             "alive": self.alive,
             "last_error": self.last_error,
         }

@@ -45,7 +45,27 @@ def run_both(cfg, frames):
         np.testing.assert_array_equal(per.data[n], bat.data[n])
         np.testing.assert_array_equal(per.quality[n], bat.quality[n])
     np.testing.assert_array_equal(per.reset, bat.reset)
+    # the chunked path (live and replay) in any split: the same counts and ticks again
+    for size in CHUNK_SIZES:
+        cblocks = []
+        cpipe = Pipeline(cfg, estimator=StandInEstimator(), on_block=cblocks.append)
+        for i in range(0, len(frames), size):
+            cpipe.feed_batch(frames[i : i + size])
+        cpipe.finish()
+        assert cpipe.decoder.stats() == pipe.decoder.stats(), size
+        assert cpipe.stats()["aligner"] == pipe.aligner.stats(), size
+        chk = concat_blocks(cblocks)
+        assert len(chk) == len(per), size
+        np.testing.assert_array_equal(per.t, chk.t)
+        for n in per.data:
+            np.testing.assert_array_equal(per.data[n], chk.data[n])
+            np.testing.assert_array_equal(per.quality[n], chk.quality[n])
+        np.testing.assert_array_equal(per.reset, chk.reset)
+        np.testing.assert_array_equal(per.speed, chk.speed)
     return per, pipe.decoder.stats(), pipe.aligner.stats()
+
+
+CHUNK_SIZES = (97, 1500)  # frames per feed_batch call: splits inside ticks, ids and faults
 
 
 @pytest.fixture(scope="module")

@@ -16,6 +16,7 @@ from edge.align import concat_blocks
 from edge.bench import fuzz
 from edge.config import load_config
 from edge.decode.plausibility import REASONS, PlausibilityGate, TimelineGuard, yaw_row
+from edge.pipeline import Pipeline
 from edge.records import DecodedFrame, Quality
 
 DURATION = 14.0  # s: settle 2 s + assessment window 4 s, then the fault at AT and 6 s after it
@@ -205,6 +206,29 @@ def test_batch_and_per_frame_agree_on_every_fault(dry):
         np.testing.assert_array_equal(pb.data[n], bb.data[n])
         np.testing.assert_array_equal(pb.quality[n], bb.quality[n])
     np.testing.assert_array_equal(pb.reset, bb.reset)
+    # the chunked path in an uneven split (chunk ends inside the faults): the same again
+    blocks: list = []
+    pipe = Pipeline(cfg, estimator=_NoEstimates(), on_block=blocks.append)
+    cuts = np.cumsum(rng.integers(1, 400, size=len(f.frames))).tolist()
+    start = 0
+    for end in cuts:
+        pipe.feed_batch(f.frames[start:end])
+        start = end
+        if start >= len(f.frames):
+            break
+    pipe.finish()
+    assert {"decoder": pipe.decoder.stats(), "aligner": pipe.stats()["aligner"]} == per.stats
+    cb = concat_blocks(blocks)
+    np.testing.assert_array_equal(pb.t, cb.t)
+    for n in pb.data:
+        np.testing.assert_array_equal(pb.data[n], cb.data[n])
+        np.testing.assert_array_equal(pb.quality[n], cb.quality[n])
+    np.testing.assert_array_equal(pb.reset, cb.reset)
+
+
+class _NoEstimates:
+    def process(self, block):
+        return []
 
 
 # ------------------------------------------------------------------------------------------------
