@@ -377,7 +377,7 @@ class LogChunks:
         }
 
     def _candump(self) -> Iterator[FrameArrays]:
-        size = self.chunk_frames * _CANDUMP_LINE_BYTES
+        size = min(self.chunk_frames * _CANDUMP_LINE_BYTES, 1 << 28)
         done = 0
         rest = b""
         try:
@@ -411,7 +411,7 @@ class LogChunks:
         yield from self._careful(done)
 
     def _blf(self) -> Iterator[FrameArrays]:
-        size = self.chunk_frames * BLF_V1_CAN
+        size = min(self.chunk_frames * BLF_V1_CAN, 1 << 28)
         done = 0
         try:
             start, payloads = iter_blf_payloads(self.path)
@@ -422,15 +422,13 @@ class LogChunks:
         try:
             for payload in payloads:
                 acc = acc + payload if acc else payload
-                if len(acc) < size:
-                    continue
-                n = len(acc) - len(acc) % BLF_V1_CAN
-                fa = _blf_arrays(start, acc[:n])
-                if fa is None:
-                    raise LogFormatError("not uniform", done)
-                acc = acc[n:]
-                done += len(fa)
-                yield fa
+                while len(acc) >= size:  # size is a whole number of objects
+                    fa = _blf_arrays(start, acc[:size])
+                    if fa is None:
+                        raise LogFormatError("not uniform", done)
+                    acc = acc[size:]
+                    done += len(fa)
+                    yield fa
             fa = _blf_arrays(start, acc) if acc else None
             if (acc and fa is None) or (not acc and not done):
                 raise LogFormatError("not uniform", done)
