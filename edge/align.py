@@ -280,6 +280,40 @@ def _values_at(
     return out, flag
 
 
+def _weights(s: np.ndarray, t: np.ndarray, lat: float, hold: float) -> tuple:
+    """The part of :func:`_values_at` that depends on the sample times only (shared by the channels
+    of one message, which have the same times)."""
+    n = s.shape[0]
+    j = np.searchsorted(s, t, side="right")
+    has_prev = j > 0
+    jp = np.maximum(j - 1, 0)
+    jn = np.minimum(j, n - 1)
+    s0, s1 = s[jp], s[jn]
+    has_next = (j < n) & (s1 <= t + lat)
+    interp = has_prev & has_next & (s1 - s0 <= hold)
+    hold_prev = ~interp & has_prev & (t - s0 <= hold)
+    hold_next = ~interp & ~hold_prev & has_next & (s1 - t <= hold)
+    from_prev = hold_prev | (~(interp | hold_prev | hold_next) & has_prev)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w = (t - s0) / (s1 - s0)
+    flag = np.full(t.shape[0], MISSING, dtype=np.uint8)
+    flag[interp] = 0
+    flag[hold_prev | hold_next] = HELD
+    return jp, jn, interp, from_prev, hold_next, w, flag
+
+
+def _apply(v: np.ndarray, wts: tuple) -> np.ndarray:
+    """Values at the ticks from :func:`_weights` (the same arithmetic as :func:`_values_at`)."""
+    jp, jn, interp, from_prev, hold_next, w, _ = wts
+    v0, v1 = v[jp], v[jn]
+    out = np.zeros(jp.shape[0])
+    with np.errstate(invalid="ignore"):  # w is inf/NaN where the two samples coincide (not used there)
+        out[interp] = (v0 + w * (v1 - v0))[interp]
+    out[from_prev] = v0[from_prev]
+    out[hold_next] = v1[hold_next]
+    return out
+
+
 def align_arrays(
     cfg: EdgeConfig, ts: np.ndarray, node_idx: np.ndarray, values: np.ndarray, speed: np.ndarray
 ) -> tuple[list[AlignedBlock], dict[str, int]]:
@@ -521,9 +555,15 @@ class ChunkAligner:
         for name in p.nodes:
             arr = np.zeros((nt, 6))
             q = np.zeros(nt, dtype=np.uint8)
+            prev_s, wts = None, None
             for c, (s, v) in seg.tails[name].items():
-                arr[:, c], f = _values_at(s, v, t, p.latency, p.hold)
-                q |= f
+                if s.shape[0] == 0:
+                    q |= MISSING  # no sample at all in the segment: 0, MISSING
+                    continue
+                if wts is None or not (s is prev_s or np.array_equal(s, prev_s)):
+                    prev_s, wts = s, _weights(s, t, p.latency, p.hold)
+                arr[:, c] = _apply(v, wts)
+                q |= wts[-1]
             data[name] = arr
             quality[name] = q
         ss, sv = seg.speed

@@ -20,6 +20,7 @@ chunk, not by the log) or per frame (``batch=False`` or ``pace="recorded"``).
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -33,6 +34,8 @@ from edge.decode.frame import FrameDecoder
 from edge.errors import EdgeError
 from edge.records import AdhesionEstimate, AlignedBlock, Frame, GnssFix
 from edge.sources.bus import paced, read_log
+
+HOLD_MAX_FRAMES = 65536  # feed_batch decodes at the latest when it holds this many frames
 
 
 class Estimator(Protocol):
@@ -73,11 +76,47 @@ class Pipeline:
         self._pending_ticks = 0
         self._batch: BatchDecoder | None = None  # the chunked path, made on first use
         self._chunks: ChunkAligner | None = None
+        self._held: list[Frame] = []  # frames of feed_batch not yet decoded (less than a block)
+        self._held_max = -math.inf
 
     def feed_batch(self, frames: list[Frame] | FrameArrays) -> list[AdhesionEstimate]:
-        """The chunked path: decode and align these frames (arrival order) in one go, carrying the
-        state to the next call; the estimates of the ticks that became due (once >= block_ticks)."""
-        fa = frames if isinstance(frames, FrameArrays) else arrays_from_messages(frames)
+        """The chunked path: frames in arrival order (a list as the reader thread hands them over, or
+        a log chunk); the estimates of the ticks that became due. A list is held until its frames
+        make at least ``block_ticks`` ticks due (the estimator waits for those anyway, and one
+        vectorised call has a fixed cost that tiny batches would pay again and again); then the held
+        frames are decoded and aligned in one go, the state carried to the next call."""
+        if isinstance(frames, FrameArrays):
+            if self._held:
+                out = self._process(arrays_from_messages(self._take_held()))
+                return out + self._process(frames)
+            return self._process(frames)
+        if not frames:
+            return []
+        self._held.extend(frames)
+        top = self._held_max
+        for m in frames:
+            if m.timestamp > top:  # (a NaN time is never greater: the decoder counts it)
+                top = m.timestamp
+        self._held_max = top
+        seg = self._chunks.seg if self._chunks is not None else None
+        if (
+            seg is not None
+            and len(self._held) < HOLD_MAX_FRAMES
+            and math.isfinite(top)
+            and abs(top - seg.now) <= self._chunks.p.reset_gap  # else a segment ends: at once
+        ):
+            p = self._chunks.p
+            due = math.floor((top - p.latency) / p.dt) - seg.k_next + 1 + self._pending_ticks
+            if due < self.block_ticks:
+                return []
+        return self._process(arrays_from_messages(self._take_held()))
+
+    def _take_held(self) -> list[Frame]:
+        held, self._held = self._held, []
+        self._held_max = -math.inf
+        return held
+
+    def _process(self, fa: FrameArrays) -> list[AdhesionEstimate]:
         if not len(fa):
             return []
         if self._batch is None:
@@ -120,12 +159,13 @@ class Pipeline:
         return blocks[0] if len(blocks) == 1 else concat_blocks(blocks)
 
     def finish(self) -> list[AdhesionEstimate]:
+        out = self._process(arrays_from_messages(self._take_held())) if self._held else []
         if self._chunks is not None:
             self._pending.extend(self._chunks.flush())
         last = self.aligner.flush()
         if last is not None:
             self._pending.append(last)
-        return self._run(self._take_pending())
+        return out + self._run(self._take_pending())
 
     def _run(self, block: AlignedBlock | None) -> list[AdhesionEstimate]:
         if block is None or not len(block):

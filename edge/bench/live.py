@@ -10,8 +10,10 @@ through python-can's ``socketcand`` interface:
 
 * **plain**: the yardstick, a python-can ``recv`` + cantools ``decode_message`` loop;
 * **pipeline**: the service's input path: :class:`~edge.sources.bus.LiveFrameSource` with the service's
-  own ``can.receive_queue`` (config default) feeding :class:`~edge.pipeline.Pipeline` (decode, align,
-  estimator).
+  own ``can.receive_queue`` (config default) handing batches (``get_batch``: everything queued) to
+  :meth:`~edge.pipeline.Pipeline.feed_batch` (chunked decode and align, the estimator per tick block);
+* **per-frame** (``--per-frame``, not in the default run): the reference path, ``get`` +
+  :meth:`~edge.pipeline.Pipeline.feed` frame by frame.
 
 CPU per frame is this process's CPU time (``time.process_time``: the consumer and the reader thread,
 python-can's parsing included, the sender excluded) divided by the frames it processed; the sender
@@ -84,6 +86,7 @@ def _run(kind: str, rate: float, seconds: float) -> dict[str, Any]:
     backlog_max = 0
     backlog_end = None
     dropped = 0
+    batches = 0
     if kind == "plain":
         import cantools
 
@@ -133,13 +136,23 @@ def _run(kind: str, rate: float, seconds: float) -> dict[str, Any]:
                     next_sample = now + 0.25
                 if sender and backlog_end is None:
                     backlog_end = src.stats()["queued"]
-                msg = src.get(0.2)
-                if msg is None:
+                if kind == "per-frame":
+                    msg = src.get(0.2)
+                    if msg is None:
+                        if sender:
+                            break
+                        continue
+                    pipe.feed(msg)
+                    processed += 1
+                    continue
+                frames = src.get_batch(0.2)
+                if not frames:
                     if sender:
                         break
                     continue
-                pipe.feed(msg)
-                processed += 1
+                pipe.feed_batch(frames)
+                processed += len(frames)
+                batches += 1
         finally:
             src.close()
             cpu = time.process_time() - c0
@@ -159,6 +172,7 @@ def _run(kind: str, rate: float, seconds: float) -> dict[str, Any]:
         "cpu_s": round(cpu, 3),
         "cpu_us_per_frame": round(1e6 * cpu / max(processed, 1), 2),
         "cpu_pct_of_sending_time": round(100.0 * cpu / max(sender.get("seconds", 1e-9), 1e-9), 1),
+        "mean_batch": round(processed / batches, 1) if batches else None,
     }
 
 
@@ -169,6 +183,7 @@ def _line(r: dict[str, Any]) -> str:
         f"{r['dropped']}, backlog max {r['backlog_max']} / at end of sending "
         f"{r['backlog_end_of_sending']}; CPU {r['cpu_us_per_frame']} us/frame "
         f"({r['cpu_pct_of_sending_time']} % of a core over the sending time)"
+        + (f"; {r['mean_batch']} frames per batch" if r.get("mean_batch") else "")
     )
 
 
@@ -201,7 +216,9 @@ def saturation(start: float = 8000.0, seconds: float = 5.0, max_rate: float = 64
     return {"saturation_rate": lo, "runs": runs}
 
 
-def main(rate: float = RATE, seconds: float = SECONDS, search: bool = True) -> dict[str, Any]:
+def main(
+    rate: float = RATE, seconds: float = SECONDS, search: bool = True, per_frame: bool = False
+) -> dict[str, Any]:
     logging.disable(logging.WARNING)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     try:
@@ -214,6 +231,10 @@ def main(rate: float = RATE, seconds: float = SECONDS, search: bool = True) -> d
         ratio = pipe["cpu_us_per_frame"] / plain["cpu_us_per_frame"] if plain["cpu_us_per_frame"] else None
         print(f"  CPU per frame, pipeline / plain python-can + cantools loop: {ratio:.2f} (target <= 1.0)")
         out: dict[str, Any] = {"plain": plain, "pipeline": pipe, "ratio_cpu_per_frame": ratio}
+        if per_frame:
+            ref = _run("per-frame", rate, seconds)
+            print(_line(ref), flush=True)
+            out["per_frame"] = ref
         if search:
             sat = saturation(start=rate / 2)
             print(f"  saturation: {sat['saturation_rate']:.0f} frames/s with 0 drops (runs of 5 s)")
@@ -230,5 +251,6 @@ if __name__ == "__main__":
     ap.add_argument("--rate", type=float, default=RATE)
     ap.add_argument("--seconds", type=float, default=SECONDS)
     ap.add_argument("--no-saturation", action="store_true")
+    ap.add_argument("--per-frame", action="store_true", help="also run the per-frame reference path")
     a = ap.parse_args()
-    print(json.dumps(main(a.rate, a.seconds, not a.no_saturation), indent=2, default=float))
+    print(json.dumps(main(a.rate, a.seconds, not a.no_saturation, a.per_frame), indent=2, default=float))

@@ -38,7 +38,7 @@ import numpy as np
 
 from edge.config import EdgeConfig
 from edge.decode.frame import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec, _IdState
-from edge.decode.integrity import COUNTER_MODULO, frame_crc_batch
+from edge.decode.integrity import COUNTER_MODULO, CRC8_INIT, CRC8_TABLE, CRC8_XOROUT
 from edge.errors import SourceError
 from edge.records import CHANNELS, DecodedFrame, Frame, GnssFix
 from edge.sources.bus import read_log
@@ -516,6 +516,34 @@ def _vectorisable(spec: MessageSpec) -> bool:
     return all(_field(s) is not None for s in sigs)
 
 
+class _SamplePlan:
+    """A sample message's channels as arrays (bit fields, conversions, ranges), for one-pass decoding."""
+
+    def __init__(self, spec: MessageSpec) -> None:
+        fields = [_field(ch.signal) for ch in spec.channels]
+        self.shift = np.array([f.start for f in fields], dtype=np.uint64)
+        self.mask = np.array([f.mask for f in fields], dtype=np.uint64)
+        self.signed = np.array([f.signed for f in fields], dtype=bool)
+        self.any_signed = bool(self.signed.any())
+        self.half = np.array([1 << (f.length - 1) for f in fields], dtype=np.int64)
+        self.full = np.array([1 << f.length for f in fields], dtype=np.int64)
+        self.scale = np.array([f.scale for f in fields], dtype=float)
+        self.offset = np.array([f.offset for f in fields], dtype=float)
+        chans = spec.channels
+        self.lo = np.array([-np.inf if ch.minimum is None else ch.minimum for ch in chans], dtype=float)
+        self.hi = np.array([np.inf if ch.maximum is None else ch.maximum for ch in chans], dtype=float)
+        self.si = np.array([ch.scale for ch in spec.channels], dtype=float)
+        self.cols = [CHANNELS.index(ch.channel) for ch in spec.channels]
+
+
+def _crc_after_id(frame_id: int) -> int:
+    """The CRC-8 register after the two id bytes (``frame_crc`` covers id + payload bytes 0..6)."""
+    crc = CRC8_INIT
+    for byte in (frame_id & 0xFF, (frame_id >> 8) & 0xFF):
+        crc = int(CRC8_TABLE[crc ^ byte])
+    return crc
+
+
 GNSS_MOTION_FIELDS = ("FixMode", "Speed", "Heading", "HDOP", "Satellites")
 
 
@@ -586,6 +614,22 @@ class BatchDecoder:
         self.ref = ref or FrameDecoder(cfg)
         self.node_index = {n.name: i for i, n in enumerate(cfg.nodes)}
         self.vector_keys = {k for k, s in self.ref.specs.items() if _vectorisable(s)}
+        # per-spec tables, looked up per frame with one searchsorted (a chunk's cost must not grow
+        # with the number of ids): sorted keys, the DBC length, the timeline node code, the CRC
+        # register after the id bytes (-1: no CRC)
+        specs = self.ref.specs
+        self._keys = np.array(sorted(specs), dtype=np.int64)
+        names = sorted({sp.node for sp in specs.values()})
+        self._tl_names = names
+        self._spec_len = np.array([specs[k].message.length for k in self._keys.tolist()], dtype=np.int64)
+        self._spec_node = np.array([names.index(specs[k].node) for k in self._keys.tolist()], dtype=np.int64)
+        self._spec_crc0 = np.array(
+            [_crc_after_id(specs[k].frame_id) if specs[k].crc else -1 for k in self._keys.tolist()],
+            dtype=np.int64,
+        )
+        self._plans = {
+            k: _SamplePlan(sp) for k, sp in specs.items() if k in self.vector_keys and sp.kind == "sample"
+        }
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()
@@ -604,6 +648,7 @@ class BatchDecoder:
             ref._log("-", "remote_frame", f"{n_rem} remote frames")
         usable = ~fa.error & ~fa.remote
         usable_idx = np.flatnonzero(usable)
+        self._lookup(fa)
         self._timeline(fa, usable_idx)
         self._status_pieces: list[tuple[np.ndarray, np.ndarray]] = []
         self._counter_pieces: list[tuple[np.ndarray, np.ndarray]] = []
@@ -695,6 +740,30 @@ class BatchDecoder:
             speed, status = speed[keep], status[keep]
         return DecodedArrays(ts, node_idx, values, speed, status)
 
+    def _lookup(self, fa: FrameArrays) -> None:
+        """Per frame of the chunk: known id with the DBC length (``self._known_len``), its timeline
+        node code, and the CRC verdict (``self._crc_ok``; True where the id has no CRC)."""
+        keys = self._keys
+        n = len(fa)
+        if keys.shape[0] == 0 or n == 0:
+            self._known_len = np.zeros(n, dtype=bool)
+            self._node_code = np.zeros(n, dtype=np.int64)
+            self._crc_ok = np.ones(n, dtype=bool)
+            return
+        pos = np.minimum(np.searchsorted(keys, fa.key), keys.shape[0] - 1)
+        known = keys[pos] == fa.key
+        self._known_len = known & (fa.length == self._spec_len[pos])
+        self._node_code = self._spec_node[pos]
+        crc0 = np.where(known, self._spec_crc0[pos], -1)
+        self._crc_ok = np.ones(n, dtype=bool)
+        has = np.flatnonzero(crc0 >= 0)
+        if has.shape[0]:
+            payload = fa.data[has, :8]
+            crc = CRC8_TABLE[crc0[has].astype(np.uint8) ^ payload[:, 0]]
+            for col in range(1, 7):
+                crc = CRC8_TABLE[crc ^ payload[:, col]]
+            self._crc_ok[has] = (crc ^ np.uint8(CRC8_XOROUT)) == payload[:, 7]
+
     def _timeline(self, fa: FrameArrays, usable_idx: np.ndarray) -> None:
         """The per-frame decoder's frame-time guard over the frames that reach it (known id, right
         length, finite time), in arrival order: ``self._tl_ok`` and ``self._gen`` per frame."""
@@ -702,26 +771,11 @@ class BatchDecoder:
         n = len(fa)
         self._tl_ok = np.ones(n, dtype=bool)
         self._gen = np.full(n, ref.timeline.generation, dtype=np.int64)
-        keys = fa.key[usable_idx]
-        node_of = np.full(usable_idx.shape[0], -1, dtype=np.int64)
-        names = sorted({s.node for s in ref.specs.values()})
-        for k in np.unique(keys).tolist():
-            spec = ref.specs.get(int(k))
-            if spec is None:
-                continue
-            sel = (keys == k) & (fa.length[usable_idx] == spec.message.length)
-            node_of[sel] = names.index(spec.node)
-        elig = node_of >= 0
-        elig &= np.isfinite(fa.ts[usable_idx])
-        # integrity before time (as the per-frame decoder): a frame failing its CRC takes no part
-        for k in np.unique(keys).tolist():
-            spec = ref.specs.get(int(k))
-            if spec is None or not spec.crc:
-                continue
-            sel = np.flatnonzero(elig & (keys == k))
-            if sel.shape[0]:
-                payload = np.ascontiguousarray(fa.data[usable_idx[sel], :8])
-                elig[sel[frame_crc_batch(spec.frame_id, payload) != payload[:, 7]]] = False
+        node_of = self._node_code[usable_idx]
+        names = self._tl_names
+        # known id and length, finite time, and integrity before time (as the per-frame decoder):
+        # a frame failing its CRC takes no part
+        elig = self._known_len[usable_idx] & np.isfinite(fa.ts[usable_idx]) & self._crc_ok[usable_idx]
         e_idx = usable_idx[elig]
         e_ts = fa.ts[e_idx]
         tl = ref.timeline
@@ -802,8 +856,7 @@ class BatchDecoder:
             ref.count(node, "bad_timestamp", int((~fin).sum()), detail=f"({m.name})")
             idx, t, words = idx[fin], t[fin], words[fin]
         if spec.crc and t.shape[0]:  # integrity before time, as in the per-frame decoder
-            payload = np.ascontiguousarray(words).view(np.uint8).reshape(-1, 8)
-            good = frame_crc_batch(spec.frame_id, payload) == payload[:, 7]
+            good = self._crc_ok[idx]
             if not good.all():
                 ref.count(node, "crc", int((~good).sum()), detail=f"({m.name})")
                 idx, t, words = idx[good], t[good], words[good]
@@ -827,7 +880,9 @@ class BatchDecoder:
             f = _field(m.get_signal_by_name(spec.counter))
             c = _raw(words, f)
             resync = np.ones(t.shape[0], dtype=bool)
-            resync[1:] = (np.diff(t) > spec.timeout) | (np.diff(reb_pass) > 0) | (np.diff(gen) != 0)
+            resync[1:] = (
+                (t[1:] - t[:-1] > spec.timeout) | (reb_pass[1:] > reb_pass[:-1]) | (gen[1:] != gen[:-1])
+            )
             step = np.zeros(t.shape[0], dtype=np.int64)
             step[1:] = (c[1:] - c[:-1]) % COUNTER_MODULO
             if prev_c is not None and int(gen[0]) == prev_gen:
@@ -850,25 +905,29 @@ class BatchDecoder:
                 ref.now = tmax
         if spec.kind != "sample":
             return self._decode_other(spec, idx, t, words)
+        plan = self._plans[spec.key]
         vals = np.full((t.shape[0], 6), np.nan)
-        any_ok = np.zeros(t.shape[0], dtype=bool)
-        for ch in spec.channels:
-            f = _field(ch.signal)
-            phys = _raw(words, f) * f.scale + f.offset
-            bad_nan = np.isnan(phys)
-            if bad_nan.any():
-                ref.count(node, "nan", int(bad_nan.sum()), detail=f"({m.name}.{ch.signal.name})")
-            bad_rng = np.zeros(t.shape[0], dtype=bool)
-            if ch.minimum is not None:
-                bad_rng |= phys < ch.minimum
-            if ch.maximum is not None:
-                bad_rng |= phys > ch.maximum
-            bad_rng &= ~bad_nan
-            if bad_rng.any():
-                ref.count(node, "out_of_range", int(bad_rng.sum()), detail=f"({m.name}.{ch.signal.name})")
-            good = ~bad_nan & ~bad_rng
-            vals[good, CHANNELS.index(ch.channel)] = phys[good] * ch.scale
-            any_ok |= good
+        # every channel of the message at once: the same integer extraction and float arithmetic per
+        # element as cantools' raw * scale + offset (so the same bits), then the channel's SI scale
+        raw = ((words[:, None] >> plan.shift) & plan.mask).astype(np.int64)
+        if plan.any_signed:
+            raw = np.where(plan.signed & (raw >= plan.half), raw - plan.full, raw)
+        phys = raw * plan.scale + plan.offset
+        bad_nan = np.isnan(phys)
+        bad_rng = ((phys < plan.lo) | (phys > plan.hi)) & ~bad_nan
+        good = ~bad_nan & ~bad_rng
+        if not good.all():
+            for j, ch in enumerate(spec.channels):
+                nn, nr = int(bad_nan[:, j].sum()), int(bad_rng[:, j].sum())
+                if nn:
+                    ref.count(node, "nan", nn, detail=f"({m.name}.{ch.signal.name})")
+                if nr:
+                    ref.count(node, "out_of_range", nr, detail=f"({m.name}.{ch.signal.name})")
+        si = phys * plan.si
+        for j, c in enumerate(plan.cols):
+            g = good[:, j]
+            vals[g, c] = si[g, j]
+        any_ok = good.any(axis=1)
         n_ok = int(any_ok.sum())
         if n_ok:
             ref.count(node, "accepted", n_ok)
