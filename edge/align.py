@@ -462,6 +462,40 @@ class ChunkAligner:
     def stats(self) -> dict[str, int]:
         return dict(self.counters)
 
+    def take_from(self, a: Aligner) -> None:
+        """Continue where the streaming aligner ``a`` stands (its ticks popped): the open segment's
+        samples, tick counters and event counts move here; ``a`` is left closed."""
+        assert not a._rows, "pop the streaming aligner's ticks first"
+        self.counters = a.counters
+        if not a.active:
+            self.seg = None
+            return
+        seg = _OpenSegment(a.now, self.p.dt, self.p.cols)
+        seg.k_first, seg.k_next, seg.now = a.k_first, a.k_next, a.now
+        for n, chans in a.samples.items():
+            for c, (s, v) in chans.items():
+                seg.tails[n][c] = (np.array(s, dtype=float), np.array(v, dtype=float))
+        seg.speed = (np.array(a.speed_s, dtype=float), np.array(a.speed_v, dtype=float))
+        self.seg = seg
+        a.active = False
+
+    def give_to(self, a: Aligner) -> None:
+        """The reverse of :meth:`take_from`: the streaming aligner ``a`` continues from here."""
+        a.counters = self.counters
+        seg = self.seg
+        a._rows = []
+        if seg is None:
+            a.active = False
+            return
+        a.k_first, a.k_next, a.now = seg.k_first, seg.k_next, seg.now
+        a.samples = {
+            n: {c: (s.tolist(), v.tolist()) for c, (s, v) in ch.items()} for n, ch in seg.tails.items()
+        }
+        a.speed_s, a.speed_v = seg.speed[0].tolist(), seg.speed[1].tolist()
+        a.first_tick = seg.k_next == seg.k_first
+        a.active = True
+        self.seg = None
+
     def push(
         self, ts: np.ndarray, node_idx: np.ndarray, values: np.ndarray, speed: np.ndarray
     ) -> list[AlignedBlock]:

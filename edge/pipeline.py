@@ -36,6 +36,12 @@ from edge.records import AdhesionEstimate, AlignedBlock, Frame, GnssFix
 from edge.sources.bus import paced, read_log
 
 HOLD_MAX_FRAMES = 65536  # feed_batch decodes at the latest when it holds this many frames
+# Frames per tick block from which one vectorised call per block is cheaper than frame-by-frame
+# work: a vectorised decode + align call costs a fixed ~5-10 ms (hundreds of numpy calls) plus
+# ~3 us a frame, the per-frame path ~30-60 us a frame (shared 2-core VM, docs/performance.md), so
+# they break even at ~150-250 frames; below it (the default 6-node bus: ~120 frames per 10-tick
+# block) frames are handled as they come, which also publishes sooner.
+VECTOR_MIN_FRAMES = 200
 
 
 class Estimator(Protocol):
@@ -78,6 +84,10 @@ class Pipeline:
         self._chunks: ChunkAligner | None = None
         self._held: list[Frame] = []  # frames of feed_batch not yet decoded (less than a block)
         self._held_max = -math.inf
+        self.vector_min_frames = VECTOR_MIN_FRAMES
+        self._mode = "frame"  # whose state is current: "frame" (decoder + Aligner) or "chunk"
+        self._since_run = 0  # frames fed since the estimator last ran
+        self._block_frames = 0  # frames fed between the last two estimator runs (the bus's rate)
 
     def feed_batch(self, frames: list[Frame] | FrameArrays) -> list[AdhesionEstimate]:
         """The chunked path: frames in arrival order (a list as the reader thread hands them over, or
@@ -86,12 +96,26 @@ class Pipeline:
         vectorised call has a fixed cost that tiny batches would pay again and again); then the held
         frames are decoded and aligned in one go, the state carried to the next call."""
         if isinstance(frames, FrameArrays):
+            self._use("chunk")
             if self._held:
                 out = self._process(arrays_from_messages(self._take_held()))
                 return out + self._process(frames)
             return self._process(frames)
         if not frames:
             return []
+        if (
+            not self._held
+            and len(frames) < self.vector_min_frames
+            and self._block_frames < self.vector_min_frames
+        ):
+            # a light bus: frame by frame is cheaper than a vectorised call per block, and sooner
+            if self._mode != "frame":
+                self._use("frame")
+            out: list[AdhesionEstimate] = []
+            for msg in frames:
+                out.extend(self._feed_one(msg))
+            return out
+        self._use("chunk")
         self._held.extend(frames)
         top = self._held_max
         for m in frames:
@@ -111,6 +135,21 @@ class Pipeline:
                 return []
         return self._process(arrays_from_messages(self._take_held()))
 
+    def _use(self, mode: str) -> None:
+        """Hand the decode/align state to the per-frame or the chunked objects (the decoder state is
+        shared: the batch decoder works on the per-frame decoder's counters, ids and guards)."""
+        if mode == self._mode:
+            return
+        if self._batch is None:
+            self._batch = BatchDecoder(self.cfg, ref=self.decoder)
+            self._chunks = ChunkAligner(self.cfg)
+        if mode == "chunk":
+            self._chunks.take_from(self.aligner)
+        else:
+            assert not self._held, "process the held frames first"
+            self._chunks.give_to(self.aligner)
+        self._mode = mode
+
     def _take_held(self) -> list[Frame]:
         held, self._held = self._held, []
         self._held_max = -math.inf
@@ -123,6 +162,7 @@ class Pipeline:
             self._batch = BatchDecoder(self.cfg, ref=self.decoder)
             self._chunks = ChunkAligner(self.cfg)
         self.frames += len(fa)
+        self._since_run += len(fa)
         items = self._batch.decode(fa)
         if self.decoder.latest_fix is not None:
             self.latest_fix = self.decoder.latest_fix
@@ -136,7 +176,16 @@ class Pipeline:
         return self._run(self._take_pending())
 
     def feed(self, msg: Frame) -> list[AdhesionEstimate]:
+        """The per-frame path: one frame through the decoder and the streaming aligner."""
+        if self._mode != "frame":
+            out = self._process(arrays_from_messages(self._take_held())) if self._held else []
+            self._use("frame")
+            return out + self._feed_one(msg)
+        return self._feed_one(msg)
+
+    def _feed_one(self, msg: Frame) -> list[AdhesionEstimate]:
         self.frames += 1
+        self._since_run += 1
         item = self.decoder.decode(msg)
         if item is None:
             return []
@@ -160,7 +209,7 @@ class Pipeline:
 
     def finish(self) -> list[AdhesionEstimate]:
         out = self._process(arrays_from_messages(self._take_held())) if self._held else []
-        if self._chunks is not None:
+        if self._chunks is not None and self._mode == "chunk":
             self._pending.extend(self._chunks.flush())
         last = self.aligner.flush()
         if last is not None:
@@ -171,6 +220,7 @@ class Pipeline:
         if block is None or not len(block):
             return []
         self.ticks += len(block)
+        self._block_frames, self._since_run = self._since_run, 0
         if self.on_block is not None:
             self.on_block(block)
         out = self.estimator.process(block)
@@ -183,7 +233,7 @@ class Pipeline:
             "ticks": self.ticks,
             "estimates": self.estimates,
             "decoder": self.decoder.stats(),
-            "aligner": (self._chunks or self.aligner).stats(),
+            "aligner": (self._chunks if self._mode == "chunk" else self.aligner).stats(),
         }
 
 

@@ -10,7 +10,10 @@ estimate arrives. For every estimate received:
 
 which covers queueing, decoding, alignment (incl. its ``align.latency`` wait, in frame time), the
 estimator, JSON, and the Zenoh hop. The RMS window is not in it (an estimate's content is windowed,
-its *publication* is not delayed by the window). Stages (p50 / p99): *queue* (arrival -> dequeue of
+its *publication* is not delayed by the window). The service hands frames to the pipeline in batches
+(``handle_frames``); the frame an estimate is timed from is then the earliest of its batch that could
+have made the estimate due (an upper bound: the frame that did complete the block came no earlier).
+Stages (p50 / p99): *queue* (arrival -> dequeue of
 that frame), *pipeline* (dequeue -> publish call: decode, align, the estimator call), *publish*
 (JSON + put), *transport* (put returned -> received in the other process).
 Run: ``python -m edge.bench latency``.
@@ -54,12 +57,30 @@ def main(duration: float = 20.0) -> dict:
     tmp = f"/tmp/adhesion-latency-{os.getpid()}.sqlite"
     svc = EdgeService(cfg, zenoh_overrides={"listen/endpoints": f'["tcp/127.0.0.1:{port}"]'}, store_path=tmp)
     svc.start()
-    current = {"arrival": 0.0, "dequeued": 0.0}
+    current: dict = {"arrival": 0.0, "dequeued": 0.0, "batch": None}
     orig_handle, orig_pub = svc.handle_frame, svc.publisher.publish_estimates
+    orig_batch = svc.handle_frames
+    lat = cfg.align.latency
 
     def handle_frame(msg):
-        current["arrival"], current["dequeued"] = msg.timestamp, time.time()
+        current["arrival"], current["dequeued"], current["batch"] = msg.timestamp, time.time(), None
         return orig_handle(msg)
+
+    def handle_frames(frames):
+        current["batch"], current["dequeued"] = [m.timestamp for m in frames], time.time()
+        return orig_batch(frames)
+
+    def arrival_of(estimates) -> float:
+        """The arrival of the frame that made these estimates due. Per frame: that frame. In a batch:
+        the earliest frame of the batch late enough to make the newest estimate's tick due
+        (t + align.latency); the frame that completed the block is that one or a later one, so this
+        errs long, never short."""
+        batch = current["batch"]
+        if batch is None:
+            return current["arrival"]
+        need = max(e.t for e in estimates) + lat
+        late_enough = [t for t in batch if t >= need - 1e-9]
+        return min(late_enough) if late_enough else batch[0]
 
     publish_cost: list[float] = []
     stamps: dict[tuple[int, float], tuple[float, float, float, float]] = {}
@@ -71,11 +92,13 @@ def main(duration: float = 20.0) -> dict:
         t_done = time.time()
         if n:
             publish_cost.append(time.perf_counter() - t)
+        arrival = arrival_of(estimates) if estimates else 0.0
         for e in estimates:
-            stamps[(e.wheelset, round(e.t, 6))] = (current["arrival"], current["dequeued"], t_call, t_done)
+            stamps[(e.wheelset, round(e.t, 6))] = (arrival, current["dequeued"], t_call, t_done)
         return n
 
     svc.handle_frame = handle_frame
+    svc.handle_frames = handle_frames
     svc.publisher.publish_estimates = publish_estimates
     sub_proc = subprocess.Popen(
         [sys.executable, "-m", "edge.bench._subscriber", "--connect", f"tcp/127.0.0.1:{port}"],

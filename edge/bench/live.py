@@ -39,6 +39,7 @@ from typing import Any
 
 SECONDS = 10.0
 RATE = 8000.0
+OVERRIDES: list[str] = []  # config overrides for the pipeline consumer (``--set``)
 
 
 def _free_port() -> int:
@@ -115,7 +116,7 @@ def _run(kind: str, rate: float, seconds: float) -> dict[str, Any]:
         from edge.pipeline import Pipeline
         from edge.sources.bus import LiveFrameSource
 
-        cfg = load_config()
+        cfg = load_config(overrides=list(OVERRIDES))
         can_cfg = CanBusConfig(
             interface="socketcand",
             channel="can0",
@@ -252,5 +253,8 @@ if __name__ == "__main__":
     ap.add_argument("--seconds", type=float, default=SECONDS)
     ap.add_argument("--no-saturation", action="store_true")
     ap.add_argument("--per-frame", action="store_true", help="also run the per-frame reference path")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="config override for the pipeline, e.g. align.block_ticks=40")
     a = ap.parse_args()
+    OVERRIDES.extend(a.set)
     print(json.dumps(main(a.rate, a.seconds, not a.no_saturation, a.per_frame), indent=2, default=float))

@@ -46,22 +46,41 @@ def assert_same_estimates(ref: list, new: list) -> None:
                 assert x == y, (k, a.t)
 
 
-def test_live_batches_give_the_per_frame_estimates(sim_run):
+@pytest.fixture(scope="module")
+def per_frame_reference(sim_run):
     cfg, frames = sim_run
     per = Pipeline(cfg)
     ref = []
     for m in frames:
         ref.extend(per.feed(m))
     ref.extend(per.finish())
+    return per, ref
+
+
+@pytest.mark.parametrize(
+    ("vector_min", "max_batch"),
+    [(0, 120), (None, 700)],
+    ids=["always-vectorised", "switching-with-the-batch-size"],
+)
+def test_live_batches_give_the_per_frame_estimates(sim_run, per_frame_reference, vector_min, max_batch):
+    cfg, frames = sim_run
+    per, ref = per_frame_reference
     rng = np.random.default_rng(3)
     chunked = Pipeline(cfg)
+    if vector_min is not None:
+        chunked.vector_min_frames = vector_min
     new = []
+    modes = set()
     i = 0
     while i < len(frames):
-        j = i + int(rng.integers(1, 120))  # a reader thread's batches: a frame or a few ticks' worth
+        # a reader thread's batches: a frame or a few ticks' worth, and (second case) now and then
+        # a backlog of several blocks, which switches the pipeline to vectorised calls and back
+        j = i + int(rng.integers(1, 120 if rng.random() < 0.8 else max_batch))
         new.extend(chunked.feed_batch(frames[i:j]))
+        modes.add(chunked._mode)
         i = j
     new.extend(chunked.finish())
+    assert "chunk" in modes and (vector_min == 0 or "frame" in modes)
     assert_same_estimates(ref, new)
     assert chunked.decoder.stats() == per.decoder.stats()
     assert chunked.stats()["aligner"] == per.aligner.stats()

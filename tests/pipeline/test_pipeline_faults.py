@@ -46,9 +46,11 @@ def run_both(cfg, frames):
         np.testing.assert_array_equal(per.quality[n], bat.quality[n])
     np.testing.assert_array_equal(per.reset, bat.reset)
     # the chunked path (live and replay) in any split: the same counts and ticks again
-    for size in CHUNK_SIZES:
+    for size, vector_min in CHUNK_SIZES:
         cblocks = []
         cpipe = Pipeline(cfg, estimator=StandInEstimator(), on_block=cblocks.append)
+        if vector_min is not None:
+            cpipe.vector_min_frames = vector_min
         for i in range(0, len(frames), size):
             cpipe.feed_batch(frames[i : i + size])
         cpipe.finish()
@@ -65,7 +67,9 @@ def run_both(cfg, frames):
     return per, pipe.decoder.stats(), pipe.aligner.stats()
 
 
-CHUNK_SIZES = (97, 1500)  # frames per feed_batch call: splits inside ticks, ids and faults
+# frames per feed_batch call (splits inside ticks, ids and faults), and the pipeline's switch to
+# vectorised calls (None: its default, which takes 97-frame batches frame by frame; 0: always)
+CHUNK_SIZES = ((97, None), (97, 0), (1500, None))
 
 
 @pytest.fixture(scope="module")
