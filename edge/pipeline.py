@@ -37,11 +37,12 @@ from edge.sources.bus import paced, read_log
 
 HOLD_MAX_FRAMES = 65536  # feed_batch decodes at the latest when it holds this many frames
 # Frames per tick block from which one vectorised call per block is cheaper than frame-by-frame
-# work: a vectorised decode + align call costs a fixed ~5-10 ms (hundreds of numpy calls) plus
-# ~3 us a frame, the per-frame path ~30-60 us a frame (shared 2-core VM, docs/performance.md), so
-# they break even at ~150-250 frames; below it (the default 6-node bus: ~120 frames per 10-tick
-# block) frames are handled as they come, which also publishes sooner.
-VECTOR_MIN_FRAMES = 200
+# work: a vectorised decode + align call costs a fixed ~5-10 ms (hundreds of numpy calls) plus ~3 us
+# a frame. Measured on the shared 2-core VM (docs/performance.md), CPU per frame, frame by frame /
+# vectorised: 105 / 147 us at 120 frames per block, 71 / 80 at 204, 57 / 48 at 408. Below this (the
+# default 6-node bus: ~120 frames per 10-tick block) frames are handled as they come, which also
+# publishes sooner; a backlog of this many frames is always vectorised.
+VECTOR_MIN_FRAMES = 300
 
 
 class Estimator(Protocol):

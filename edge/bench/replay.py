@@ -9,12 +9,16 @@
    ``Pipeline`` next to the plain python-can + cantools ``decode_message`` loop, drops and backlog.
 
 Figures depend on what else runs on the machine: both wall and CPU time are printed.
+
+``python -m edge.bench.replay stages LOG`` prints the CPU seconds of each stage of the streaming
+replay of ``LOG`` (config, set-up, read, decode, align, estimator, CSV) in this process.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -94,22 +98,68 @@ class _NullEstimator:
         return []
 
 
+def stages(path: str | Path, cfg: EdgeConfig | None = None) -> dict[str, float]:
+    """CPU seconds of each stage of the streaming replay of ``path`` (this process's time):
+    config, set-up (DBC, estimator design), reading the chunks, decode, align, estimator, CSV."""
+    from edge.align import ChunkAligner
+    from edge.commands.replay import CsvWriter
+    from edge.decode.batch import BatchDecoder, LogChunks
+    from edge.pipeline import make_estimator
+
+    pt = time.process_time
+    a = pt()
+    cfg = cfg or load_config()
+    out = {"config": pt() - a}
+    a = pt()
+    dec, al, est = BatchDecoder(cfg), ChunkAligner(cfg), make_estimator(cfg)
+    out["set-up"] = pt() - a
+    for k in ("read", "decode", "align", "estimator", "csv"):
+        out[k] = 0.0
+    with tempfile.TemporaryDirectory() as tmp:
+        w = CsvWriter(Path(tmp) / "out.csv")
+        it = iter(LogChunks(path))
+        while True:
+            a = pt()
+            fa = next(it, None)
+            b = pt()
+            out["read"] += b - a
+            if fa is None:
+                break
+            items = dec.decode(fa)
+            c = pt()
+            blocks = al.push(items.ts, items.node_idx, items.values, items.speed)
+            d = pt()
+            done = [e for blk in blocks for e in est.process(blk)]
+            e = pt()
+            w.write(done)
+            f = pt()
+            out["decode"] += c - b
+            out["align"] += d - c
+            out["estimator"] += e - d
+            out["csv"] += f - e
+        w.close()
+    return {k: round(v, 3) for k, v in out.items()}
+
+
 def bench_replay(path: Path, cfg: EdgeConfig, duration: float) -> dict[str, Any]:
-    from edge.align import align_arrays
-    from edge.decode.batch import BatchDecoder, read_frames
+    from edge.align import ChunkAligner
+    from edge.decode.batch import BatchDecoder, LogChunks
     from edge.pipeline import replay
 
     out: dict[str, Any] = {}
-    # input stages alone (best of 3: other jobs share this machine)
+    # input stages alone, the streaming chunked path (best of 3: other jobs share this machine)
     best = math.inf
     for _ in range(3):
         c0 = time.perf_counter()
-        fa = read_frames(path)
-        dec = BatchDecoder(cfg)
-        items = dec.decode(fa)
-        blocks, _ = align_arrays(cfg, items.ts, items.node_idx, items.values, items.speed)
+        dec, al = BatchDecoder(cfg), ChunkAligner(cfg)
+        blocks, n = [], 0
+        for fa in LogChunks(path):
+            items = dec.decode(fa)
+            blocks.extend(al.push(items.ts, items.node_idx, items.values, items.speed))
+            n += len(fa)
+        blocks.extend(al.flush())
         best = min(best, time.perf_counter() - c0)
-    out["frames"] = len(fa)
+    out["frames"] = n
     out["ticks"] = sum(len(b) for b in blocks)
     out["batch_input_wall_s"] = round(best, 4)
     out["batch_input_x_realtime"] = round(duration / best, 1)
@@ -161,6 +211,14 @@ def bench_replay(path: Path, cfg: EdgeConfig, duration: float) -> dict[str, Any]
 
 
 def main() -> dict:
+    import sys
+
+    if len(sys.argv) > 2 and sys.argv[1] == "stages":  # python -m edge.bench.replay stages LOG
+        load0 = os.getloadavg()[0]
+        st = stages(sys.argv[2])
+        print(f"streaming replay of {sys.argv[2]}, CPU s per stage (load {load0:.2f}): "
+              + ", ".join(f"{k} {v:.2f}" for k, v in st.items()) + f"; sum {sum(st.values()):.2f}")
+        return st
     logging.disable(logging.WARNING)  # the estimator may log per-wheelset warnings; not the point here
     try:
         cfg = load_config()
@@ -200,3 +258,7 @@ def main() -> dict:
         f"dropped {lv['pipeline']['dropped']}"
     )
     return fig
+
+
+if __name__ == "__main__":
+    main()
