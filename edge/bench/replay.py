@@ -11,7 +11,10 @@
 Figures depend on what else runs on the machine: both wall and CPU time are printed.
 
 ``python -m edge.bench.replay stages LOG`` prints the CPU seconds of each stage of the streaming
-replay of ``LOG`` (config, set-up, read, decode, align, estimator, CSV) in this process.
+replay of ``LOG`` (config, set-up, read, decode, align, estimator, CSV) in this process;
+``calls LOG [120,400,2000]`` the CPU per call of each stage when the chunked path gets that many
+frames at a time; ``break-even LOG [10,17,34]`` frame-by-frame against vectorised ``feed_batch`` for
+those ``align.block_ticks``.
 """
 
 from __future__ import annotations
@@ -141,6 +144,68 @@ def stages(path: str | Path, cfg: EdgeConfig | None = None) -> dict[str, float]:
     return {k: round(v, 3) for k, v in out.items()}
 
 
+def call_costs(path: str | Path, sizes: list[int], frames: int = 48_000) -> dict[int, dict[str, float]]:
+    """CPU ms per call of each stage of the chunked path when it is handed ``size`` frames at a time
+    (the first ``frames`` frames of ``path``): frame arrays, decode, align, estimator (per call that
+    had ticks to estimate); and us per frame in all. Shows the fixed cost of one vectorised call."""
+    from edge.align import ChunkAligner
+    from edge.decode.batch import BatchDecoder, LogChunks, arrays_from_messages
+    from edge.pipeline import make_estimator
+
+    cfg = load_config()
+    fa = next(iter(LogChunks(path, frames)))
+    msgs = [fa.message(i) for i in range(len(fa))]
+    tt = time.thread_time
+    out = {}
+    for size in sizes:
+        dec, al, est = BatchDecoder(cfg), ChunkAligner(cfg), make_estimator(cfg)
+        tot = dict.fromkeys(("arrays", "decode", "align", "estimator"), 0.0)
+        calls = 0
+        for i in range(0, len(msgs), size):
+            a = tt()
+            part = arrays_from_messages(msgs[i : i + size])
+            b = tt()
+            items = dec.decode(part)
+            c = tt()
+            blocks = al.push(items.ts, items.node_idx, items.values, items.speed)
+            d = tt()
+            for blk in blocks:
+                est.process(blk)
+            e = tt()
+            for k, v in zip(tot, (b - a, c - b, d - c, e - d), strict=True):
+                tot[k] += v
+            calls += 1
+        out[size] = {f"{k}_ms_per_call": round(1e3 * v / calls, 2) for k, v in tot.items()}
+        out[size]["us_per_frame"] = round(1e6 * sum(tot.values()) / len(msgs), 1)
+    return out
+
+
+def break_even(path: str | Path, block_ticks: list[int], batch: int = 9, frames: int = 36_000) -> dict:
+    """CPU us per frame of ``Pipeline.feed_batch`` fed ``batch`` frames at a time, frame by frame
+    (``vector_min_frames`` huge) and vectorised per block (0), for several ``align.block_ticks``:
+    where one vectorised call per block becomes the cheaper way (``pipeline.VECTOR_MIN_FRAMES``)."""
+    from edge.decode.batch import LogChunks
+    from edge.pipeline import Pipeline
+
+    fa = next(iter(LogChunks(path, frames)))
+    msgs = [fa.message(i) for i in range(len(fa))]
+    out = {}
+    for bt in block_ticks:
+        cfg = load_config(overrides=[f"align.block_ticks={bt}"])
+        row = {}
+        for label, vmin in (("frame_by_frame", 10**9), ("vectorised", 0)):
+            p = Pipeline(cfg)
+            p.vector_min_frames = vmin
+            c0 = time.thread_time()
+            for i in range(0, len(msgs), batch):
+                p.feed_batch(msgs[i : i + batch])
+            p.finish()
+            row[f"{label}_us_per_frame"] = round(1e6 * (time.thread_time() - c0) / len(msgs), 1)
+        row["frames_per_block"] = round(len(msgs) / max(1, p.ticks) * bt)
+        out[bt] = row
+    return out
+
+
 def bench_replay(path: Path, cfg: EdgeConfig, duration: float) -> dict[str, Any]:
     from edge.align import ChunkAligner
     from edge.decode.batch import BatchDecoder, LogChunks
@@ -213,12 +278,23 @@ def bench_replay(path: Path, cfg: EdgeConfig, duration: float) -> dict[str, Any]
 def main() -> dict:
     import sys
 
-    if len(sys.argv) > 2 and sys.argv[1] == "stages":  # python -m edge.bench.replay stages LOG
+    if len(sys.argv) > 2 and sys.argv[1] in ("stages", "calls", "break-even"):
+        logging.disable(logging.WARNING)
         load0 = os.getloadavg()[0]
-        st = stages(sys.argv[2])
-        print(f"streaming replay of {sys.argv[2]}, CPU s per stage (load {load0:.2f}): "
-              + ", ".join(f"{k} {v:.2f}" for k, v in st.items()) + f"; sum {sum(st.values()):.2f}")
-        return st
+        if sys.argv[1] == "stages":  # python -m edge.bench.replay stages LOG
+            st = stages(sys.argv[2])
+            print(f"streaming replay of {sys.argv[2]}, CPU s per stage (load {load0:.2f}): "
+                  + ", ".join(f"{k} {v:.2f}" for k, v in st.items()) + f"; sum {sum(st.values()):.2f}")
+            return st
+        if sys.argv[1] == "calls":  # python -m edge.bench.replay calls LOG [SIZES]
+            sizes = [int(x) for x in (sys.argv[3] if len(sys.argv) > 3 else "120,400,2000").split(",")]
+            res = call_costs(sys.argv[2], sizes)
+        else:  # python -m edge.bench.replay break-even LOG [BLOCK_TICKS]
+            bts = [int(x) for x in (sys.argv[3] if len(sys.argv) > 3 else "10,17,34").split(",")]
+            res = break_even(sys.argv[2], bts)
+        for k, v in res.items():
+            print(f"{sys.argv[1]} {k}: {v} (load {load0:.2f})")
+        return res
     logging.disable(logging.WARNING)  # the estimator may log per-wheelset warnings; not the point here
     try:
         cfg = load_config()
