@@ -7,7 +7,10 @@ Two ways through one :class:`Pipeline` (use one of them per instance):
   ``replay`` (successive chunks of the log, :class:`edge.decode.batch.LogChunks`): the vectorised,
   resumable :class:`~edge.decode.batch.BatchDecoder` and :class:`~edge.align.ChunkAligner` carry
   their state from one chunk to the next, so any split of the frames gives the same items and ticks;
-  the estimator runs as soon as at least ``align.block_ticks`` ticks are due.
+  the estimator runs as soon as at least ``align.block_ticks`` ticks are due. One vectorised call
+  has a fixed cost, so on a light bus (fewer than :data:`VECTOR_MIN_FRAMES` frames per block) a
+  live batch is taken frame by frame instead (the decoder state is shared and the open segment moves
+  between the two aligners, so the results do not depend on the choice).
 * ``Pipeline.feed(msg)`` -- the per-frame reference: the cantools
   :class:`~edge.decode.frame.FrameDecoder` per frame and the streaming :class:`~edge.align.Aligner`.
 
@@ -92,10 +95,13 @@ class Pipeline:
 
     def feed_batch(self, frames: list[Frame] | FrameArrays) -> list[AdhesionEstimate]:
         """The chunked path: frames in arrival order (a list as the reader thread hands them over, or
-        a log chunk); the estimates of the ticks that became due. A list is held until its frames
-        make at least ``block_ticks`` ticks due (the estimator waits for those anyway, and one
+        a log chunk); the estimates of the ticks that became due. On a full bus (the last block had
+        ``vector_min_frames`` frames or more) or for a backlog that large, a list is held until its
+        frames make at least ``block_ticks`` ticks due (the estimator waits for those anyway, and one
         vectorised call has a fixed cost that tiny batches would pay again and again); then the held
-        frames are decoded and aligned in one go, the state carried to the next call."""
+        frames are decoded and aligned in one go, the state carried to the next call. On a light bus
+        the frames go through frame by frame (cheaper there, and a block is published as soon as
+        its last frame arrives). A log chunk (:class:`FrameArrays`) is always vectorised."""
         if isinstance(frames, FrameArrays):
             self._use("chunk")
             if self._held:
