@@ -101,8 +101,9 @@ def _replays(root: Path, logs: Path, per_frame_max: float, live_batches: bool = 
 
 
 def _live_batches(log_path: Path, cfg, seed: int = 16) -> list:
-    """The live chunked path (``Pipeline.feed_batch``) over the log in small uneven batches, as a
-    reader thread hands them over (8-64 frames); compared with the per-frame reference."""
+    """The live chunked path (``Pipeline.feed_batch``, vectorised calls per block) over the log in
+    small uneven batches, as a reader thread hands them over (8-64 frames); compared with the
+    per-frame reference."""
     import numpy as np
 
     from edge.decode.batch import LogChunks
@@ -110,6 +111,7 @@ def _live_batches(log_path: Path, cfg, seed: int = 16) -> list:
 
     rng = np.random.default_rng(seed)
     pipe = Pipeline(cfg)
+    pipe.vector_min_frames = 0  # always the vectorised calls (on this bus it would go frame by frame)
     out: list = []
     for fa in LogChunks(log_path):
         i = 0
