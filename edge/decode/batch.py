@@ -627,12 +627,20 @@ class BatchDecoder:
             [_crc_after_id(specs[k].frame_id) if specs[k].crc else -1 for k in self._keys.tolist()],
             dtype=np.int64,
         )
+        self._fields: dict[tuple[int, str], _Field] = {}
         self._plans = {
             k: _SamplePlan(sp) for k, sp in specs.items() if k in self.vector_keys and sp.kind == "sample"
         }
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()
+
+    def _sig_field(self, spec: MessageSpec, name: str) -> _Field:
+        """The bit field of signal ``name`` of ``spec``'s message (looked up once)."""
+        f = self._fields.get((spec.key, name))
+        if f is None:
+            f = self._fields[(spec.key, name)] = _field(spec.message.get_signal_by_name(name))
+        return f
 
     def decode(self, fa: FrameArrays) -> DecodedArrays:
         ref = self.ref
@@ -877,8 +885,7 @@ class BatchDecoder:
             ref.count(node, "time_rebase", int(reb.sum()), detail=f"({m.name})")
         reb_pass = np.cumsum(reb)
         if spec.counter is not None and t.shape[0]:
-            f = _field(m.get_signal_by_name(spec.counter))
-            c = _raw(words, f)
+            c = _raw(words, self._sig_field(spec, spec.counter))
             resync = np.ones(t.shape[0], dtype=bool)
             resync[1:] = (
                 (t[1:] - t[:-1] > spec.timeout) | (reb_pass[1:] > reb_pass[:-1]) | (gen[1:] != gen[:-1])
@@ -932,10 +939,10 @@ class BatchDecoder:
         if n_ok:
             ref.count(node, "accepted", n_ok)
         if spec.status is not None and n_ok:
-            st = _raw(words[any_ok], _field(m.get_signal_by_name(spec.status)))
+            st = _raw(words[any_ok], self._sig_field(spec, spec.status))
             self._status_pieces.append((idx[any_ok], st))
         if spec.counter is not None and n_ok:
-            cn = _raw(words[any_ok], _field(m.get_signal_by_name(spec.counter)))
+            cn = _raw(words[any_ok], self._sig_field(spec, spec.counter))
             self._counter_pieces.append((idx[any_ok], cn))
         return (
             idx[any_ok],
@@ -955,7 +962,7 @@ class BatchDecoder:
         n = t.shape[0]
 
         def phys(name: str) -> np.ndarray:
-            f = _field(m.get_signal_by_name(name))
+            f = self._sig_field(spec, name)
             return _raw(words, f) * f.scale + f.offset
 
         if spec.kind == "status":
