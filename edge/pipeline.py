@@ -1,31 +1,51 @@
-"""decode -> align -> estimate: the per-frame live path and log replay (batch or per-frame).
+"""decode -> align -> estimate: the live path and log replay, in chunks or frame by frame.
 
-``Pipeline.feed(msg)`` is the live path: one frame at a time through the cantools
-:class:`~edge.decode.frame.FrameDecoder`, the streaming :class:`~edge.align.Aligner` and the
-``edge.estimate.vehicle.VehicleEstimator`` (pure numerics, chunk-invariant).
+Two ways through one :class:`Pipeline` (use one of them per instance):
 
-``replay(path, cfg)`` runs a recorded log. With ``batch=True`` (default) it uses the vectorised
-:mod:`edge.decode.batch` and :func:`edge.align.align_arrays` and feeds whole segments to the
-estimator; with ``batch=False`` (or ``pace="recorded"``) it feeds the frames one by one to a
-:class:`Pipeline`. Both give the same ticks and, the estimator being chunk-invariant, the same
-estimates (to floating-point rounding; tested).
+* ``Pipeline.feed_batch(frames)`` -- the chunked path, used live (the reader thread hands over
+  the frames that have arrived, :meth:`edge.sources.bus.LiveFrameSource.get_batch`) and by
+  ``replay`` (successive chunks of the log, :class:`edge.decode.batch.LogChunks`): the vectorised,
+  resumable :class:`~edge.decode.batch.BatchDecoder` and :class:`~edge.align.ChunkAligner` carry
+  their state from one chunk to the next, so any split of the frames gives the same items and ticks;
+  the estimator runs as soon as at least ``align.block_ticks`` ticks are due. One vectorised call
+  has a fixed cost, so on a light bus (fewer than :data:`VECTOR_MIN_FRAMES` frames per block) a
+  live batch is taken frame by frame instead (the decoder state is shared and the open segment moves
+  between the two aligners, so the results do not depend on the choice).
+* ``Pipeline.feed(msg)`` -- the per-frame reference: the cantools
+  :class:`~edge.decode.frame.FrameDecoder` per frame and the streaming :class:`~edge.align.Aligner`.
+
+The ``edge.estimate.vehicle.VehicleEstimator`` is pure numerics and chunk-invariant, so both ways
+give the same estimates (tested: bit-identical on the test logs, 1e-12 relative at worst).
+
+``replay(path, cfg)`` runs a recorded log: chunked (``batch=True``, default; memory bounded by the
+chunk, not by the log) or per frame (``batch=False`` or ``pace="recorded"``).
 """
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
-from edge.align import Aligner, align_arrays, concat_blocks
+from edge.align import Aligner, ChunkAligner, concat_blocks
 from edge.config import EdgeConfig
-from edge.decode.batch import BatchDecoder, read_frames
+from edge.decode.batch import BatchDecoder, FrameArrays, LogChunks, arrays_from_messages
 from edge.decode.frame import FrameDecoder
 from edge.errors import EdgeError
 from edge.records import AdhesionEstimate, AlignedBlock, Frame, GnssFix
 from edge.sources.bus import paced, read_log
+
+HOLD_MAX_FRAMES = 65536  # feed_batch decodes at the latest when it holds this many frames
+# Frames per tick block from which one vectorised call per block is cheaper than frame-by-frame
+# work: a vectorised decode + align call costs a fixed ~5-10 ms (hundreds of numpy calls) plus ~3 us
+# a frame. Measured on the shared 2-core VM (docs/performance.md), CPU per frame, frame by frame /
+# vectorised: 105 / 147 us at 120 frames per block, 71 / 80 at 204, 57 / 48 at 408. Below this (the
+# default 6-node bus: ~120 frames per 10-tick block) frames are handled as they come, which also
+# publishes sooner; a backlog of this many frames is always vectorised.
+VECTOR_MIN_FRAMES = 300
 
 
 class Estimator(Protocol):
@@ -42,7 +62,7 @@ def make_estimator(cfg: EdgeConfig, keep_series: bool = False) -> Estimator:
 
 
 class Pipeline:
-    """Per-frame path: ``feed`` frames as they arrive, ``finish`` at the end."""
+    """``feed_batch`` chunks of frames (or ``feed`` single frames) as they arrive, ``finish`` at the end."""
 
     def __init__(
         self,
@@ -64,9 +84,115 @@ class Pipeline:
         self.block_ticks = cfg.align.block_ticks
         self._pending: list[AlignedBlock] = []
         self._pending_ticks = 0
+        self._batch: BatchDecoder | None = None  # the chunked path, made on first use
+        self._chunks: ChunkAligner | None = None
+        self._held: list[Frame] = []  # frames of feed_batch not yet decoded (less than a block)
+        self._held_max = -math.inf
+        self.vector_min_frames = VECTOR_MIN_FRAMES
+        self._mode = "frame"  # whose state is current: "frame" (decoder + Aligner) or "chunk"
+        self._since_run = 0  # frames fed since the estimator last ran
+        self._block_frames = 0  # frames fed between the last two estimator runs (the bus's rate)
+
+    def feed_batch(self, frames: list[Frame] | FrameArrays) -> list[AdhesionEstimate]:
+        """The chunked path: frames in arrival order (a list as the reader thread hands them over, or
+        a log chunk); the estimates of the ticks that became due. On a full bus (the last block had
+        ``vector_min_frames`` frames or more) or for a backlog that large, a list is held until its
+        frames make at least ``block_ticks`` ticks due (the estimator waits for those anyway, and one
+        vectorised call has a fixed cost that tiny batches would pay again and again); then the held
+        frames are decoded and aligned in one go, the state carried to the next call. On a light bus
+        the frames go through frame by frame (cheaper there, and a block is published as soon as
+        its last frame arrives). A log chunk (:class:`FrameArrays`) is always vectorised."""
+        if isinstance(frames, FrameArrays):
+            self._use("chunk")
+            if self._held:
+                out = self._process(arrays_from_messages(self._take_held()))
+                return out + self._process(frames)
+            return self._process(frames)
+        if not frames:
+            return []
+        if (
+            not self._held
+            and len(frames) < self.vector_min_frames
+            and self._block_frames < self.vector_min_frames
+        ):
+            # a light bus: frame by frame is cheaper than a vectorised call per block, and sooner
+            if self._mode != "frame":
+                self._use("frame")
+            out: list[AdhesionEstimate] = []
+            for msg in frames:
+                out.extend(self._feed_one(msg))
+            return out
+        self._use("chunk")
+        self._held.extend(frames)
+        top = self._held_max
+        for m in frames:
+            if m.timestamp > top:  # (a NaN time is never greater: the decoder counts it)
+                top = m.timestamp
+        self._held_max = top
+        seg = self._chunks.seg if self._chunks is not None else None
+        if (
+            seg is not None
+            and len(self._held) < HOLD_MAX_FRAMES
+            and math.isfinite(top)
+            and abs(top - seg.now) <= self._chunks.p.reset_gap  # else a segment ends: at once
+        ):
+            p = self._chunks.p
+            due = math.floor((top - p.latency) / p.dt) - seg.k_next + 1 + self._pending_ticks
+            if due < self.block_ticks:
+                return []
+        return self._process(arrays_from_messages(self._take_held()))
+
+    def _use(self, mode: str) -> None:
+        """Hand the decode/align state to the per-frame or the chunked objects (the decoder state is
+        shared: the batch decoder works on the per-frame decoder's counters, ids and guards)."""
+        if mode == self._mode:
+            return
+        if self._batch is None:
+            self._batch = BatchDecoder(self.cfg, ref=self.decoder)
+            self._chunks = ChunkAligner(self.cfg)
+        if mode == "chunk":
+            self._chunks.take_from(self.aligner)
+        else:
+            assert not self._held, "process the held frames first"
+            self._chunks.give_to(self.aligner)
+        self._mode = mode
+
+    def _take_held(self) -> list[Frame]:
+        held, self._held = self._held, []
+        self._held_max = -math.inf
+        return held
+
+    def _process(self, fa: FrameArrays) -> list[AdhesionEstimate]:
+        if not len(fa):
+            return []
+        if self._batch is None:
+            self._batch = BatchDecoder(self.cfg, ref=self.decoder)
+            self._chunks = ChunkAligner(self.cfg)
+        self.frames += len(fa)
+        self._since_run += len(fa)
+        items = self._batch.decode(fa)
+        if self.decoder.latest_fix is not None:
+            self.latest_fix = self.decoder.latest_fix
+        blocks = self._chunks.push(items.ts, items.node_idx, items.values, items.speed)
+        if not blocks:
+            return []
+        self._pending.extend(blocks)
+        self._pending_ticks += sum(len(b) for b in blocks)
+        if self._pending_ticks < self.block_ticks:
+            return []
+        return self._run(self._take_pending())
 
     def feed(self, msg: Frame) -> list[AdhesionEstimate]:
+        """The per-frame path: one frame through the decoder and the streaming aligner."""
+        if self._mode != "frame":
+            out = self._process(arrays_from_messages(self._take_held())) if self._held else []
+            self._use("frame")
+            return out + self._feed_one(msg)
+        return self._feed_one(msg)
+
+    def _feed_one(self, msg: Frame) -> list[AdhesionEstimate]:
         self.frames += 1
+        self._since_run += 1
         item = self.decoder.decode(msg)
         if item is None:
             return []
@@ -89,15 +215,19 @@ class Pipeline:
         return blocks[0] if len(blocks) == 1 else concat_blocks(blocks)
 
     def finish(self) -> list[AdhesionEstimate]:
+        out = self._process(arrays_from_messages(self._take_held())) if self._held else []
+        if self._chunks is not None and self._mode == "chunk":
+            self._pending.extend(self._chunks.flush())
         last = self.aligner.flush()
         if last is not None:
             self._pending.append(last)
-        return self._run(self._take_pending())
+        return out + self._run(self._take_pending())
 
     def _run(self, block: AlignedBlock | None) -> list[AdhesionEstimate]:
         if block is None or not len(block):
             return []
         self.ticks += len(block)
+        self._block_frames, self._since_run = self._since_run, 0
         if self.on_block is not None:
             self.on_block(block)
         out = self.estimator.process(block)
@@ -110,7 +240,7 @@ class Pipeline:
             "ticks": self.ticks,
             "estimates": self.estimates,
             "decoder": self.decoder.stats(),
-            "aligner": self.aligner.stats(),
+            "aligner": (self._chunks if self._mode == "chunk" else self.aligner).stats(),
         }
 
 
@@ -133,48 +263,48 @@ def replay(
     keep_blocks: bool = False,
     stop: threading.Event | None = None,
     progress: Callable[[int, int | None], None] | None = None,
+    on_estimates: Callable[[list[AdhesionEstimate]], None] | None = None,
+    chunk_frames: int | None = None,
 ) -> ReplayResult:
     """Run a recorded ``.log``/``.asc``/``.blf`` through the pipeline (see the module doc).
 
-    ``progress(done, total)`` is called as the work goes: ticks estimated of all ticks (batch), or
-    frames fed so far with ``total`` None (per frame, which streams the log).
+    ``progress(done, None)`` is called as the work goes (frames so far). ``on_estimates(batch)``
+    receives the estimates as they are made, and then ``ReplayResult.estimates`` stays empty (so a
+    long log needs no memory for them). ``chunk_frames``: frames per chunk of the chunked path
+    (default :data:`edge.decode.batch.CHUNK_FRAMES`).
     """
     if pace not in ("fast", "recorded"):
         raise EdgeError(f"pace must be 'fast' or 'recorded', got {pace!r}")
     est = estimator if estimator is not None else make_estimator(cfg, keep_series)
     blocks: list[AlignedBlock] = []
     estimates: list[AdhesionEstimate] = []
+    sink = on_estimates if on_estimates is not None else estimates.extend
+    pipe = Pipeline(cfg, estimator=est, on_block=blocks.append if keep_blocks else None)
     if batch and pace == "fast":
-        fa = read_frames(path)
-        dec = BatchDecoder(cfg)
-        items = dec.decode(fa)
-        aligned, align_stats = align_arrays(cfg, items.ts, items.node_idx, items.values, items.speed)
-        total_ticks = sum(len(b) for b in aligned)
-        done = 0
-        for block in aligned:
-            if keep_blocks:
-                blocks.append(block)
-            estimates.extend(est.process(block))
-            done += len(block)
+        chunks = LogChunks(path) if chunk_frames is None else LogChunks(path, chunk_frames)
+        for fa in chunks:
+            if stop is not None and stop.is_set():
+                break
+            out = pipe.feed_batch(fa)
+            if out:
+                sink(out)
             if progress is not None:
-                progress(done, total_ticks)
-        stats = {
-            "path": "batch",
-            "read": fa.read_stats,
-            "frames": len(fa),
-            "ticks": total_ticks,
-            "estimates": len(estimates),
-            "decoder": dec.stats(),
-            "aligner": align_stats,
-        }
+                progress(pipe.frames, None)
+        read = chunks.read_stats
+        path_name = "batch"
     else:
-        pipe = Pipeline(cfg, estimator=est, on_block=blocks.append if keep_blocks else None)
         frames = read_log(path)
         for msg in paced(frames, pace, stop=stop):
-            estimates.extend(pipe.feed(msg))
+            out = pipe.feed(msg)
+            if out:
+                sink(out)
             if progress is not None and pipe.frames % 4096 == 0:
                 progress(pipe.frames, None)
-        estimates.extend(pipe.finish())
-        stats = {"path": "per-frame", "read": frames.stats, **pipe.stats()}
+        read = frames.stats
+        path_name = "per-frame"
+    out = pipe.finish()
+    if out:
+        sink(out)
+    stats = {"path": path_name, "read": read, **pipe.stats()}
     series = getattr(est, "series", None) if keep_series else None
     return ReplayResult(estimates=estimates, stats=stats, series=series, blocks=blocks)

@@ -29,6 +29,7 @@ from __future__ import annotations
 import binascii
 import logging
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,12 +37,18 @@ from typing import Any
 import numpy as np
 
 from edge.config import EdgeConfig
-from edge.decode.frame import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec
-from edge.decode.integrity import COUNTER_MODULO, frame_crc_batch
+from edge.decode.frame import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec, _IdState
+from edge.decode.integrity import COUNTER_MODULO, CRC8_INIT, CRC8_TABLE, CRC8_XOROUT
 from edge.errors import SourceError
 from edge.records import CHANNELS, DecodedFrame, Frame, GnssFix
 from edge.sources.bus import read_log
-from edge.sources.logformats import LogFormatError, blf_uniform_columns, read_blf_blob
+from edge.sources.logformats import (
+    BLF_V1_CAN,
+    LogFormatError,
+    blf_uniform_columns,
+    iter_blf_payloads,
+    read_blf_blob,
+)
 
 log = logging.getLogger(__name__)
 
@@ -63,6 +70,18 @@ class FrameArrays:
     def __len__(self) -> int:
         return int(self.ts.shape[0])
 
+    def slice(self, start: int, stop: int) -> FrameArrays:
+        """Frames ``start:stop`` (views, no copy)."""
+        return FrameArrays(
+            self.ts[start:stop],
+            self.key[start:stop],
+            self.length[start:stop],
+            self.data[start:stop],
+            self.error[start:stop],
+            self.remote[start:stop],
+            self.read_stats,
+        )
+
     def message(self, i: int) -> Frame:
         key = int(self.key[i])
         ext = bool(key & EXTENDED_FLAG)
@@ -78,24 +97,30 @@ class FrameArrays:
 
 
 def arrays_from_messages(msgs: list[Frame], read_stats: dict[str, Any] | None = None) -> FrameArrays:
+    """Frames (or anything with their attribute names) as :class:`FrameArrays`, in the given order."""
     n = len(msgs)
-    width = max([8] + [len(m.data) for m in msgs])
-    data = np.zeros((n, width), dtype=np.uint8)
-    lengths = np.zeros(n, dtype=np.int64)
-    for i, m in enumerate(msgs):
-        b = bytes(m.data)
-        lengths[i] = len(b)
-        if b:
-            data[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
+    payloads = [bytes(m.data) for m in msgs]
+    lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
+    width = max(8, int(lengths.max(initial=0)))
+    if n and width == 8 and bool(np.all(lengths == 8)):
+        # the usual case (classic 8-byte frames): one buffer, no per-frame copy
+        data = np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(n, 8).copy()
+    else:
+        data = np.zeros((n, width), dtype=np.uint8)
+        for i, b in enumerate(payloads):
+            if b:
+                data[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
     return FrameArrays(
-        ts=np.array([m.timestamp for m in msgs], dtype=float),
-        key=np.array(
-            [m.arbitration_id | (EXTENDED_FLAG if m.is_extended_id else 0) for m in msgs], dtype=np.int64
+        ts=np.fromiter((m.timestamp for m in msgs), dtype=float, count=n),
+        key=np.fromiter(
+            (m.arbitration_id | EXTENDED_FLAG if m.is_extended_id else m.arbitration_id for m in msgs),
+            dtype=np.int64,
+            count=n,
         ),
         length=lengths,
         data=data,
-        error=np.array([m.is_error_frame for m in msgs], dtype=bool),
-        remote=np.array([m.is_remote_frame for m in msgs], dtype=bool),
+        error=np.fromiter((m.is_error_frame for m in msgs), dtype=bool, count=n),
+        remote=np.fromiter((m.is_remote_frame for m in msgs), dtype=bool, count=n),
         read_stats=read_stats or {"frames": n, "read_errors": 0, "malformed": 0, "error": None},
     )
 
@@ -233,7 +258,11 @@ def _frame_arrays(ts_us: np.ndarray, keys: np.ndarray, lengths: np.ndarray, data
 
 def _read_candump_fast(path: Path) -> FrameArrays | None:
     """Parse plain candump -L file; None if any line is unusual (edge.sources.bus.read_log reads it then)."""
-    raw = path.read_bytes()
+    return _parse_candump_bytes(path.read_bytes())
+
+
+def _parse_candump_bytes(raw: bytes) -> FrameArrays | None:
+    """Whole candump -L lines (``raw`` ends with a newline) as arrays; None if any line is unusual."""
     if not raw.endswith(b"\n"):
         return None  # a truncated last line: let the careful reader count it
     if b"\r" not in raw:
@@ -312,6 +341,139 @@ def read_frames(path: str | Path) -> FrameArrays:
     return arrays_from_messages(msgs, frames.stats)
 
 
+CHUNK_FRAMES = 1 << 16  # frames per chunk of the streaming replay (~27 s of the default 6-node bus)
+_CANDUMP_LINE_BYTES = 48  # a typical candump -L line, to turn CHUNK_FRAMES into bytes to read
+
+
+class LogChunks:
+    """A ``.log``/``.asc``/``.blf`` log as successive :class:`FrameArrays` of about ``chunk_frames``
+    frames each, read as they are needed (memory bounded by the chunk, not by the log).
+
+    The fast readers of :func:`read_frames` run per chunk (candump text cut at a line end, BLF
+    containers joined and cut at an object boundary); at the first piece they cannot read (an unusual
+    line, damage, a cut file) the rest of the file goes through :func:`edge.sources.bus.read_log`,
+    which names and counts the damage -- it re-reads the frames already handed out and skips them,
+    so the frames and ``read_stats`` are those of :func:`read_frames` on the same file.
+    ``read_stats`` is complete once the iteration has ended.
+    """
+
+    def __init__(self, path: str | Path, chunk_frames: int = CHUNK_FRAMES) -> None:
+        self.path = Path(path)
+        self.chunk_frames = max(1, int(chunk_frames))
+        self.read_stats: dict[str, Any] = {"frames": 0, "read_errors": 0, "malformed": 0, "error": None}
+
+    def __iter__(self) -> Iterator[FrameArrays]:
+        suffix = self.path.suffix.lower()
+        if suffix == ".log" and self.path.is_file():
+            yield from self._candump()
+        elif suffix == ".blf" and self.path.is_file():
+            yield from self._blf()
+        else:
+            yield from self._careful(0)
+
+    def _fast_done(self, frames: int) -> None:
+        self.read_stats = {
+            "frames": frames, "read_errors": 0, "malformed": 0, "error": None, "fast_reader": True
+        }
+
+    def _candump(self) -> Iterator[FrameArrays]:
+        size = min(self.chunk_frames * _CANDUMP_LINE_BYTES, 1 << 28)
+        done = 0
+        rest = b""
+        try:
+            fh = open(self.path, "rb")  # noqa: SIM115 - closed below
+        except OSError as exc:
+            raise SourceError(f"{self.path}: cannot read log: {exc}") from exc
+        complete = True
+        with fh:
+            while True:
+                try:
+                    block = fh.read(size)
+                except OSError as exc:
+                    raise SourceError(f"{self.path}: cannot read log: {exc}") from exc
+                if not block:
+                    break
+                buf = rest + block if rest else block
+                cut = buf.rfind(b"\n") + 1
+                if cut == 0:
+                    rest = buf
+                    continue
+                piece, rest = buf[:cut], buf[cut:]
+                fa = _parse_candump_bytes(piece)
+                if fa is None:
+                    complete = False
+                    break
+                done += len(fa)
+                yield fa
+        if complete and not rest and done:  # (a cut last line, or an empty file: the careful reader)
+            self._fast_done(done)
+            return
+        yield from self._careful(done)
+
+    def _blf(self) -> Iterator[FrameArrays]:
+        size = min(self.chunk_frames * BLF_V1_CAN, 1 << 28)
+        done = 0
+        try:
+            start, payloads = iter_blf_payloads(self.path)
+        except (OSError, LogFormatError):
+            yield from self._careful(0)
+            return
+        acc = b""
+        try:
+            for payload in payloads:
+                acc = acc + payload if acc else payload
+                while len(acc) >= size:  # size is a whole number of objects
+                    fa = _blf_arrays(start, acc[:size])
+                    if fa is None:
+                        raise LogFormatError("not uniform", done)
+                    acc = acc[size:]
+                    done += len(fa)
+                    yield fa
+            fa = _blf_arrays(start, acc) if acc else None
+            if (acc and fa is None) or (not acc and not done):
+                raise LogFormatError("not uniform", done)
+            if fa is not None:
+                done += len(fa)
+                yield fa
+        except (OSError, LogFormatError):
+            payloads.close()
+            yield from self._careful(done)
+            return
+        self._fast_done(done)
+
+    def _careful(self, skip: int) -> Iterator[FrameArrays]:
+        frames = read_log(self.path)
+        buf: list[Frame] = []
+        seen = 0
+        for msg in frames:
+            seen += 1
+            if seen <= skip:
+                continue  # handed out already by the fast reader
+            buf.append(msg)
+            if len(buf) >= self.chunk_frames:
+                yield arrays_from_messages(buf, frames.stats)
+                buf = []
+        if buf:
+            yield arrays_from_messages(buf, frames.stats)
+        self.read_stats = frames.stats
+
+
+def _blf_arrays(start: float, blob: bytes) -> FrameArrays | None:
+    cols = blf_uniform_columns(start, blob)
+    if cols is None:
+        return None
+    n = cols["ts"].shape[0]
+    return FrameArrays(
+        ts=np.round(cols["ts"] * 1e6) / 1e6,  # the same normalisation as edge.sources.bus.read_log
+        key=np.where(cols["ext"], cols["id"] | EXTENDED_FLAG, cols["id"]),
+        length=cols["length"],
+        data=cols["data"],
+        error=np.zeros(n, dtype=bool),
+        remote=np.zeros(n, dtype=bool),
+        read_stats={"frames": n, "read_errors": 0, "malformed": 0, "error": None, "fast_reader": True},
+    )
+
+
 # ------------------------------------------------------------------------------------------------
 
 
@@ -354,6 +516,34 @@ def _vectorisable(spec: MessageSpec) -> bool:
     return all(_field(s) is not None for s in sigs)
 
 
+class _SamplePlan:
+    """A sample message's channels as arrays (bit fields, conversions, ranges), for one-pass decoding."""
+
+    def __init__(self, spec: MessageSpec) -> None:
+        fields = [_field(ch.signal) for ch in spec.channels]
+        self.shift = np.array([f.start for f in fields], dtype=np.uint64)
+        self.mask = np.array([f.mask for f in fields], dtype=np.uint64)
+        self.signed = np.array([f.signed for f in fields], dtype=bool)
+        self.any_signed = bool(self.signed.any())
+        self.half = np.array([1 << (f.length - 1) for f in fields], dtype=np.int64)
+        self.full = np.array([1 << f.length for f in fields], dtype=np.int64)
+        self.scale = np.array([f.scale for f in fields], dtype=float)
+        self.offset = np.array([f.offset for f in fields], dtype=float)
+        chans = spec.channels
+        self.lo = np.array([-np.inf if ch.minimum is None else ch.minimum for ch in chans], dtype=float)
+        self.hi = np.array([np.inf if ch.maximum is None else ch.maximum for ch in chans], dtype=float)
+        self.si = np.array([ch.scale for ch in spec.channels], dtype=float)
+        self.cols = [CHANNELS.index(ch.channel) for ch in spec.channels]
+
+
+def _crc_after_id(frame_id: int) -> int:
+    """The CRC-8 register after the two id bytes (``frame_crc`` covers id + payload bytes 0..6)."""
+    crc = CRC8_INIT
+    for byte in (frame_id & 0xFF, (frame_id >> 8) & 0xFF):
+        crc = int(CRC8_TABLE[crc ^ byte])
+    return crc
+
+
 GNSS_MOTION_FIELDS = ("FixMode", "Speed", "Heading", "HDOP", "Satellites")
 
 
@@ -364,17 +554,32 @@ def _raw(words: np.ndarray, f: _Field) -> np.ndarray:
     return raw
 
 
-def _time_mask(t: np.ndarray, gen: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _time_mask(
+    t: np.ndarray, gen: np.ndarray | None = None, st: _IdState | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The per-frame time-order rule over one id: (accepted, rebased); ``gen`` the timeline
-    generation of each frame (a clock step restarts the id's time order)."""
-    ok = np.ones(t.shape[0], dtype=bool)
-    reb = np.zeros(t.shape[0], dtype=bool)
-    if t.shape[0] < 2 or np.all(t[1:] >= t[:-1]):
+    generation of each frame (a clock step restarts the id's time order). ``st`` is the id's state
+    carried from the frames before (the per-frame decoder's :class:`_IdState`); it is updated, so
+    successive chunks of a log give the same verdicts as the whole log."""
+    n = t.shape[0]
+    ok = np.ones(n, dtype=bool)
+    reb = np.zeros(n, dtype=bool)
+    if st is None:
+        st = _IdState()
+        st.gen = int(gen[0]) if gen is not None and n else 0
+    if n == 0:
         return ok, reb
-    last = None
-    back = 0
-    gens = gen.tolist() if gen is not None else [0] * t.shape[0]
-    g_prev = gens[0]
+    same_gen = gen is None or bool(np.all(gen == st.gen))
+    if (
+        same_gen
+        and (st.last_ts is None or t[0] >= st.last_ts)
+        and (n < 2 or bool(np.all(t[1:] >= t[:-1])))
+    ):
+        st.last_ts = float(t[-1])
+        st.back_run = 0
+        return ok, reb
+    last, back, g_prev = st.last_ts, st.back_run, st.gen
+    gens = gen.tolist() if gen is not None else [g_prev] * n
     for i, x in enumerate(t.tolist()):
         if gens[i] != g_prev:
             g_prev, last, back = gens[i], None, 0
@@ -386,6 +591,7 @@ def _time_mask(t: np.ndarray, gen: np.ndarray | None = None) -> tuple[np.ndarray
             reb[i] = True
         back = 0
         last = x
+    st.last_ts, st.back_run, st.gen = last, back, g_prev
     return ok, reb
 
 
@@ -408,9 +614,33 @@ class BatchDecoder:
         self.ref = ref or FrameDecoder(cfg)
         self.node_index = {n.name: i for i, n in enumerate(cfg.nodes)}
         self.vector_keys = {k for k, s in self.ref.specs.items() if _vectorisable(s)}
+        # per-spec tables, looked up per frame with one searchsorted (a chunk's cost must not grow
+        # with the number of ids): sorted keys, the DBC length, the timeline node code, the CRC
+        # register after the id bytes (-1: no CRC)
+        specs = self.ref.specs
+        self._keys = np.array(sorted(specs), dtype=np.int64)
+        names = sorted({sp.node for sp in specs.values()})
+        self._tl_names = names
+        self._spec_len = np.array([specs[k].message.length for k in self._keys.tolist()], dtype=np.int64)
+        self._spec_node = np.array([names.index(specs[k].node) for k in self._keys.tolist()], dtype=np.int64)
+        self._spec_crc0 = np.array(
+            [_crc_after_id(specs[k].frame_id) if specs[k].crc else -1 for k in self._keys.tolist()],
+            dtype=np.int64,
+        )
+        self._fields: dict[tuple[int, str], _Field] = {}
+        self._plans = {
+            k: _SamplePlan(sp) for k, sp in specs.items() if k in self.vector_keys and sp.kind == "sample"
+        }
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()
+
+    def _sig_field(self, spec: MessageSpec, name: str) -> _Field:
+        """The bit field of signal ``name`` of ``spec``'s message (looked up once)."""
+        f = self._fields.get((spec.key, name))
+        if f is None:
+            f = self._fields[(spec.key, name)] = _field(spec.message.get_signal_by_name(name))
+        return f
 
     def decode(self, fa: FrameArrays) -> DecodedArrays:
         ref = self.ref
@@ -426,6 +656,7 @@ class BatchDecoder:
             ref._log("-", "remote_frame", f"{n_rem} remote frames")
         usable = ~fa.error & ~fa.remote
         usable_idx = np.flatnonzero(usable)
+        self._lookup(fa)
         self._timeline(fa, usable_idx)
         self._status_pieces: list[tuple[np.ndarray, np.ndarray]] = []
         self._counter_pieces: list[tuple[np.ndarray, np.ndarray]] = []
@@ -451,6 +682,7 @@ class BatchDecoder:
         rare: list[np.ndarray] = []
         deferred: list[tuple] = []
         self._positions: tuple[np.ndarray, ...] | None = None
+        self._pos_before = ref._position  # the last position of the chunks before (GNSS pairing)
         unknown_order = []
         for b, e in zip(starts, ends, strict=True):
             if b >= e:
@@ -516,6 +748,30 @@ class BatchDecoder:
             speed, status = speed[keep], status[keep]
         return DecodedArrays(ts, node_idx, values, speed, status)
 
+    def _lookup(self, fa: FrameArrays) -> None:
+        """Per frame of the chunk: known id with the DBC length (``self._known_len``), its timeline
+        node code, and the CRC verdict (``self._crc_ok``; True where the id has no CRC)."""
+        keys = self._keys
+        n = len(fa)
+        if keys.shape[0] == 0 or n == 0:
+            self._known_len = np.zeros(n, dtype=bool)
+            self._node_code = np.zeros(n, dtype=np.int64)
+            self._crc_ok = np.ones(n, dtype=bool)
+            return
+        pos = np.minimum(np.searchsorted(keys, fa.key), keys.shape[0] - 1)
+        known = keys[pos] == fa.key
+        self._known_len = known & (fa.length == self._spec_len[pos])
+        self._node_code = self._spec_node[pos]
+        crc0 = np.where(known, self._spec_crc0[pos], -1)
+        self._crc_ok = np.ones(n, dtype=bool)
+        has = np.flatnonzero(crc0 >= 0)
+        if has.shape[0]:
+            payload = fa.data[has, :8]
+            crc = CRC8_TABLE[crc0[has].astype(np.uint8) ^ payload[:, 0]]
+            for col in range(1, 7):
+                crc = CRC8_TABLE[crc ^ payload[:, col]]
+            self._crc_ok[has] = (crc ^ np.uint8(CRC8_XOROUT)) == payload[:, 7]
+
     def _timeline(self, fa: FrameArrays, usable_idx: np.ndarray) -> None:
         """The per-frame decoder's frame-time guard over the frames that reach it (known id, right
         length, finite time), in arrival order: ``self._tl_ok`` and ``self._gen`` per frame."""
@@ -523,26 +779,11 @@ class BatchDecoder:
         n = len(fa)
         self._tl_ok = np.ones(n, dtype=bool)
         self._gen = np.full(n, ref.timeline.generation, dtype=np.int64)
-        keys = fa.key[usable_idx]
-        node_of = np.full(usable_idx.shape[0], -1, dtype=np.int64)
-        names = sorted({s.node for s in ref.specs.values()})
-        for k in np.unique(keys).tolist():
-            spec = ref.specs.get(int(k))
-            if spec is None:
-                continue
-            sel = (keys == k) & (fa.length[usable_idx] == spec.message.length)
-            node_of[sel] = names.index(spec.node)
-        elig = node_of >= 0
-        elig &= np.isfinite(fa.ts[usable_idx])
-        # integrity before time (as the per-frame decoder): a frame failing its CRC takes no part
-        for k in np.unique(keys).tolist():
-            spec = ref.specs.get(int(k))
-            if spec is None or not spec.crc:
-                continue
-            sel = np.flatnonzero(elig & (keys == k))
-            if sel.shape[0]:
-                payload = np.ascontiguousarray(fa.data[usable_idx[sel], :8])
-                elig[sel[frame_crc_batch(spec.frame_id, payload) != payload[:, 7]]] = False
+        node_of = self._node_code[usable_idx]
+        names = self._tl_names
+        # known id and length, finite time, and integrity before time (as the per-frame decoder):
+        # a frame failing its CRC takes no part
+        elig = self._known_len[usable_idx] & np.isfinite(fa.ts[usable_idx]) & self._crc_ok[usable_idx]
         e_idx = usable_idx[elig]
         e_ts = fa.ts[e_idx]
         tl = ref.timeline
@@ -623,8 +864,7 @@ class BatchDecoder:
             ref.count(node, "bad_timestamp", int((~fin).sum()), detail=f"({m.name})")
             idx, t, words = idx[fin], t[fin], words[fin]
         if spec.crc and t.shape[0]:  # integrity before time, as in the per-frame decoder
-            payload = np.ascontiguousarray(words).view(np.uint8).reshape(-1, 8)
-            good = frame_crc_batch(spec.frame_id, payload) == payload[:, 7]
+            good = self._crc_ok[idx]
             if not good.all():
                 ref.count(node, "crc", int((~good).sum()), detail=f"({m.name})")
                 idx, t, words = idx[good], t[good], words[good]
@@ -632,7 +872,12 @@ class BatchDecoder:
         if not tlk.all():  # counted by _timeline
             idx, t, words = idx[tlk], t[tlk], words[tlk]
         gen = self._gen[idx]
-        tok, reb = _time_mask(t, gen)
+        st = ref._ids.get(spec.key)
+        if st is None:
+            st = ref._ids[spec.key] = _IdState()
+        # the counter carried from the frames before (None after a clock step: re-synchronise)
+        prev_c, prev_c_ts, prev_gen = st.last_counter, st.last_counter_ts, st.gen
+        tok, reb = _time_mask(t, gen, st)
         if not tok.all():
             ref.count(node, "time_backwards", int((~tok).sum()), detail=f"({m.name})")
             idx, t, words, reb, gen = idx[tok], t[tok], words[tok], reb[tok], gen[tok]
@@ -640,13 +885,18 @@ class BatchDecoder:
             ref.count(node, "time_rebase", int(reb.sum()), detail=f"({m.name})")
         reb_pass = np.cumsum(reb)
         if spec.counter is not None and t.shape[0]:
-            f = _field(m.get_signal_by_name(spec.counter))
-            c = _raw(words, f)
+            c = _raw(words, self._sig_field(spec, spec.counter))
             resync = np.ones(t.shape[0], dtype=bool)
-            resync[1:] = (np.diff(t) > spec.timeout) | (np.diff(reb_pass) > 0) | (np.diff(gen) != 0)
-            # the first frame re-synchronises unless it is not the first of the id (never, here)
+            resync[1:] = (
+                (t[1:] - t[:-1] > spec.timeout) | (reb_pass[1:] > reb_pass[:-1]) | (gen[1:] != gen[:-1])
+            )
             step = np.zeros(t.shape[0], dtype=np.int64)
             step[1:] = (c[1:] - c[:-1]) % COUNTER_MODULO
+            if prev_c is not None and int(gen[0]) == prev_gen:
+                # the first frame against the last one of the chunk before (same timeline)
+                resync[0] = bool(reb[0]) or float(t[0]) - prev_c_ts > spec.timeout
+                step[0] = (int(c[0]) - prev_c) % COUNTER_MODULO
+            st.last_counter, st.last_counter_ts = int(c[-1]), float(t[-1])
             repeat = ~resync & (step == 0)
             jump = ~resync & (step > 1)
             if jump.any():
@@ -662,33 +912,37 @@ class BatchDecoder:
                 ref.now = tmax
         if spec.kind != "sample":
             return self._decode_other(spec, idx, t, words)
+        plan = self._plans[spec.key]
         vals = np.full((t.shape[0], 6), np.nan)
-        any_ok = np.zeros(t.shape[0], dtype=bool)
-        for ch in spec.channels:
-            f = _field(ch.signal)
-            phys = _raw(words, f) * f.scale + f.offset
-            bad_nan = np.isnan(phys)
-            if bad_nan.any():
-                ref.count(node, "nan", int(bad_nan.sum()), detail=f"({m.name}.{ch.signal.name})")
-            bad_rng = np.zeros(t.shape[0], dtype=bool)
-            if ch.minimum is not None:
-                bad_rng |= phys < ch.minimum
-            if ch.maximum is not None:
-                bad_rng |= phys > ch.maximum
-            bad_rng &= ~bad_nan
-            if bad_rng.any():
-                ref.count(node, "out_of_range", int(bad_rng.sum()), detail=f"({m.name}.{ch.signal.name})")
-            good = ~bad_nan & ~bad_rng
-            vals[good, CHANNELS.index(ch.channel)] = phys[good] * ch.scale
-            any_ok |= good
+        # every channel of the message at once: the same integer extraction and float arithmetic per
+        # element as cantools' raw * scale + offset (so the same bits), then the channel's SI scale
+        raw = ((words[:, None] >> plan.shift) & plan.mask).astype(np.int64)
+        if plan.any_signed:
+            raw = np.where(plan.signed & (raw >= plan.half), raw - plan.full, raw)
+        phys = raw * plan.scale + plan.offset
+        bad_nan = np.isnan(phys)
+        bad_rng = ((phys < plan.lo) | (phys > plan.hi)) & ~bad_nan
+        good = ~bad_nan & ~bad_rng
+        if not good.all():
+            for j, ch in enumerate(spec.channels):
+                nn, nr = int(bad_nan[:, j].sum()), int(bad_rng[:, j].sum())
+                if nn:
+                    ref.count(node, "nan", nn, detail=f"({m.name}.{ch.signal.name})")
+                if nr:
+                    ref.count(node, "out_of_range", nr, detail=f"({m.name}.{ch.signal.name})")
+        si = phys * plan.si
+        for j, c in enumerate(plan.cols):
+            g = good[:, j]
+            vals[g, c] = si[g, j]
+        any_ok = good.any(axis=1)
         n_ok = int(any_ok.sum())
         if n_ok:
             ref.count(node, "accepted", n_ok)
         if spec.status is not None and n_ok:
-            st = _raw(words[any_ok], _field(m.get_signal_by_name(spec.status)))
+            st = _raw(words[any_ok], self._sig_field(spec, spec.status))
             self._status_pieces.append((idx[any_ok], st))
         if spec.counter is not None and n_ok:
-            cn = _raw(words[any_ok], _field(m.get_signal_by_name(spec.counter)))
+            cn = _raw(words[any_ok], self._sig_field(spec, spec.counter))
             self._counter_pieces.append((idx[any_ok], cn))
         return (
             idx[any_ok],
@@ -708,7 +962,7 @@ class BatchDecoder:
         n = t.shape[0]
 
         def phys(name: str) -> np.ndarray:
-            f = _field(m.get_signal_by_name(name))
+            f = self._sig_field(spec, name)
             return _raw(words, f) * f.scale + f.offset
 
         if spec.kind == "status":
@@ -770,12 +1024,11 @@ class BatchDecoder:
         if self._positions is not None and self._positions[0].shape[0]:
             pidx, pt, plat, plon = self._positions
             j = int(np.searchsorted(pidx, idx[-1])) - 1  # the last position that arrived before it
-            if j >= 0 and 0.0 <= ts - float(pt[j]) <= POSITION_MAX_AGE:
-                lat, lon = float(plat[j]), float(plon[j])
+            pos = (float(pt[j]), float(plat[j]), float(plon[j])) if j >= 0 else self._pos_before
         else:
             pos = self.ref._position
-            if pos is not None and 0.0 <= ts - pos[0] <= POSITION_MAX_AGE:
-                _, lat, lon = pos
+        if pos is not None and 0.0 <= ts - pos[0] <= POSITION_MAX_AGE:
+            _, lat, lon = pos
         md = int(mode[-1])
 
         def last(name: str) -> float | None:
