@@ -106,7 +106,26 @@ def summarise(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
         for tr in out.traces.values()
     ]
     near_cls = np.concatenate(near) if near else np.zeros(0, dtype=object)
+    a = cfg.assessment
+    per_run = {}
+    for out in outcomes:
+        if out.kind != "constant":
+            continue
+        level = str(m.classify_mu(out.base_mu, a.classes.low, a.classes.very_low)[0])
+        trs = list(out.traces.values())
+        sel = [steady_mask(tr) for tr in trs]
+        mu_true = np.concatenate([tr.mu_true[k] for tr, k in zip(trs, sel, strict=True)])
+        mu_est = np.concatenate([tr.mu_est[k] for tr, k in zip(trs, sel, strict=True)])
+        cls = np.concatenate([tr.cls_est[k] for tr, k in zip(trs, sel, strict=True)])
+        per_run[out.scenario] = {
+            "mu": float(out.base_mu),
+            "level": level,
+            "time_in_region": m.time_in_region(level, mu_true, mu_est),
+            "classed": {c: float(np.mean(cls == c)) if cls.size else None for c in m.LEVELS},
+            "mean_mu_est": float(np.nanmean(mu_est)) if np.isfinite(mu_est).any() else None,
+        }
     return {
+        "per_run": per_run,
         "time_in_region": {lv: bc[lv]["time_in_region"] for lv in m.LEVELS},
         "mu_0.1_classed_dry": float(np.mean(near_cls == m.DRY)) if near_cls.size else None,
         # the issue's step figure: the class leaves dry (low or very low) and stays out, worst wheelset
@@ -286,3 +305,25 @@ def format_table(result: dict) -> str:
     for name, r in result["worst"].items():
         row("**worst law**", name, r)
     return head + "\n".join(rows) + "\n"
+
+
+def format_runs(result: dict) -> str:
+    """Markdown: every constant held-out run under every look-up (time in region, class shares)."""
+
+    def pct(x):
+        return "–" if x is None or x != x else f"{100 * x:.1f}"
+
+    lines = [
+        "| held-out law | look-up | run | μ | in region % | classed dry / low / very low % | mean μ_est |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for law, per in result["per_law"].items():
+        for name, r in per.items():
+            for run, x in r.get("per_run", {}).items():
+                c = x["classed"]
+                mean = "–" if x["mean_mu_est"] is None else f"{x['mean_mu_est']:.3f}"
+                lines.append(
+                    f"| {law} | {name} | {run} | {x['mu']:g} | {pct(x['time_in_region'])} | "
+                    f"{pct(c['dry'])} / {pct(c['low'])} / {pct(c['very_low'])} | {mean} |"
+                )
+    return "\n".join(lines) + "\n"

@@ -9,7 +9,8 @@ design (which μ, speeds, track levels, seeds and vehicle perturbations go where
   very low (and back), leaf patches on dry lines, the paper's Figure 2 smooth-track 5 mm step cases;
 * ci — short held-out-like runs (seeds 2001+) for tests/verify;
 * lolo-calibration, lolo-heldout, lolo-ci — short runs for the leave-one-law-out check (the harness sets
-  the contact law of every run; seeds 4001+);
+  the contact law of every run; seeds 4001+); lolo-unseen — the oil and leaves conditions and vehicles,
+  speeds and seeds (4301+) that the LOLO calibration never saw, scored only;
 * development — steps, leaf patches, dry and very-low runs on their own seeds (3001+), for design
   choices about detection speed and events (which need steps and patches the calibration suite lacks)
   so that those choices are never made on the held-out set.
@@ -75,6 +76,17 @@ PERT = {
     "D": {
         "wheelset": {"rolling_radius": 0.46 * 0.95, "contact_semi_spacing": 0.75 * 1.02},
         "contact": {"c11": 4.45 * 0.92, "c22": 4.10 * 0.92},
+    },
+    # E, F: only in lolo-unseen (vehicles no other suite uses)
+    "E": {
+        "primary": {"ky": 3.884e6 * 1.05},
+        "wheelset": {"mass": 1813.0 * 1.04, "conicity": 0.15 * 1.06},
+        "bogie": {"mass": 2615.0 * 0.95},
+    },
+    "F": {
+        "wheelset": {"conicity": 0.15 * 0.94, "yaw_inertia": 1120.0 * 0.94},
+        "contact": {"c11": 4.45 * 1.05, "c22": 4.10 * 1.05},
+        "car_body": {"mass": 32000.0 * 0.93},
     },
 }
 
@@ -457,6 +469,29 @@ def write_lolo() -> None:
         seed += 1
 
 
+def write_lolo_unseen() -> None:
+    """lolo-unseen: constant mu 0.1 / 0.072 / 0.038 under the oil and leaves conditions (the LOLO
+    calibration and constant held-out runs are all 'wet') and one dry run, on speeds (135, 155, 165,
+    195 km/h), vehicles (E, F) and seeds (4301+) no other suite uses. Scored, never fitted on."""
+    seed = 4301
+    runs = [
+        (0.56, None, 165, "erri_low", "E"),
+        (0.1, "oil", 195, "erri_high", "F"),
+        (0.072, "oil", 135, "erri_low", "E"),
+        (0.038, "oil", 155, "erri_high", "F"),
+        (0.1, "leaves", 155, "erri_low", "E"),
+        (0.072, "leaves", 195, "erri_low", "F"),
+        (0.038, "leaves", 165, "erri_high", "E"),
+    ]
+    for mu, cond, kmh, trk, p in runs:
+        name = f"lolo-unseen-mu{mu:.3f}-{cond or 'dry'}-{kmh}kmh-{trk}-{p}-s{seed}"
+        doc = scen(name, 30, kmh, seed, trk, mu, over=PERT[p], desc=f"constant adhesion, {cond or 'dry'}")
+        if cond:
+            doc["contact"] = {"condition": cond}
+        dump("lolo-unseen", name, doc, LOLO_HEADER.format(role="held-out, contamination models not calibrated on"))
+        seed += 1
+
+
 def main() -> None:
     """Write every suite file (same content every time: the design is fixed here)."""
     write_calibration()
@@ -467,6 +502,7 @@ def main() -> None:
     write_ci()
     write_development()
     write_lolo()
+    write_lolo_unseen()
 
 
 if __name__ == "__main__":
