@@ -30,6 +30,15 @@ Laws (``contact.law`` in a scenario):
   Contamination model: a reduction factor interpolated in mu0 between dry (0.65, the usual FASTSIM
   calibration to measured dry curves) and the condition's value.
 
+Scored only, never calibrated on (``SCORED_ONLY_LAWS``; ``calibrate --laws`` and ``verify --lolo`` keep to
+``LAWS``):
+
+* ``polach1999`` — Polach 1999 (VSD 33 suppl.: 728-739), the published original form: Polach 2005's
+  function with ``k_A = k_S = 1`` (full Kalker slope) and constant friction; it has no contamination
+  model, so mu0 lowers only the saturation, whatever the condition. It is the stiff extreme (Pearce &
+  Rose measured reduced coefficients below mu 0.15): a check that the shipped look-up, fitted on the three
+  laws above, does not read a law that keeps its slope at low mu as dry.
+
 Conditions: ``wet`` (water), ``leaves`` (crushed leaf layer), ``oil`` (lubricant / grease). A scenario's
 mu profile still says where the rail is dry and where it is contaminated; the condition says what the
 contaminant does to the curve below the dry level.
@@ -46,7 +55,9 @@ from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 
-LAWS = ("polach", "kalker_she", "fastsim")
+LAWS = ("polach", "kalker_she", "fastsim")  # the laws look-ups are fitted on
+SCORED_ONLY_LAWS = ("polach1999",)  # simulated and scored, never fitted on (docs/accuracy.md)
+ALL_LAWS = LAWS + SCORED_ONLY_LAWS
 CONDITIONS = ("wet", "leaves", "oil")
 LawName = Literal["polach", "kalker_she", "fastsim"]
 ConditionName = Literal["wet", "leaves", "oil"]
@@ -181,13 +192,17 @@ def law_parameters(law: str, condition: str, mu0: ArrayLike) -> LawParameters:
             np.full_like(mu0, FASTSIM_A),
             np.full_like(mu0, FASTSIM_B),
         )
-    raise ValueError(f"unknown contact law {law!r} (one of {', '.join(LAWS)})")
+    if law == "polach1999":
+        # Polach 1999: k_A = k_S = 1, constant friction (A = 1, B = 0), no contamination model
+        one = np.ones_like(mu0)
+        return LawParameters(one, one.copy(), one.copy(), zero)
+    raise ValueError(f"unknown contact law {law!r} (one of {', '.join(ALL_LAWS)})")
 
 
 def normalised_force(law: str, eps: FloatArray, p1: FloatArray, p2: FloatArray) -> FloatArray:
     """|F| / (mu Q) of one wheel from Polach's ``eps = G pi a b c_jj s / (4 Q mu)`` (so that
     ``u = k_r F_lin/(mu Q) = k_r 4 eps / pi``)."""
-    if law == "polach":
+    if law in ("polach", "polach1999"):
         kae = p1 * eps
         return (2.0 / np.pi) * (kae / (1.0 + kae * kae) + np.arctan(p2 * eps))
     u = p1 * (4.0 / np.pi) * eps
@@ -201,6 +216,6 @@ def normalised_force(law: str, eps: FloatArray, p1: FloatArray, p2: FloatArray) 
 def slope_factor(law: str, condition: str, mu0: ArrayLike) -> FloatArray:
     """Initial creep slope of the law as a fraction of Kalker's full linear coefficient."""
     p = law_parameters(law, condition, mu0)
-    if law == "polach":
+    if law in ("polach", "polach1999"):
         return 0.5 * (p.p1 + p.p2)
     return p.p1

@@ -112,7 +112,7 @@ class TrackSpec:
 class ContactSpec:
     """The simulator's creep-force law and the contaminant of its low-adhesion sections."""
 
-    law: Literal["polach", "kalker_she", "fastsim"] = "polach"
+    law: Literal["polach", "kalker_she", "fastsim", "polach1999"] = "polach"
     condition: Literal["wet", "leaves", "oil"] = "wet"
 
     def model(self):  # -> edge.sim.contact.ContactModel (imported late: the sim imports config)

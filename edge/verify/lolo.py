@@ -24,7 +24,7 @@ from edge.assess.calibration import Lookup, fit_envelope
 from edge.config import EdgeConfig, load_config
 from edge.sim.contact_laws import LAWS
 from edge.verify import metrics as m
-from edge.verify.suite import RunOutcome, Variant, run_suite, steady_mask
+from edge.verify.suite import RunOutcome, Variant, run_suite, scenario_files, scenario_kind, steady_mask
 
 LOOKUPS = ("in_law", "left_out", "ensemble")
 DRY_MIN_MU = 0.4  # calibration levels at or above this are 'dry running' for the dry baseline
@@ -274,6 +274,87 @@ def run_lolo(
         rows = [per[name] for per in result["per_law"].values() if name in per]
         result["worst"][name] = worst(rows)
     return result
+
+
+def score_law(
+    law: str,
+    calibration_suite: str | Path,
+    heldout_suite: str | Path,
+    lookup: str | Path,
+    *,
+    label: str = "shipped",
+    config_path: str | Path | None = None,
+    overrides: Sequence[str] = (),
+    logs: str | Path | None = None,
+    jobs: int = 1,
+    progress: Callable[[str, Iterator], Iterator] | None = None,
+) -> dict:
+    """Score a given look-up on a contact law it was **not** fitted on (nothing is fitted here).
+
+    The law's dry baseline is taken as :func:`run_lolo` takes every law's: the median measure of its
+    dry constant calibration runs (μ >= ``DRY_MIN_MU``; only those runs of ``calibration_suite`` are
+    simulated, no μ label beyond 'dry'). The held-out suite is then run on the law with ``lookup`` and
+    that baseline. Returns the same layout as :func:`run_lolo` (``per_law``, ``worst``), so
+    :func:`format_table` and :func:`format_runs` print it."""
+    import shutil
+    import tempfile
+
+    from edge.sim.scenario import load_scenario
+
+    cfg = load_config(config_path, list(overrides))
+    method = cfg.assessment.method
+    scen_over = {"contact": {"law": law}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for f in scenario_files(calibration_suite):
+            sc = load_scenario(f, scen_over)
+            if scenario_kind(sc) == "constant" and sc.adhesion.base >= DRY_MIN_MU:
+                shutil.copy(f, Path(tmp) / f.name)
+        bare = Variant(
+            method,
+            (
+                f"assessment.method={method}",
+                "assessment.calibration_file=null",
+                "assessment.dry_baseline=null",
+            ),
+        )
+        cal = run_suite(
+            tmp,
+            [bare],
+            config_path=config_path,
+            overrides=overrides,
+            jobs=jobs,
+            logs=str(Path(logs) / law / "calibration") if logs else None,
+            progress=(lambda it: progress(f"dry baseline {law}", it)) if progress else None,
+            scenario_overrides=scen_over,
+        )
+    baseline = dry_baseline(collect_measures(cal))
+    variant = Variant(
+        label,
+        (
+            f"assessment.method={method}",
+            f"assessment.calibration_file={Path(lookup).resolve()}",
+            f"assessment.dry_baseline={baseline!r}",
+        ),
+    )
+    held = run_suite(
+        heldout_suite,
+        [variant],
+        config_path=config_path,
+        overrides=overrides,
+        jobs=jobs,
+        logs=str(Path(logs) / law / "heldout") if logs else None,
+        progress=(lambda it: progress(f"held-out {law}", it)) if progress else None,
+        scenario_overrides=scen_over,
+    )
+    row = summarise(held, cfg)
+    return {
+        "laws": [law],
+        "method": method,
+        "lookup": str(lookup),
+        "dry_baselines": {law: baseline},
+        "per_law": {law: {label: row}},
+        "worst": {label: worst([row])},
+    }
 
 
 def format_table(result: dict) -> str:

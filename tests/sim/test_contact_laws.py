@@ -11,6 +11,7 @@ from edge.config import ContactParams
 from edge.errors import ConfigError
 from edge.sim.contact import ContactModel, contact_model, creep_force
 from edge.sim.contact_laws import (
+    ALL_LAWS,
     CONDITIONS,
     LAWS,
     fastsim_force,
@@ -128,3 +129,44 @@ def test_scenario_contact_key_selects_the_law_and_rejects_unknown_ones():
         scenario_from_mapping({**base, "contact": {"condition": "snow"}})
     with pytest.raises(ValueError, match="unknown contact law"):
         ContactModel(kind="law", law="nope")
+
+
+# --- Polach 1999: scored only, never calibrated on ----------------------------------------------------
+
+
+@pytest.mark.parametrize("condition", CONDITIONS)
+@pytest.mark.parametrize("mu0", [0.56, 0.10, 0.038])
+def test_polach1999_is_the_published_closed_form_with_full_kalker_slope(condition, mu0):
+    # Polach 1999 (VSD 33 suppl.): F = (2 Q mu / pi) [eps / (1 + eps^2) + arctan eps],
+    # eps = G pi a b c_jj s / (4 Q mu), constant mu, no contamination model (the condition changes nothing)
+    s = np.array([1e-6, 1e-4, 5e-4, 2e-3, 1e-2, 0.3])
+    fx, _ = _force("polach1999", condition, s, 0 * s, mu0)
+    eps = GAB * np.pi * CONTACT.c11 * s / (4 * Q * mu0)
+    closed = (2 * Q * mu0 / np.pi) * (eps / (1 + eps**2) + np.arctan(eps))
+    assert -fx == pytest.approx(closed, rel=1e-6)
+    # eps = 1: F / (mu Q) = 1/pi + 1/2 exactly
+    s1 = np.array([4 * Q * mu0 / (GAB * np.pi * CONTACT.c11)])
+    assert -float(_force("polach1999", condition, s1, 0 * s1, mu0)[0][0]) / (mu0 * Q) == pytest.approx(
+        1 / np.pi + 0.5, rel=1e-6
+    )
+    # small creepage: exactly Kalker's linear force at every mu (physics-facts 1.3), both directions
+    tiny = 1e-9
+    assert -float(_force("polach1999", condition, tiny, 0.0, mu0)[0]) / tiny == pytest.approx(
+        GAB * CONTACT.c11, rel=1e-5
+    )
+    assert -float(_force("polach1999", condition, 0.0, tiny, mu0)[1]) / tiny == pytest.approx(
+        GAB * CONTACT.c22, rel=1e-5
+    )
+    assert float(slope_factor("polach1999", condition, mu0)) == 1.0
+    # monotone, bounded by the constant Coulomb limit mu0 Q and reaching it (no falling friction)
+    sweep = np.geomspace(1e-6, 0.3, 300)
+    f = -_force("polach1999", condition, sweep, 0 * sweep, mu0)[0]
+    assert np.all(np.diff(f) > 0) and np.all(f < mu0 * Q)
+    assert f[-1] == pytest.approx(mu0 * Q, rel=2e-3)
+
+
+def test_polach1999_is_selectable_but_never_a_calibration_law():
+    assert "polach1999" in ALL_LAWS and "polach1999" not in LAWS
+    base = {"name": "x", "duration": 1.0, "speed": 10.0}
+    scn = scenario_from_mapping({**base, "contact": {"law": "polach1999", "condition": "oil"}})
+    assert scn.contact.model() == ContactModel(kind="law", law="polach1999", condition="oil")
