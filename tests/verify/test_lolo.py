@@ -14,7 +14,7 @@ from edge.commands import calibrate
 from edge.errors import ConfigError
 from edge.paths import CONFIG_DIR
 from edge.sim.contact_laws import LAWS
-from edge.verify.lolo import format_table, run_lolo
+from edge.verify.lolo import format_runs, format_table, run_lolo, score_law
 
 CI = CONFIG_DIR / "suites" / "lolo-ci"
 
@@ -199,3 +199,31 @@ def test_with_the_dry_floor_left_out_and_ensemble_tables_meet_the_targets(lolo, 
     for law in LAWS:
         assert Lookup.load(tmp_path / "report" / f"lookup-left_out-{law}.yaml").upper is not None
         assert Lookup.load(tmp_path / "report" / f"lookup-in_law-{law}.yaml").upper is None
+
+
+def test_score_law_scores_a_lookup_on_a_law_it_was_not_fitted_on(lolo):
+    # Polach 1999 is never a calibration law: the three-law ensemble is scored on it, nothing refitted;
+    # only the dry calibration run is simulated for its dry baseline
+    result, out = lolo
+    score = score_law(
+        "polach1999",
+        CI / "calibration",
+        CI / "heldout",
+        out / "report" / "lookup-ensemble.yaml",
+        logs=out / "logs",
+    )
+    assert sorted(p.name for p in (out / "logs" / "polach1999" / "calibration").glob("*.log")) == [
+        "lolo-ci-cal-mu0.560-200kmh-erri_high-s4201.log"
+    ]
+    assert set(score["per_law"]) == {"polach1999"} and set(score["per_law"]["polach1999"]) == {"shipped"}
+    # both laws keep Kalker's full slope on dry rail (Polach 1999 k_A = k_S = 1; Kalker/SHE k_r = 1 at
+    # mu >= 0.15) and saturate little at the running creepage: their dry baselines agree to 15 %
+    own = score["dry_baselines"]["polach1999"]
+    assert own == pytest.approx(result["dry_baselines"]["kalker_she"], rel=0.15)
+    row = score["per_law"]["polach1999"]["shipped"]
+    assert row["time_in_region"]["dry"] >= 0.9
+    runs = row["per_run"]
+    assert sorted(runs) == sorted(p.stem for p in (CI / "heldout").glob("*.yaml"))
+    dry_run = runs["lolo-ci-const-mu0.560-190kmh-erri_low-B-s4204"]
+    assert dry_run["level"] == "dry" and dry_run["classed"]["dry"] >= 0.9
+    assert "polach1999" in format_table(score) and "s4205" in format_runs(score)
