@@ -130,6 +130,7 @@ def summarise(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
         "mu_0.1_classed_dry": float(np.mean(near_cls == m.DRY)) if near_cls.size else None,
         # the step figure: the class leaves dry (low or very low) and stays out, worst wheelset
         "worst_step_s": t["steps_detected_within_3s"]["value"],
+        "steps": t["steps_detected_within_3s"]["count"],  # dry -> wet steps scored (0: suite has none)
         "steps_not_settled": t["steps_detected_within_3s"]["not_settled"],
         "worst_settle_s": t["steps_within_3s"]["value"],
         "dry_run_events": vm["false_alarms"]["events"],
@@ -155,8 +156,10 @@ def worst(rows: Sequence[dict]) -> dict:
         "mu_0.1_classed_dry": hi(
             [r["mu_0.1_classed_dry"] for r in rows if r["mu_0.1_classed_dry"] is not None]
         ),
-        "worst_step_s": hi([r["worst_step_s"] for r in rows]),
-        "worst_settle_s": hi([r["worst_settle_s"] for r in rows]),
+        # rows without steps (a suite of constant runs) carry None there: not 'never settled'
+        "worst_step_s": hi([r["worst_step_s"] for r in rows if r.get("steps", 1)]),
+        "worst_settle_s": hi([r["worst_settle_s"] for r in rows if r.get("steps", 1)]),
+        "steps": sum(r.get("steps", 0) for r in rows),
         "steps_not_settled": sum(r["steps_not_settled"] for r in rows),
         "dry_run_events": sum(r["dry_run_events"] for r in rows),
         "patches_found": sum(r["patches_found"] for r in rows),
@@ -363,7 +366,9 @@ def format_table(result: dict) -> str:
     def pct(x):
         return "–" if x is None or x != x else f"{100 * x:.1f}"
 
-    def sec(x):
+    def sec(x, steps=1):
+        if not steps:
+            return "– (no steps)"
         return "not settled" if x is None else f"{x:.1f}"
 
     head = (
@@ -376,7 +381,8 @@ def format_table(result: dict) -> str:
         t = r["time_in_region"]
         rows.append(
             f"| {law} | {name} | {pct(t['dry'])} | {pct(t['low'])} | {pct(t['very_low'])} | "
-            f"{pct(r['mu_0.1_classed_dry'])} | {sec(r['worst_step_s'])} | {r['dry_run_events']} | "
+            f"{pct(r['mu_0.1_classed_dry'])} | {sec(r['worst_step_s'], r.get('steps', 1))} | "
+            f"{r['dry_run_events']} | "
             f"{r['patches_found']} / {r['patches_total']} |"
         )
 
