@@ -24,7 +24,7 @@ from edge.assess.calibration import Lookup, fit_envelope
 from edge.config import EdgeConfig, load_config
 from edge.sim.contact_laws import LAWS
 from edge.verify import metrics as m
-from edge.verify.suite import RunOutcome, Variant, run_suite, steady_mask
+from edge.verify.suite import RunOutcome, Variant, run_suite, scenario_files, scenario_kind, steady_mask
 
 LOOKUPS = ("in_law", "left_out", "ensemble")
 DRY_MIN_MU = 0.4  # calibration levels at or above this are 'dry running' for the dry baseline
@@ -106,11 +106,31 @@ def summarise(outcomes: Sequence[RunOutcome], cfg: EdgeConfig) -> dict:
         for tr in out.traces.values()
     ]
     near_cls = np.concatenate(near) if near else np.zeros(0, dtype=object)
+    a = cfg.assessment
+    per_run = {}
+    for out in outcomes:
+        if out.kind != "constant":
+            continue
+        level = str(m.classify_mu(out.base_mu, a.classes.low, a.classes.very_low)[0])
+        trs = list(out.traces.values())
+        sel = [steady_mask(tr) for tr in trs]
+        mu_true = np.concatenate([tr.mu_true[k] for tr, k in zip(trs, sel, strict=True)])
+        mu_est = np.concatenate([tr.mu_est[k] for tr, k in zip(trs, sel, strict=True)])
+        cls = np.concatenate([tr.cls_est[k] for tr, k in zip(trs, sel, strict=True)])
+        per_run[out.scenario] = {
+            "mu": float(out.base_mu),
+            "level": level,
+            "time_in_region": m.time_in_region(level, mu_true, mu_est),
+            "classed": {c: float(np.mean(cls == c)) if cls.size else None for c in m.LEVELS},
+            "mean_mu_est": float(np.nanmean(mu_est)) if np.isfinite(mu_est).any() else None,
+        }
     return {
+        "per_run": per_run,
         "time_in_region": {lv: bc[lv]["time_in_region"] for lv in m.LEVELS},
         "mu_0.1_classed_dry": float(np.mean(near_cls == m.DRY)) if near_cls.size else None,
         # the issue's step figure: the class leaves dry (low or very low) and stays out, worst wheelset
         "worst_step_s": t["steps_detected_within_3s"]["value"],
+        "steps": t["steps_detected_within_3s"]["count"],  # dry -> wet steps scored (0: suite has none)
         "steps_not_settled": t["steps_detected_within_3s"]["not_settled"],
         "worst_settle_s": t["steps_within_3s"]["value"],
         "dry_run_events": vm["false_alarms"]["events"],
@@ -136,8 +156,10 @@ def worst(rows: Sequence[dict]) -> dict:
         "mu_0.1_classed_dry": hi(
             [r["mu_0.1_classed_dry"] for r in rows if r["mu_0.1_classed_dry"] is not None]
         ),
-        "worst_step_s": hi([r["worst_step_s"] for r in rows]),
-        "worst_settle_s": hi([r["worst_settle_s"] for r in rows]),
+        # rows without steps (a suite of constant runs) carry None there: not 'never settled'
+        "worst_step_s": hi([r["worst_step_s"] for r in rows if r.get("steps", 1)]),
+        "worst_settle_s": hi([r["worst_settle_s"] for r in rows if r.get("steps", 1)]),
+        "steps": sum(r.get("steps", 0) for r in rows),
         "steps_not_settled": sum(r["steps_not_settled"] for r in rows),
         "dry_run_events": sum(r["dry_run_events"] for r in rows),
         "patches_found": sum(r["patches_found"] for r in rows),
@@ -257,13 +279,96 @@ def run_lolo(
     return result
 
 
+def score_law(
+    law: str,
+    calibration_suite: str | Path,
+    heldout_suite: str | Path,
+    lookup: str | Path,
+    *,
+    label: str = "shipped",
+    config_path: str | Path | None = None,
+    overrides: Sequence[str] = (),
+    logs: str | Path | None = None,
+    jobs: int = 1,
+    progress: Callable[[str, Iterator], Iterator] | None = None,
+) -> dict:
+    """Score a given look-up on a contact law it was **not** fitted on (nothing is fitted here).
+
+    The law's dry baseline is taken as :func:`run_lolo` takes every law's: the median measure of its
+    dry constant calibration runs (μ >= ``DRY_MIN_MU``; only those runs of ``calibration_suite`` are
+    simulated, no μ label beyond 'dry'). The held-out suite is then run on the law with ``lookup`` and
+    that baseline. Returns the same layout as :func:`run_lolo` (``per_law``, ``worst``), so
+    :func:`format_table` and :func:`format_runs` print it."""
+    import shutil
+    import tempfile
+
+    from edge.sim.scenario import load_scenario
+
+    cfg = load_config(config_path, list(overrides))
+    method = cfg.assessment.method
+    scen_over = {"contact": {"law": law}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for f in scenario_files(calibration_suite):
+            sc = load_scenario(f, scen_over)
+            if scenario_kind(sc) == "constant" and sc.adhesion.base >= DRY_MIN_MU:
+                shutil.copy(f, Path(tmp) / f.name)
+        bare = Variant(
+            method,
+            (
+                f"assessment.method={method}",
+                "assessment.calibration_file=null",
+                "assessment.dry_baseline=null",
+            ),
+        )
+        cal = run_suite(
+            tmp,
+            [bare],
+            config_path=config_path,
+            overrides=overrides,
+            jobs=jobs,
+            logs=str(Path(logs) / law / "calibration") if logs else None,
+            progress=(lambda it: progress(f"dry baseline {law}", it)) if progress else None,
+            scenario_overrides=scen_over,
+        )
+    baseline = dry_baseline(collect_measures(cal))
+    variant = Variant(
+        label,
+        (
+            f"assessment.method={method}",
+            f"assessment.calibration_file={Path(lookup).resolve()}",
+            f"assessment.dry_baseline={baseline!r}",
+        ),
+    )
+    held = run_suite(
+        heldout_suite,
+        [variant],
+        config_path=config_path,
+        overrides=overrides,
+        jobs=jobs,
+        logs=str(Path(logs) / law / "heldout") if logs else None,
+        progress=(lambda it: progress(f"held-out {law}", it)) if progress else None,
+        scenario_overrides=scen_over,
+    )
+    row = summarise(held, cfg)
+    return {
+        "laws": [law],
+        "method": method,
+        "lookup": str(lookup),
+        "dry_baselines": {law: baseline},
+        "per_law": {law: {label: row}},
+        "worst": {label: worst([row])},
+    }
+
+
 def format_table(result: dict) -> str:
     """Markdown: one row per (law, look-up), then the worst law per look-up."""
 
     def pct(x):
         return "–" if x is None or x != x else f"{100 * x:.1f}"
 
-    def sec(x):
+    def sec(x, steps=1):
+        if not steps:
+            return "– (no steps)"
         return "not settled" if x is None else f"{x:.1f}"
 
     head = (
@@ -276,7 +381,8 @@ def format_table(result: dict) -> str:
         t = r["time_in_region"]
         rows.append(
             f"| {law} | {name} | {pct(t['dry'])} | {pct(t['low'])} | {pct(t['very_low'])} | "
-            f"{pct(r['mu_0.1_classed_dry'])} | {sec(r['worst_step_s'])} | {r['dry_run_events']} | "
+            f"{pct(r['mu_0.1_classed_dry'])} | {sec(r['worst_step_s'], r.get('steps', 1))} | "
+            f"{r['dry_run_events']} | "
             f"{r['patches_found']} / {r['patches_total']} |"
         )
 
@@ -286,3 +392,25 @@ def format_table(result: dict) -> str:
     for name, r in result["worst"].items():
         row("**worst law**", name, r)
     return head + "\n".join(rows) + "\n"
+
+
+def format_runs(result: dict) -> str:
+    """Markdown: every constant held-out run under every look-up (time in region, class shares)."""
+
+    def pct(x):
+        return "–" if x is None or x != x else f"{100 * x:.1f}"
+
+    lines = [
+        "| held-out law | look-up | run | μ | in region % | classed dry / low / very low % | mean μ_est |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for law, per in result["per_law"].items():
+        for name, r in per.items():
+            for run, x in r.get("per_run", {}).items():
+                c = x["classed"]
+                mean = "–" if x["mean_mu_est"] is None else f"{x['mean_mu_est']:.3f}"
+                lines.append(
+                    f"| {law} | {name} | {run} | {x['mu']:g} | {pct(x['time_in_region'])} | "
+                    f"{pct(c['dry'])} / {pct(c['low'])} / {pct(c['very_low'])} | {mean} |"
+                )
+    return "\n".join(lines) + "\n"
