@@ -52,7 +52,9 @@ def _gauss_moment(g, sigma: float, knee: float) -> float:
     phi = lambda z: math.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)  # noqa: E731
     zk = knee / sigma
     pts = [zk] if 0.0 < zk < Z_MAX else None
-    val, _ = quad(lambda z: g(z * sigma) * phi(z), 0.0, Z_MAX, points=pts, limit=200, epsabs=0.0, epsrel=1e-10)
+    val, _ = quad(
+        lambda z: g(z * sigma) * phi(z), 0.0, Z_MAX, points=pts, limit=200, epsabs=0.0, epsrel=1e-10
+    )
     return 2.0 * val
 
 
@@ -106,13 +108,19 @@ def _load_features(paths: Sequence[str]) -> dict[str, np.ndarray]:
 
 
 def gate_report(paths: Sequence[str], mu_gate: float = 0.1, floor: float = 0.75) -> str:
-    """Markdown: per law, the share of steady dry instants (μ 0.56) whose creepage RMS is above
-    σ_min(μ_gate) for that law's own dry baseline, and the same check on the Polach 1999 wet instants
-    whose normalised slope is at or above the floor (the windows the slope reads as dry)."""
+    """Markdown: per law, the share of steady dry instants (μ ≥ 0.5) whose creepage RMS is above
+    σ_min(μ_gate) for that law's own dry baseline (what a gate "dry only above σ_min" keeps), and, per
+    wet run (0.05 ≤ μ < the low threshold), the instants the shipped look-up reads as dry and their
+    creepage RMS."""
+    from edge.assess.calibration import load_lookup
     from edge.config import load_config
     from edge.verify.features import BARE, derived
 
     cfg = load_config(None, list(BARE))
+    lookup = load_lookup(load_config(None, []))
+    if lookup is None:
+        raise SystemExit("the shipped look-up (assessment.calibration_file) is missing")
+    low = cfg.assessment.classes.low
     q = cfg.vehicle.axle_load / 2.0
     f = _load_features(paths)
     d = derived(f, cfg)
@@ -121,7 +129,8 @@ def gate_report(paths: Sequence[str], mu_gate: float = 0.1, floor: float = 0.75)
         "|---|---|---|---|---|",
     ]
     tot_n = tot_k = 0
-    wet_lines = []
+    wet_lines = ["", "| law | wet run | μ | read dry % | creepage RMS of those, max (1e-4) | below σ_min |"]
+    wet_lines.append("|---|---|---|---|---|---|")
     for law in sorted(set(f["law"].tolist())):
         of = f["law"] == law
         base = d["measure"][of & (f["role"] == "calibration") & d["steady"] & (f["mu_true"] >= 0.5)]
@@ -131,16 +140,19 @@ def gate_report(paths: Sequence[str], mu_gate: float = 0.1, floor: float = 0.75)
         n, k = int(dry.sum()), int((f["xi_rms"][dry] > smin).sum())
         tot_n, tot_k = tot_n + n, tot_k + k
         lines.append(f"| {law} | {base:.4g} | {smin * 1e4:.2f} | {n} | {100.0 * k / n:.1f} % |")
-        wet = of & d["steady"] & (f["mu_true"] < 0.5) & (f["mu_true"] >= 0.05) & (d["s"] >= floor)
-        if wet.any():
-            x = f["xi_rms"][wet]
+        wet = of & d["steady"] & (f["mu_true"] < low) & (f["mu_true"] >= 0.05)  # wet read dry: unsafe
+        read_dry = wet & (lookup(np.nan_to_num(d["s"], nan=0.0)) >= low)
+        for run in sorted(set(f["run"][read_dry].tolist())):
+            r = f["run"] == run
+            x = f["xi_rms"][read_dry & r]
+            share = 100.0 * (read_dry & r).sum() / (wet & r).sum()
+            mu_run = float(np.median(f["mu_true"][wet & r]))
             wet_lines.append(
-                f"{law}: {int(wet.sum())} wet instants (μ 0.072–0.15) with slope ≥ {floor} of dry; creepage "
-                f"RMS max {x.max() * 1e4:.2f}e-4, median {np.median(x) * 1e4:.2f}e-4; below σ_min(μ {mu_gate}) "
-                f"{100.0 * np.mean(x < smin):.1f} %"
+                f"| {law} | {run} | {mu_run:g} | {share:.1f} | {x.max() * 1e4:.2f} | "
+                f"{100.0 * np.mean(x < smin):.1f} % |"
             )
     lines.append(f"| all | | | {tot_n} | {100.0 * tot_k / tot_n:.1f} % |")
-    return "\n".join(lines + [""] + wet_lines)
+    return "\n".join(lines + wet_lines)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -148,7 +160,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--floor", type=float, default=0.75, help="dry floor (measure over the dry slope)")
-    ap.add_argument("--features", nargs="+", metavar="NPZ", help="feature dumps: print the gate's dry availability")
+    ap.add_argument("--gate-mu", type=float, default=0.1, help="--features: μ whose σ_min the gate uses")
+    ap.add_argument(
+        "--features", nargs="+", metavar="NPZ", help="feature dumps: print the gate's dry availability"
+    )
     args = ap.parse_args(argv)
     cfg = load_config(None, [])
     q = cfg.vehicle.axle_load / 2.0
@@ -162,9 +177,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"| {mu} | {s1 * 1e4:.2f}e-4 | {s2 * 1e4:.2f}e-4 |")
     for sig in (1.4e-4, 2.9e-4):
         r = slope_ratio(sig, 0.1, q, DRY_SLOPE_POLACH1999, beta)
-        print(f"ratio at μ 0.1, σ {sig:.1e}, K 1.7806e7: k2 {r['k2']:.3f} k4 {r['k4']:.3f} measure {r['measure']:.3f}")
+        k2, k4, m = r["k2"], r["k4"], r["measure"]
+        print(f"ratio at μ 0.1, σ {sig:.1e}, K 1.7806e7: k2 {k2:.3f} k4 {k4:.3f} measure {m:.3f}")
     if args.features:
-        print(gate_report(args.features, 0.1, args.floor))
+        print(gate_report(args.features, args.gate_mu, args.floor))
     return 0
 
 
