@@ -47,6 +47,17 @@ def polach1999_force(xi: np.ndarray | float, mu: float, wheel_load: float, slope
     return sat * (2.0 / math.pi) * (eps / (1.0 + eps * eps) + np.arctan(eps))
 
 
+def clipped_force(xi: np.ndarray | float, mu: float, wheel_load: float, slope: float) -> np.ndarray:
+    """Wheelset force (N) of the elastic-perfectly-plastic law ``clip(K ξ, ±2 μ Q)``: the largest |F| a
+    law with initial slope at most ``slope`` and saturation ``2 μ Q`` can give at any creepage, so its
+    slopes bound every such law's from above (k2 and k4 grow with |F| pointwise)."""
+    sat = 2.0 * mu * wheel_load
+    return np.clip(slope * np.asarray(xi, dtype=float), -sat, sat)
+
+
+FORCES = {"polach1999": polach1999_force, "clipped": clipped_force}
+
+
 def _gauss_moment(g, sigma: float, knee: float) -> float:
     """E[g(ξ)] for ξ ~ N(0, σ²) and an even integrand g (so 2 × the half line)."""
     phi = lambda z: math.exp(-0.5 * z * z) / math.sqrt(2.0 * math.pi)  # noqa: E731
@@ -59,14 +70,21 @@ def _gauss_moment(g, sigma: float, knee: float) -> float:
 
 
 def slope_ratio(
-    sigma: float, mu: float, wheel_load: float, slope: float, saturation_weight: float = 0.25
+    sigma: float,
+    mu: float,
+    wheel_load: float,
+    slope: float,
+    saturation_weight: float = 0.25,
+    law: str = "polach1999",
 ) -> dict[str, float]:
-    """The assessment's slopes for Gaussian creepage of RMS ``sigma`` under the full-slope law, each
-    over the law's linear slope: ``k2``, ``k4`` and the blended ``measure`` (k2^(1−β) k4^β)."""
+    """The assessment's slopes for Gaussian creepage of RMS ``sigma`` under a full-slope law (``law``:
+    ``polach1999`` or ``clipped``), each over the law's linear slope: ``k2``, ``k4`` and the blended
+    ``measure`` (k2^(1−β) k4^β)."""
     if sigma <= 0.0:
         raise ValueError("sigma must be > 0")
-    knee = (4.0 / math.pi) * 2.0 * mu * wheel_load / slope  # ε = 1
-    force = lambda x: float(polach1999_force(x, mu, wheel_load, slope))  # noqa: E731
+    knee = 2.0 * mu * wheel_load / slope * (4.0 / math.pi if law == "polach1999" else 1.0)  # the bend
+    law_force = FORCES[law]
+    force = lambda x: float(law_force(x, mu, wheel_load, slope))  # noqa: E731
     k2 = _gauss_moment(lambda x: force(x) * x, sigma, knee) / sigma**2
     k4 = _gauss_moment(lambda x: force(x) * x**3, sigma, knee) / (3.0 * sigma**4)
     beta = saturation_weight
@@ -82,13 +100,22 @@ def coulomb_slopes(sigma: float, mu: float, wheel_load: float) -> tuple[float, f
 
 
 def sigma_min(
-    mu: float, wheel_load: float, slope: float, floor: float = 0.75, saturation_weight: float = 0.25
+    mu: float,
+    wheel_load: float,
+    slope: float,
+    floor: float = 0.75,
+    saturation_weight: float = 0.25,
+    law: str = "polach1999",
 ) -> float:
     """Creepage RMS at which the blended measure over the linear slope falls to ``floor`` (the ratio
     falls monotonically with σ). Scales as 2 μ Q / K."""
     x0 = 2.0 * mu * wheel_load / slope  # the law's creepage scale
-    f = lambda ls: slope_ratio(math.exp(ls) * x0, mu, wheel_load, slope, saturation_weight)["measure"] - floor  # noqa: E731
-    return math.exp(brentq(f, math.log(1e-3), math.log(1e2), xtol=1e-10)) * x0
+
+    def excess(log_scale: float) -> float:
+        r = slope_ratio(math.exp(log_scale) * x0, mu, wheel_load, slope, saturation_weight, law)
+        return r["measure"] - floor
+
+    return math.exp(brentq(excess, math.log(1e-3), math.log(1e2), xtol=1e-10)) * x0
 
 
 def _load_features(paths: Sequence[str]) -> dict[str, np.ndarray]:
@@ -107,7 +134,9 @@ def _load_features(paths: Sequence[str]) -> dict[str, np.ndarray]:
     return {k: np.concatenate(v) for k, v in cols.items()}
 
 
-def gate_report(paths: Sequence[str], mu_gate: float = 0.1, floor: float = 0.75) -> str:
+def gate_report(
+    paths: Sequence[str], mu_gate: float = 0.1, floor: float = 0.75, law: str = "polach1999"
+) -> str:
     """Markdown: per law, the share of steady dry instants (μ ≥ 0.5) whose creepage RMS is above
     σ_min(μ_gate) for that law's own dry baseline (what a gate "dry only above σ_min" keeps), and, per
     wet run (0.05 ≤ μ < the low threshold), the instants the shipped look-up reads as dry and their
@@ -131,15 +160,15 @@ def gate_report(paths: Sequence[str], mu_gate: float = 0.1, floor: float = 0.75)
     tot_n = tot_k = 0
     wet_lines = ["", "| law | wet run | μ | read dry % | creepage RMS of those, max (1e-4) | below σ_min |"]
     wet_lines.append("|---|---|---|---|---|---|")
-    for law in sorted(set(f["law"].tolist())):
-        of = f["law"] == law
+    for name in sorted(set(f["law"].tolist())):
+        of = f["law"] == name
         base = d["measure"][of & (f["role"] == "calibration") & d["steady"] & (f["mu_true"] >= 0.5)]
         base = float(np.median(base))
-        smin = sigma_min(mu_gate, q, base, floor, cfg.assessment.saturation_weight)
+        smin = sigma_min(mu_gate, q, base, floor, cfg.assessment.saturation_weight, law)
         dry = of & d["steady"] & (f["mu_true"] >= 0.5)
         n, k = int(dry.sum()), int((f["xi_rms"][dry] > smin).sum())
         tot_n, tot_k = tot_n + n, tot_k + k
-        lines.append(f"| {law} | {base:.4g} | {smin * 1e4:.2f} | {n} | {100.0 * k / n:.1f} % |")
+        lines.append(f"| {name} | {base:.4g} | {smin * 1e4:.2f} | {n} | {100.0 * k / n:.1f} % |")
         wet = of & d["steady"] & (f["mu_true"] < low) & (f["mu_true"] >= 0.05)  # wet read dry: unsafe
         read_dry = wet & (lookup(np.nan_to_num(d["s"], nan=0.0)) >= low)
         for run in sorted(set(f["run"][read_dry].tolist())):
@@ -148,7 +177,7 @@ def gate_report(paths: Sequence[str], mu_gate: float = 0.1, floor: float = 0.75)
             share = 100.0 * (read_dry & r).sum() / (wet & r).sum()
             mu_run = float(np.median(f["mu_true"][wet & r]))
             wet_lines.append(
-                f"| {law} | {run} | {mu_run:g} | {share:.1f} | {x.max() * 1e4:.2f} | "
+                f"| {name} | {run} | {mu_run:g} | {share:.1f} | {x.max() * 1e4:.2f} | "
                 f"{100.0 * np.mean(x < smin):.1f} % |"
             )
     lines.append(f"| all | | | {tot_n} | {100.0 * tot_k / tot_n:.1f} % |")
@@ -164,23 +193,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument(
         "--features", nargs="+", metavar="NPZ", help="feature dumps: print the gate's dry availability"
     )
+    ap.add_argument("--law", choices=sorted(FORCES), default="polach1999", help="--features: the gate's law")
     args = ap.parse_args(argv)
     cfg = load_config(None, [])
     q = cfg.vehicle.axle_load / 2.0
     beta = cfg.assessment.saturation_weight
     print(f"wheel load Q = {q:.1f} N, saturation_weight = {beta}, dry floor = {args.floor}")
-    print("| μ | σ_min, K = 1.7806e7 (Polach 1999 runs) | σ_min, K = 1.243e7 (Polach baseline) |")
-    print("|---|---|---|")
-    for mu in (0.15, 0.1, 0.072):
-        s1 = sigma_min(mu, q, DRY_SLOPE_POLACH1999, args.floor, beta)
-        s2 = sigma_min(mu, q, DRY_SLOPE_POLACH, args.floor, beta)
-        print(f"| {mu} | {s1 * 1e4:.2f}e-4 | {s2 * 1e4:.2f}e-4 |")
-    for sig in (1.4e-4, 2.9e-4):
-        r = slope_ratio(sig, 0.1, q, DRY_SLOPE_POLACH1999, beta)
+    print(
+        f"| law | μ | σ_min, K = {DRY_SLOPE_POLACH1999:.5g} (Polach 1999 runs) "
+        f"| K = {DRY_SLOPE_POLACH:.4g} (Polach) |"
+    )
+    print("|---|---|---|---|")
+    for law in FORCES:
+        for mu in (0.15, 0.1, 0.072):
+            s1 = sigma_min(mu, q, DRY_SLOPE_POLACH1999, args.floor, beta, law)
+            s2 = sigma_min(mu, q, DRY_SLOPE_POLACH, args.floor, beta, law)
+            print(f"| {law} | {mu} | {s1 * 1e4:.2f}e-4 | {s2 * 1e4:.2f}e-4 |")
+    print("measure / K under polach1999, K = 1.7806e7:")
+    for mu, sig in (
+        (0.1, 1.4e-4),
+        (0.072, 1.4e-4),
+        (0.072, 1.3e-4),
+        (0.072, 2.2e-4),
+        (0.1, 2.9e-4),
+        (0.1, 3.3e-4),
+    ):
+        r = slope_ratio(sig, mu, q, DRY_SLOPE_POLACH1999, beta)
         k2, k4, m = r["k2"], r["k4"], r["measure"]
-        print(f"ratio at μ 0.1, σ {sig:.1e}, K 1.7806e7: k2 {k2:.3f} k4 {k4:.3f} measure {m:.3f}")
+        print(f"  μ {mu}, σ {sig:.1e}: k2 {k2:.3f} k4 {k4:.3f} measure {m:.3f}")
     if args.features:
-        print(gate_report(args.features, args.gate_mu, args.floor))
+        print(gate_report(args.features, args.gate_mu, args.floor, args.law))
     return 0
 
 

@@ -68,3 +68,24 @@ def test_sigma_min_meets_the_floor_and_scales_with_mu_over_slope() -> None:
     assert sigma_min(0.1, Q, 2.0 * K) == pytest.approx(0.5 * s, rel=1e-6)
     # the documented smooth-track failures (creepage RMS 1.4e-4) are below the bound at μ 0.1 and 0.072
     assert sigma_min(0.072, Q, K) > 1.4e-4
+
+
+@pytest.mark.parametrize("a", [0.3, 1.0, 2.5])
+def test_clipped_law_against_its_closed_form(a: float) -> None:
+    # F = clip(K ξ, ±2 μ Q), a = (2 μ Q / K) / σ: k2 / K = erf(a/√2), k4 / K = erf(a/√2) − (2/3) a φ(a)
+    mu = 0.1
+    sigma = 2.0 * mu * Q / K / a
+    r = slope_ratio(sigma, mu, Q, K, law="clipped")
+    phi = math.exp(-0.5 * a * a) / math.sqrt(2.0 * math.pi)
+    assert r["k2"] == pytest.approx(math.erf(a / math.sqrt(2.0)), rel=1e-7)
+    assert r["k4"] == pytest.approx(math.erf(a / math.sqrt(2.0)) - 2.0 / 3.0 * a * phi, rel=1e-7)
+
+
+def test_clipped_law_bounds_polach1999() -> None:
+    # the clipped law's |F| is the largest any law with slope <= K and saturation 2 μ Q gives:
+    # it keeps more slope at every σ, so it needs more excitation to reach the floor
+    for sigma in (1e-4, 3e-4, 1e-3):
+        assert (
+            slope_ratio(sigma, 0.1, Q, K, law="clipped")["measure"] > slope_ratio(sigma, 0.1, Q, K)["measure"]
+        )
+    assert sigma_min(0.1, Q, K, law="clipped") > sigma_min(0.1, Q, K)
