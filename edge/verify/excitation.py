@@ -48,9 +48,9 @@ def polach1999_force(xi: np.ndarray | float, mu: float, wheel_load: float, slope
 
 
 def clipped_force(xi: np.ndarray | float, mu: float, wheel_load: float, slope: float) -> np.ndarray:
-    """Wheelset force (N) of the elastic-perfectly-plastic law ``clip(K ξ, ±2 μ Q)``: the largest |F| a
-    law with initial slope at most ``slope`` and saturation ``2 μ Q`` can give at any creepage, so its
-    slopes bound every such law's from above (k2 and k4 grow with |F| pointwise)."""
+    """Wheelset force (N) of the elastic-perfectly-plastic law ``clip(K ξ, ±2 μ Q)``: the largest |F|
+    a concave creep law with initial slope at most ``slope`` and saturation ``2 μ Q`` can give at any
+    creepage, so its slopes bound every such law's from above (k2 and k4 grow with |F| pointwise)."""
     sat = 2.0 * mu * wheel_load
     return np.clip(slope * np.asarray(xi, dtype=float), -sat, sat)
 
