@@ -22,7 +22,7 @@ sites and vehicles written once per second of data as the live ingest does every
 ``store_sites_interval``): the core's ceiling, best and median of 3 runs. ``web``: the page API's
 response times over HTTP with 50 000 sites and 5 000 vehicles in memory.
 Run: ``python -m edge.bench ingest`` (env ``BENCH_INGEST_SECONDS``, ``BENCH_INGEST_VEHICLES``,
-``BENCH_INGEST_SENDERS``).
+``BENCH_INGEST_SENDERS``, ``BENCH_INGEST_PIN=1``: the ingest process on one CPU, the senders on the others).
 """
 
 from __future__ import annotations
@@ -268,6 +268,13 @@ def _drive(child: str, args: list[str], seconds: int, vehicles: int, wheelsets: 
     """Start ``child`` (the receiving process), then the senders; run the fleet once. Returns what
     each sender reports, the child's marks before and after, and its final report."""
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[2]))
+    sender = SENDER
+    if _pinned():
+        # BENCH_INGEST_PIN=1: the receiving process (every thread it starts, Zenoh's included) on the
+        # first CPU, the senders on the others, so "one core" is one core, not a share of two
+        cpus = sorted(os.sched_getaffinity(0))
+        child = f"import os; os.sched_setaffinity(0, {{{cpus[0]}}})\n" + child
+        sender = f"import os; os.sched_setaffinity(0, {set(cpus[1:]) or {cpus[0]}})\n" + SENDER
     cc = subprocess.Popen([sys.executable, "-c", child, str(port), *args], env=env,
                           stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
 
@@ -283,7 +290,7 @@ def _drive(child: str, args: list[str], seconds: int, vehicles: int, wheelsets: 
         share = -(-vehicles // senders)
         for i in range(senders):
             v0, v1 = i * share, min(vehicles, (i + 1) * share)
-            pubs.append(subprocess.Popen([sys.executable, "-c", SENDER, str(port), str(v0), str(v1),
+            pubs.append(subprocess.Popen([sys.executable, "-c", sender, str(port), str(v0), str(v1),
                                           str(wheelsets), str(seconds)], env=env, stdin=subprocess.PIPE,
                                          stdout=subprocess.PIPE, text=True))
         for p in pubs:
@@ -319,6 +326,10 @@ def _drive(child: str, args: list[str], seconds: int, vehicles: int, wheelsets: 
     return sent, start, end, final
 
 
+def _pinned() -> bool:
+    return os.environ.get("BENCH_INGEST_PIN", "0") == "1" and len(os.sched_getaffinity(0)) > 1
+
+
 def _settings(seconds, vehicles, senders) -> tuple[int, int, int]:
     return (int(seconds or os.environ.get("BENCH_INGEST_SECONDS", 10)),
             int(vehicles or os.environ.get("BENCH_INGEST_VEHICLES", 5000)),
@@ -351,7 +362,7 @@ def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: i
         "drops": c["dropped"] + (total - c["received"]),
         "rejected": sum(v for k, v in c.items() if k.startswith("rejected_")),
         "batches": c["batches"], "sites": final["sites"], "load_average_1min": round(load[0], 2),
-        "cores": os.cpu_count(),
+        "cores": os.cpu_count(), "ingest_pinned_to_one_cpu": _pinned(),
     }
     print(f"ingest: sent {total} at {out['sent_rate_per_s']:.0f}/s by {senders} sender process(es) "
           f"(their CPU {out['senders_cpu_percent_of_one_core']} % of one core); stored {final['stored']}, "
@@ -360,7 +371,8 @@ def live(seconds: float | None = None, vehicles: int | None = None, wheelsets: i
           f"{out['ingest_cpu_percent_of_one_core']} % of one core; ingest delay p50 "
           f"{out['ingest_delay_p50_ms']} ms p99 {out['ingest_delay_p99_ms']} ms; publish->applied p99 "
           f"{out['publish_to_applied_p99_ms']} ms; rejected {out['rejected']}; {out['sites']} sites; "
-          f"load average {load[0]:.1f} on {os.cpu_count()} cores", flush=True)
+          f"load average {load[0]:.1f} on {os.cpu_count()} cores"
+          f"{'; ingest pinned to one CPU' if _pinned() else ''}", flush=True)
     return out
 
 
