@@ -22,8 +22,9 @@ from edge.sources.bus import LiveFrameSource, open_bus, paced
 
 
 def wait_for(cond, timeout=10.0):
-    """Poll ``cond`` (a guard against hangs; no assertion on the time it takes)."""
-    deadline = time.monotonic() + timeout
+    """Poll ``cond`` (a guard against hangs; no assertion on the time it takes), so the limit is at
+    least 60 s whatever the caller asks: what takes 0.1 s idle can take seconds on a loaded machine."""
+    deadline = time.monotonic() + max(timeout, 60.0)
     while time.monotonic() < deadline:
         if cond():
             return True

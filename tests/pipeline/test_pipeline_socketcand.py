@@ -28,8 +28,9 @@ class Hub(threading.Thread):
         self.srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.srv.bind(("127.0.0.1", PORT))
         self.srv.listen(2)
-        self.srv.settimeout(10.0)
+        self.srv.settimeout(60.0)
         self.accepted = 0
+        self.release = threading.Event()  # set by the test once it has every frame
 
     def run(self):
         try:
@@ -44,10 +45,10 @@ class Hub(threading.Thread):
                     conn.sendall(b"< ok >")
                     for can_id, ts, data in frames:
                         conn.sendall(f"< frame {can_id:X} {ts:.6f} {data.hex().upper()} >".encode())
-                        time.sleep(0.002)
+                        time.sleep(0.002)  # frames spread out as on a bus, not a wait
                     if frames is not self.sessions[-1]:
                         continue  # closing the socket: the client sees the connection drop
-                    time.sleep(2.0)
+                    self.release.wait(60.0)  # the last session stays open until the test is done
         except OSError:
             pass
         finally:
@@ -81,15 +82,16 @@ def test_socketcand_source_reopens_after_the_connection_drops():
     src = LiveFrameSource(cfg, backoff=(0.05, 0.2), recv_timeout=0.05)
     got = []
     try:
-        deadline = time.monotonic() + 20.0  # guard against a hang, not a timing assertion
+        deadline = time.monotonic() + 60.0  # guard against a hang, not a timing assertion
         while len(got) < 10 and time.monotonic() < deadline:
             m = src.get(0.1)
             if m is not None:
                 got.append(m)
         st = src.stats()
     finally:
+        hub.release.set()
         src.close()
-    hub.join(5.0)
+    hub.join(60.0)
     assert [m.arbitration_id for m in got] == [0x101] * 5 + [0x102] * 5
     assert [m.data[0] for m in got] == list(range(5)) * 2
     assert got[0].timestamp == pytest.approx(1765000000.0, abs=1e-6)  # the hub's timestamps

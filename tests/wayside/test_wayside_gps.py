@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from wayside_support import free_port
+from wayside_support import free_port, wait_for
 
 from edge.records import GnssFix
 from edge.sources.gps import (
@@ -34,15 +34,6 @@ DATA = Path(__file__).resolve().parents[1] / "data" / "nmea"
 def log_lines(name: str) -> list[str]:
     text = (DATA / name).read_text(errors="replace")
     return [ln for ln in text.splitlines() if ln and not ln.startswith("#")]
-
-
-def wait_for(cond, timeout=10.0, step=0.02):
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if cond():
-            return True
-        time.sleep(step)
-    return cond()
 
 
 def test_nmea_fixes_match_the_log_by_hand():
@@ -212,6 +203,7 @@ class NmeaFeeder:
         self.port = self.sock.getsockname()[1]
         self.sock.listen(1)
         self.sock.settimeout(10.0)
+        self.closed = threading.Event()
         self.thread = threading.Thread(target=self._serve, daemon=True)
         self.thread.start()
 
@@ -224,10 +216,11 @@ class NmeaFeeder:
             for _ in range(3):  # three passes: gpsd needs a few cycles to lock on the device type
                 for ln in self.lines:
                     conn.sendall(ln.encode() + b"\r\n")
-                    time.sleep(1.0 / self.rate)
-            time.sleep(1.0)
+                    time.sleep(1.0 / self.rate)  # a receiver's line rate, not a wait
+            self.closed.wait(60.0)  # the device stays connected until the test is done with it
 
     def close(self):
+        self.closed.set()
         self.sock.close()
 
 
