@@ -307,19 +307,7 @@ def _read_blf_fast(path: Path) -> FrameArrays | None:
         start, blob = read_blf_blob(path)
     except (OSError, LogFormatError):
         return None
-    cols = blf_uniform_columns(start, blob)
-    if cols is None:
-        return None
-    n = cols["ts"].shape[0]
-    return FrameArrays(
-        ts=np.round(cols["ts"] * 1e6) / 1e6,  # the same normalisation as edge.sources.bus.read_log
-        key=np.where(cols["ext"], cols["id"] | EXTENDED_FLAG, cols["id"]),
-        length=cols["length"],
-        data=cols["data"],
-        error=np.zeros(n, dtype=bool),
-        remote=np.zeros(n, dtype=bool),
-        read_stats={"frames": n, "read_errors": 0, "malformed": 0, "error": None, "fast_reader": True},
-    )
+    return _blf_arrays(start, blob)
 
 
 def read_frames(path: str | Path) -> FrameArrays:
@@ -459,6 +447,7 @@ class LogChunks:
 
 
 def _blf_arrays(start: float, blob: bytes) -> FrameArrays | None:
+    """The frames of a BLF blob in the common layout (see :func:`_read_blf_fast`); None otherwise."""
     cols = blf_uniform_columns(start, blob)
     if cols is None:
         return None
