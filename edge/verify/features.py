@@ -190,42 +190,58 @@ def feature_table(path: str | Path, mus: Sequence[float] = (0.56, 0.15, 0.1, 0.0
     return head + "\n".join(rows) + "\n"
 
 
-def offline_lolo(
-    path: str | Path,
-    *,
-    overrides: Sequence[str] = (),
-    law_margin: float = 0.5,
-    dry_floor: float | None = 0.75,
-    min_creepage_rms: bool = True,
-) -> dict[str, dict[str, float]]:
-    """Leave-one-law-out on a feature dump, as ``verify --lolo`` scores its constant runs: per look-up
-    (in_law, left_out, ensemble) the worst law's time in region (dry 0.56; low 0.1 and 0.072 pooled;
-    very low 0.038) and share of μ 0.1 classed dry. Seconds instead of minutes; the step, event and
-    patch figures need ``verify --lolo`` itself."""
-    from edge.verify.lolo import fit_safe
+TARGETS = {"dry": 0.90, "low": 0.90, "very_low": 0.99}  # issue 11's time-in-region targets, worst law
+MU_01_DRY_MAX = 0.01  # μ 0.1 classed dry at most 1 % of the time
+MARGINS = (0.0, 0.25, 0.5, 0.75, 1.0)  # the law_margin grid of the nested check
 
-    f = dict(np.load(path))
-    cfg = load_config(None, [*BARE, *overrides])
-    d = derived(f, cfg)
-    laws = [x for x in ("polach", "kalker_she", "fastsim") if x in set(f["law"].tolist())]
-    cal = d["steady"] & (f["role"] == "calibration")
-    per_law = {
-        law: {
-            float(mu): d["s"][cal & (f["law"] == law) & (f["mu_true"] == mu)]
-            for mu in np.unique(f["mu_true"][cal & (f["law"] == law)])
+
+def meets_targets(r: dict[str, float]) -> bool:
+    """Whether one (worst-law) row of time-in-region figures meets issue 11's targets."""
+    return all(r[k] >= v for k, v in TARGETS.items()) and r["mu_0.1_classed_dry"] <= MU_01_DRY_MAX
+
+
+def _law_order(present: set[str]) -> list[str]:
+    """The calibration laws of a dump: the simulator's (in its order), then any others (synthetic ones in
+    tests), never a scored-only law."""
+    from edge.sim.contact_laws import LAWS, SCORED_ONLY_LAWS
+
+    return [x for x in LAWS if x in present] + sorted(present - set(LAWS) - set(SCORED_ONLY_LAWS))
+
+
+class _Dump:
+    """A feature dump prepared for offline scoring: per-law calibration measures (normalised by each law's
+    own dry baseline) and the steady rows of the constant held-out runs, as ``verify --lolo`` scores."""
+
+    def __init__(self, path: str | Path, overrides: Sequence[str], min_creepage_rms: bool) -> None:
+        f = dict(np.load(path))
+        self.cfg = cfg = load_config(None, [*BARE, *overrides])
+        d = derived(f, cfg)
+        self.f, self.d = f, d
+        self.laws = _law_order(set(f["law"].tolist()))
+        cal = d["steady"] & (f["role"] == "calibration")
+        self.per_law = {
+            law: {
+                float(mu): d["s"][cal & (f["law"] == law) & (f["mu_true"] == mu)]
+                for mu in np.unique(f["mu_true"][cal & (f["law"] == law)])
+            }
+            for law in self.laws
         }
-        for law in laws
-    }
-    const = np.char.startswith(f["run"].astype(str), "lolo-const")
-    held = d["steady"] & (f["role"] == "heldout") & const
-    a = cfg.assessment
-    floor_xi = a.min_creepage_rms if min_creepage_rms else None
+        const = np.char.startswith(f["run"].astype(str), "lolo-const")
+        self.held = d["steady"] & (f["role"] == "heldout") & const
+        self.floor_xi = cfg.assessment.min_creepage_rms if min_creepage_rms else None
 
-    def score(lk, law):
-        sel = held & (f["law"] == law)
+    def fit(self, laws: Sequence[str], dry_floor: float | None, law_margin: float):
+        from edge.verify.lolo import fit_safe
+
+        return fit_safe(self.per_law, self.cfg, laws, dry_floor, law_margin)
+
+    def score(self, lk, law: str) -> dict[str, float]:
+        """Time in region per level and μ 0.1 classed dry of ``law``'s constant held-out runs."""
+        f, d, a = self.f, self.d, self.cfg.assessment
+        sel = self.held & (f["law"] == law)
         mu = lk(d["s"][sel])
-        if floor_xi is not None:
-            weak = (f["xi_rms"][sel] < floor_xi) & (mu < a.classes.low)
+        if self.floor_xi is not None:
+            weak = (f["xi_rms"][sel] < self.floor_xi) & (mu < a.classes.low)
             mu = np.where(weak, min(p[1] for p in lk.points), mu)
         mu = np.where((f["quality"][sel] & 16) != 0, np.nan, mu)  # Quality.LOW_SPEED
         mt = f["mu_true"][sel]
@@ -242,15 +258,115 @@ def offline_lolo(
         res["mu_0.1_classed_dry"] = float(np.mean(mu[mt == 0.1] >= a.classes.low))
         return res
 
+
+def _worst(rows: Sequence[dict[str, float]]) -> dict[str, float]:
+    return {k: (max if k == "mu_0.1_classed_dry" else min)(r[k] for r in rows) for k in rows[0]}
+
+
+def offline_lolo(
+    path: str | Path,
+    *,
+    overrides: Sequence[str] = (),
+    law_margin: float = 0.5,
+    dry_floor: float | None = 0.75,
+    min_creepage_rms: bool = True,
+) -> dict[str, dict[str, float]]:
+    """Leave-one-law-out on a feature dump, as ``verify --lolo`` scores its constant runs: per look-up
+    (in_law, left_out, ensemble) the worst law's time in region (dry 0.56; low 0.1 and 0.072 pooled;
+    very low 0.038) and share of μ 0.1 classed dry. Seconds instead of minutes; the step, event and
+    patch figures need ``verify --lolo`` itself."""
+    dump = _Dump(path, overrides, min_creepage_rms)
+    laws = dump.laws
     out: dict[str, dict[str, float]] = {}
     for name in ("in_law", "left_out", "ensemble"):
         rows = []
         for law in laws:
             use = {"in_law": [law], "left_out": [x for x in laws if x != law], "ensemble": laws}[name]
-            lk = fit_safe(per_law, cfg, use, dry_floor, law_margin)
-            rows.append(score(lk, law))
-        out[name] = {k: (max if k == "mu_0.1_classed_dry" else min)(r[k] for r in rows) for k in rows[0]}
+            rows.append(dump.score(dump.fit(use, dry_floor, law_margin), law))
+        out[name] = _worst(rows)
     return out
+
+
+def nested_lolo(
+    path: str | Path,
+    *,
+    margins: Sequence[float] = MARGINS,
+    inner: str = "lolo",
+    overrides: Sequence[str] = (),
+    dry_floor: float | None = 0.75,
+    min_creepage_rms: bool = True,
+) -> dict:
+    """Nested leave-one-law-out: ``law_margin`` is chosen without the law it is scored on.
+
+    For every outer law L, with R the other calibration laws: every margin of ``margins`` is scored by an
+    inner check on R alone, and the **smallest margin whose inner worst-law figures meet issue 11's
+    targets** is chosen (:func:`meets_targets`); if none does, the largest of the grid (a larger margin
+    only lowers the μ a wet reading gets: the safe side). L's constant held-out runs are then scored
+    with the look-up fitted on R at that margin. Inner checks:
+
+    * ``lolo`` — leave one law of R out in turn, fit on the rest of R, score the law left out. With three
+      calibration laws the inner fits hold one law each, where the envelope has no spread and the margin
+      does nothing: the inner figures are then the same for every margin (``inner_margin_inert``).
+    * ``runs`` — fit on all of R at the margin and score the held-out runs of R's laws (new runs, known
+      laws).
+
+    Returns per outer law the chosen margin, whether the inner check met the targets, the inner
+    worst-law figures per margin and the outer figures; and the outer worst law."""
+    dump = _Dump(path, overrides, min_creepage_rms)
+    laws = dump.laws
+    if inner not in ("lolo", "runs"):
+        raise ValueError(f"inner must be 'lolo' or 'runs', got {inner!r}")
+    if len(laws) < (3 if inner == "lolo" else 2):
+        raise ValueError(f"a nested '{inner}' check needs more laws than {laws}")
+    folds: dict[str, dict] = {}
+    for outer in laws:
+        rest = [x for x in laws if x != outer]
+        inner_rows: dict[float, dict[str, float]] = {}
+        for margin in margins:
+            if inner == "lolo":
+                rows = [dump.score(dump.fit([x for x in rest if x != j], dry_floor, margin), j) for j in rest]
+            else:
+                lk = dump.fit(rest, dry_floor, margin)
+                rows = [dump.score(lk, j) for j in rest]
+            inner_rows[float(margin)] = _worst(rows)
+        passing = [m for m in inner_rows if meets_targets(inner_rows[m])]
+        chosen = min(passing) if passing else max(inner_rows)
+        first = next(iter(inner_rows.values()))
+        folds[outer] = {
+            "chosen_margin": chosen,
+            "inner_met": bool(passing),
+            "inner_margin_inert": all(r == first for r in inner_rows.values()),
+            "inner": inner_rows,
+            "outer": dump.score(dump.fit(rest, dry_floor, chosen), outer),
+        }
+    return {"inner": inner, "margins": [float(m) for m in margins], "folds": folds,
+            "worst": _worst([fo["outer"] for fo in folds.values()])}
+
+
+def format_nested(result: dict) -> str:
+    """Markdown: per outer law the chosen margin, the inner figures at it and the outer figures."""
+
+    def row(r):
+        return (f"{100 * r['dry']:.1f} | {100 * r['low']:.1f} | {100 * r['very_low']:.1f} | "
+                f"{100 * r['mu_0.1_classed_dry']:.1f}")
+
+    lines = [
+        f"inner check: {result['inner']}; margins {result['margins']}",
+        "| outer (left-out) law | chosen law_margin | inner met targets | inner margin-inert | "
+        "inner worst dry / low / very low / μ 0.1 dry % | outer dry % | outer low % | outer very low % | "
+        "outer μ 0.1 classed dry % |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for law, fo in result["folds"].items():
+        i = fo["inner"][fo["chosen_margin"]]
+        lines.append(
+            f"| {law} | {fo['chosen_margin']:g} | {'yes' if fo['inner_met'] else 'no'} | "
+            f"{'yes' if fo['inner_margin_inert'] else 'no'} | "
+            f"{100 * i['dry']:.1f} / {100 * i['low']:.1f} / {100 * i['very_low']:.1f} / "
+            f"{100 * i['mu_0.1_classed_dry']:.1f} | {row(fo['outer'])} |"
+        )
+    lines.append(f"| **worst law** | – | – | – | – | {row(result['worst'])} |")
+    return "\n".join(lines) + "\n"
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -263,9 +379,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--law-margin", type=float, default=0.5, help="--score: fit_envelope's law_margin")
     ap.add_argument("--dry-floor", type=float, default=0.75, help="--score: fit_envelope's dry_floor")
     ap.add_argument("--no-min-creepage", action="store_true", help="--score: min_creepage_rms off")
+    ap.add_argument("--nested", metavar="NPZ", help="nested leave-one-law-out of a dump (law_margin chosen "
+                    "per outer law by an inner check on the other laws)")
+    ap.add_argument("--inner", choices=("lolo", "runs"), default="lolo", help="--nested: the inner check")
+    ap.add_argument("--margins", default=",".join(f"{m:g}" for m in MARGINS),
+                    help="--nested: the law_margin grid, comma-separated")
     args = ap.parse_args(argv)
     if args.summary:
         print(feature_table(args.summary), end="")
+        return 0
+    if args.nested:
+        res = nested_lolo(
+            args.nested,
+            margins=[float(x) for x in args.margins.split(",")],
+            inner=args.inner,
+            overrides=args.set,
+            dry_floor=args.dry_floor,
+            min_creepage_rms=not args.no_min_creepage,
+        )
+        print(format_nested(res), end="")
         return 0
     if args.score:
         res = offline_lolo(
