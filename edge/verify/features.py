@@ -10,6 +10,8 @@ windowed creepage RMS. Everything the assessment computes is a function of these
 
     python -m edge.verify.features /tmp/lolo/logs /tmp/features.npz
     python -m edge.verify.features --summary /tmp/features.npz      # the feature table of docs/accuracy.md
+    python -m edge.verify.features --score /tmp/features.npz        # offline leave-one-law-out (worst law)
+    python -m edge.verify.features --nested /tmp/features.npz       # law_margin chosen without the law scored
 
 :func:`feature_table` derives from them, per law and true μ on the calibration runs, the features a μ
 rule could rest on: the normalised creep slope (the measure over the law's own dry baseline), the
