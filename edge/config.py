@@ -9,7 +9,10 @@ built in code (``CanBusConfig(channel=...)``); ``tests/test_config.py`` holds th
 Validation is strict: an unknown key, a wrong type, a missing value, a non-finite number or a value
 outside its range raises :class:`~edge.errors.ConfigError` naming the file that set the key and the
 dotted key path (``estimator.tuning.force_noise``). The YAML reader rejects duplicate keys and
-bounds aliases (no "billion laughs"); error messages show values cut to a bounded length.
+bounds aliases (no "billion laughs"); error messages show values cut to a bounded length. It runs on
+libyaml's parser where PyYAML has it (``yaml.cyaml.CParser``), with the bounded composition in Python
+on top, and on PyYAML's pure-Python parser otherwise: the same values and the same checks (the
+parsers word some syntax errors differently).
 
 The same loader (:func:`load_dataclass`) validates simulator scenario files.
 
@@ -294,14 +297,13 @@ MAX_ALIASES = 100  # *alias uses per document
 MAX_NODES = 100_000  # YAML nodes per document with every alias expanded (the default has ~1 000)
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """``safe_load`` plus: duplicate keys are errors, aliases are bounded in number and in what they
-    expand to (a "billion laughs" document fails at once instead of growing exponentially), ``.inf``
-    and ``.nan`` are errors, and ``1e-3`` / ``2.0e6`` are numbers (YAML 1.2; YAML 1.1 reads them as
-    strings)."""
+class _BoundedComposer(yaml.composer.Composer):
+    """PyYAML's composer with aliases bounded in number and in what they expand to (a "billion laughs"
+    document fails at once instead of growing exponentially). It composes from the parser's events, so
+    it works on top of PyYAML's pure-Python parser and of libyaml's (``yaml.cyaml.CParser``) alike."""
 
-    def __init__(self, stream: Any) -> None:
-        super().__init__(stream)
+    def __init__(self) -> None:
+        super().__init__()
         self._aliases = 0
         self._expanded: dict[int, int] = {}
 
@@ -327,6 +329,10 @@ class _StrictLoader(yaml.SafeLoader):
                 )
             self._expanded[id(node)] = size
         return node
+
+
+class _StrictConstructor(yaml.constructor.SafeConstructor):
+    """``safe_load``'s constructor plus: duplicate keys are errors, ``.inf`` and ``.nan`` are errors."""
 
     def construct_mapping(self, node: Any, deep: bool = False) -> Any:
         if isinstance(node, yaml.MappingNode):
@@ -354,12 +360,51 @@ class _StrictLoader(yaml.SafeLoader):
         return value
 
 
-_StrictLoader.add_constructor("tag:yaml.org,2002:float", _StrictLoader.construct_finite_float)
-_StrictLoader.add_implicit_resolver(
+class _StrictResolver(yaml.resolver.Resolver):
+    """``1e-3`` / ``2.0e6`` are numbers (YAML 1.2; YAML 1.1 reads them as strings)."""
+
+
+_StrictConstructor.add_constructor("tag:yaml.org,2002:float", _StrictConstructor.construct_finite_float)
+_StrictResolver.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
     list("-+0123456789"),
 )
+
+
+class _StrictLoader(yaml.reader.Reader, yaml.scanner.Scanner, yaml.parser.Parser, _BoundedComposer,
+                    _StrictConstructor, _StrictResolver):
+    """``safe_load`` plus the bounds and checks above, all in pure Python (the reference, and the
+    fallback where PyYAML was built without libyaml)."""
+
+    def __init__(self, stream: Any) -> None:
+        yaml.reader.Reader.__init__(self, stream)
+        yaml.scanner.Scanner.__init__(self)
+        yaml.parser.Parser.__init__(self)
+        _BoundedComposer.__init__(self)
+        _StrictConstructor.__init__(self)
+        _StrictResolver.__init__(self)
+
+
+_CParser = getattr(getattr(yaml, "cyaml", None), "CParser", None) if yaml.__with_libyaml__ else None
+
+if _CParser is not None:
+
+    class _StrictCLoader(_BoundedComposer, _CParser, _StrictConstructor, _StrictResolver):  # type: ignore[misc, valid-type]
+        """The same loader with libyaml's scanner and parser (C, ~8x faster on the default config).
+        The nodes are composed by :class:`_BoundedComposer` from libyaml's events rather than by
+        libyaml's own composer, so the alias bounds hold before anything is expanded, and deep nesting
+        is Python's RecursionError rather than a C stack overflow."""
+
+        def __init__(self, stream: Any) -> None:
+            _CParser.__init__(self, stream)
+            _BoundedComposer.__init__(self)
+            _StrictConstructor.__init__(self)
+            _StrictResolver.__init__(self)
+
+    _LOADER: type = _StrictCLoader
+else:  # pragma: no cover - PyYAML without libyaml
+    _LOADER = _StrictLoader
 
 
 def parse_yaml(text: str, *, source: str | None = None) -> Any:
@@ -367,11 +412,13 @@ def parse_yaml(text: str, *, source: str | None = None) -> Any:
     if len(text) > MAX_YAML_BYTES:
         raise ConfigError(f"larger than {MAX_YAML_BYTES} bytes", file=source)
     try:
-        return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
+        return yaml.load(text, Loader=_LOADER)  # noqa: S506 - SafeLoader's parts, stricter
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = str(getattr(exc, "problem", None) or exc)[:200]
+        if "maximum nesting depth" in problem:  # libyaml's own bound (1 000 levels)
+            problem = "nested too deeply"
         raise ConfigError(f"invalid YAML{where}: {problem}", file=source) from None
     except RecursionError:
         raise ConfigError("invalid YAML: nested too deeply", file=source) from None
