@@ -187,6 +187,8 @@ estimator:
     discretisation: exact     # model sampling: exact (matrix exponential, input hold) or tustin (trapezoidal)
     yaw_acceleration_noise: 6.0e-3   # rad/s^2, sd of the wheelset yaw acceleration, the 5th measurement of a two-box wheelset; null = unused
   divergence_limit: 1.0e6     # N: an |F| estimate beyond this restarts the estimator
+  design_cache: true          # keep the designed discrete matrices and steady-state gains in a file cache (start-up without scipy.linalg); false = design at each start
+  design_cache_dir: null      # folder of that cache; null = $CACHE_DIRECTORY/estimator-design under systemd, else ~/.cache/adhesion-edge/estimator-design
 
 assessment:
   method: creep_slope         # creep_slope, or paper (5 s boxcar RMS of M_FF over RMS of wheelset yaw acceleration)

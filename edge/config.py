@@ -695,6 +695,10 @@ class EstimatorConfig:
     include_damping: bool = True  # primary damping in the suspension forces (the paper neglects it)
     tuning: EstimatorTuning = field(default_factory=EstimatorTuning)
     divergence_limit: float = field(default=1.0e6, **_positive(max=1.0e12))  # |F| in N beyond which we reset
+    # keep the design's sampled matrices and steady-state gains in a file cache (edge.estimate.design_cache)
+    design_cache: bool = True
+    # the cache's folder; null = $CACHE_DIRECTORY (systemd), else ~/.cache/adhesion-edge (XDG)
+    design_cache_dir: str | None = field(default=None, metadata={"path": True})
 
 
 @dataclass(frozen=True)

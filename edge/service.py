@@ -132,7 +132,10 @@ class EdgeService:
                                 busy_timeout=st.busy_timeout, retry_interval=st.retry_interval,
                                 pending_max=st.pending_max)
         if self._pipeline is None:
+            from edge.estimate import design_cache
             from edge.pipeline import Pipeline  # loads and checks the DBC
+
+            design_cache.configure_from(cfg)  # the estimator's design from the cache: no scipy.linalg import
 
             self._pipeline = Pipeline(cfg)
         self.pipeline = self._pipeline

@@ -19,10 +19,56 @@ the per-step implementation it is tested against.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, matrix_balance, solve_discrete_are
 
+from edge.estimate import design_cache
 from edge.estimate.iir import first_order
 from edge.estimate.model import DiscreteModel
+
+# scipy.linalg is imported when first needed (0.25-0.85 s at start-up otherwise): the design's results
+# come from the design cache when it holds them (:mod:`edge.estimate.design_cache`)
+
+
+def cho_factor(a: np.ndarray):
+    """``scipy.linalg.cho_factor``, imported on first use."""
+    from scipy.linalg import cho_factor as scipy_cho_factor
+
+    return scipy_cho_factor(a)
+
+
+def cho_solve(c_and_lower, b: np.ndarray) -> np.ndarray:
+    """``scipy.linalg.cho_solve``, imported on first use."""
+    from scipy.linalg import cho_solve as scipy_cho_solve
+
+    return scipy_cho_solve(c_and_lower, b)
+
+
+def solve_discrete_are(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``scipy.linalg.solve_discrete_are``, imported on first use."""
+    from scipy.linalg import solve_discrete_are as scipy_dare
+
+    return scipy_dare(a, b, q, r)
+
+
+def matrix_balance(A: np.ndarray, permute: bool = True, scale: bool = True, separate: bool = False):
+    """``scipy.linalg.matrix_balance``, imported on first use; the ``separate=True`` form (the one the
+    design uses) through the design cache."""
+
+    def compute():
+        from scipy.linalg import matrix_balance as scipy_balance
+
+        return scipy_balance(A, permute=permute, scale=scale, separate=separate)
+
+    if not separate:
+        return compute()
+
+    def compute_flat() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        B, (sc, perm) = compute()
+        return B, sc, perm
+
+    n = A.shape[0]
+    spec = [("B", A.dtype.str, A.shape), ("scale", A.dtype.str, (n,)), ("perm", np.dtype(np.intp).str, (n,))]
+    B, sc, perm = design_cache.cached(f"matrix_balance-p{int(permute)}s{int(scale)}", [A], compute_flat, spec)
+    return B, (sc, perm)
 
 
 def predict(x: np.ndarray, P: np.ndarray, F: np.ndarray, Q: np.ndarray, Bu: np.ndarray | None = None):
@@ -56,7 +102,16 @@ def update(
 
 
 def steady_state(dm: DiscreteModel) -> tuple[np.ndarray, np.ndarray]:
-    """Steady-state prior covariance P- (discrete Riccati equation) and gain K = P- H^T (H P- H^T + R)^-1."""
+    """Steady-state prior covariance P- (discrete Riccati equation) and gain K = P- H^T (H P- H^T + R)^-1;
+    from the design cache when it holds them for exactly these F, H, Q, R."""
+    n, p = dm.n, dm.H.shape[0]
+    f8 = np.dtype(float).str
+    spec = [("P", f8, (n, n)), ("K", f8, (n, p))]
+    P, K = design_cache.cached("steady_state", [dm.F, dm.H, dm.Q, dm.R], lambda: _steady_state(dm), spec)
+    return P, K
+
+
+def _steady_state(dm: DiscreteModel) -> tuple[np.ndarray, np.ndarray]:
     P = solve_discrete_are(dm.F.T, dm.H.T, dm.Q, dm.R)
     P = 0.5 * (P + P.T)
     S = dm.H @ P @ dm.H.T + dm.R

@@ -49,9 +49,9 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from scipy.linalg import expm
 
 from edge.config import EstimatorTuning, VehicleParams
+from edge.estimate import design_cache
 
 STATE_NAMES = ("y_w", "vy_w", "psi_w", "r_w", "F_FF", "M_FF")
 INPUT_NAMES = ("y_b", "vy_b", "psi_b", "r_b")
@@ -188,6 +188,18 @@ def continuous_model(
 
 
 Hold = Literal["zoh", "foh", "tustin"]
+
+
+def expm(M: np.ndarray) -> np.ndarray:
+    """``scipy.linalg.expm(M)``: ``scipy.linalg`` is imported only when the design cache
+    (:mod:`edge.estimate.design_cache`) does not already hold the result for exactly this ``M``."""
+
+    def compute() -> tuple[np.ndarray]:
+        from scipy.linalg import expm as scipy_expm
+
+        return (scipy_expm(M),)
+
+    return design_cache.cached("expm", [M], compute, [("E", M.dtype.str, M.shape)])[0]
 
 
 def discretize(cm: ContinuousModel, dt: float, *, hold: Hold = "zoh") -> DiscreteModel:

@@ -1,0 +1,193 @@
+"""A file cache of the estimator design's linear algebra, so that start-up need not import ``scipy.linalg``.
+
+The estimator's design (:mod:`edge.estimate.model`, :mod:`edge.estimate.kalman`) ends in four
+``scipy.linalg`` functions: ``expm`` (the discretisation and Van Loan's noise integral), the discrete
+Riccati solution with the gain from it (``solve_discrete_are``, ``cho_factor``/``cho_solve``) and
+``matrix_balance`` (before the closed loop's eigen-decomposition). ``import scipy.linalg`` costs
+0.25-0.85 s on a small machine, most of the service's start-up. Each of these results is a pure function
+of its input arrays, so each is kept in a ``.npz`` file named by a SHA-256 of
+
+* what is computed (the function and its options) and a format number,
+* every input array exactly (dtype, shape and bytes: the vehicle, the tuning and the step all reach the
+  result only through these arrays),
+* the versions of Python, numpy and scipy and the machine's architecture (a different LAPACK build may
+  round differently),
+
+and a hit returns the stored arrays: the bytes a computation on this machine with these libraries
+gave, i.e. the same bits as computing again. A file is used only if it holds exactly the expected
+arrays, with the expected dtypes and shapes, all finite, and its own copy of the key equals the key
+asked for; anything else (a damaged, truncated or foreign file) is logged and recomputed. A miss
+computes exactly as without the cache and writes the file atomically (temporary file, then rename).
+
+The cache is off until :func:`configure` names a directory (the service and the ``replay`` command do,
+from ``estimator.design_cache`` / ``estimator.design_cache_dir``); library use and the tests compute.
+A directory that cannot be created or written means "no cache" with the reason logged once, never an
+error.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+import platform
+import sys
+import tempfile
+import threading
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+FORMAT = 1  # bump when what is stored, or how it is keyed, changes
+SUBDIR = "estimator-design"
+
+_lock = threading.Lock()
+_dir: Path | None = None
+_warned: set[str] = set()
+stats = {"hits": 0, "misses": 0, "rejected": 0, "write_failures": 0}
+
+
+def default_dir() -> Path:
+    """``$CACHE_DIRECTORY`` (systemd's ``CacheDirectory=``), else ``$XDG_CACHE_HOME/adhesion-edge``, else
+    ``~/.cache/adhesion-edge``; with ``estimator-design`` under it."""
+    systemd = os.environ.get("CACHE_DIRECTORY", "").split(":")[0]
+    if systemd:
+        return Path(systemd) / SUBDIR
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
+    return base / "adhesion-edge" / SUBDIR
+
+
+def configure(directory: str | Path | None) -> Path | None:
+    """Use ``directory`` for the cache (created if missing), or no cache when it is None or unusable.
+    Returns the directory in use."""
+    global _dir
+    with _lock:
+        _dir = None
+        if directory is None:
+            return None
+        path = Path(directory).expanduser()
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            _note(f"mkdir:{path}", "estimator design cache off: cannot create %s (%s)", path,
+                  exc.strerror or exc)
+            return None
+        _dir = path
+        return path
+
+
+def configure_from(cfg) -> Path | None:
+    """:func:`configure` from a loaded config: ``estimator.design_cache`` (on/off) and
+    ``estimator.design_cache_dir`` (null = :func:`default_dir`)."""
+    est = cfg.estimator
+    if not est.design_cache:
+        return configure(None)
+    if est.design_cache_dir:
+        return configure(cfg.resolve(str(Path(est.design_cache_dir).expanduser())))
+    return configure(default_dir())
+
+
+def directory() -> Path | None:
+    return _dir
+
+
+def _note(tag: str, msg: str, *args) -> None:
+    """Log a cache problem once per kind and place (a read-only cache must not flood the log)."""
+    if tag not in _warned:
+        _warned.add(tag)
+        log.warning(msg, *args)
+
+
+def _environment() -> bytes:
+    import scipy  # already imported by edge.estimate.scipy_kernels; cheap, unlike scipy.linalg
+
+    return repr(
+        (FORMAT, sys.version_info[:3], np.__version__, scipy.__version__, platform.machine(), sys.byteorder)
+    ).encode()
+
+
+def key(what: str, inputs: Sequence[np.ndarray]) -> str:
+    """The SHA-256 naming the result of ``what`` on exactly these ``inputs``."""
+    h = hashlib.sha256(_environment())
+    h.update(what.encode())
+    for a in inputs:
+        a = np.ascontiguousarray(a)
+        h.update(repr((a.dtype.str, a.shape)).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+Spec = Sequence[tuple[str, str, tuple[int, ...]]]  # (name, dtype.str, shape) of each stored array
+
+
+def _load(path: Path, k: str, spec: Spec) -> tuple[np.ndarray, ...] | None:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            names = set(z.files)
+            if names != {"key", *(n for n, _, _ in spec)}:
+                raise ValueError(f"holds {sorted(names)}")
+            if str(z["key"]) != k:
+                raise ValueError("its key differs")
+            out = []
+            for name, dtype, shape in spec:
+                a = z[name]
+                if a.dtype.str != dtype or a.shape != tuple(shape):
+                    raise ValueError(f"{name} is {a.dtype.str} {a.shape}, expected {dtype} {tuple(shape)}")
+                if a.dtype.kind in "fc" and not np.all(np.isfinite(a)):
+                    raise ValueError(f"{name} has non-finite entries")
+                out.append(a)
+            return tuple(out)
+    except FileNotFoundError:
+        return None
+    except Exception as exc:  # noqa: BLE001 - any damage means "recompute", never a failure
+        stats["rejected"] += 1
+        log.warning("estimator design cache: %s rejected (%s); recomputing", path.name, exc)
+        return None
+
+
+def _store(directory: Path, path: Path, k: str, names: Sequence[str], arrays: Sequence[np.ndarray]) -> None:
+    try:
+        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".npz")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, key=np.array(k), **dict(zip(names, arrays, strict=True)))
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+    except OSError as exc:
+        stats["write_failures"] += 1
+        _note(f"write:{directory}", "estimator design cache not written in %s (%s): computing at each start",
+              directory, exc.strerror or exc)
+
+
+def cached(
+    what: str,
+    inputs: Sequence[np.ndarray],
+    compute: Callable[[], Sequence[np.ndarray]],
+    spec: Spec,
+) -> tuple[np.ndarray, ...]:
+    """The arrays ``compute()`` returns, laid out as ``spec`` says, from the cache when it holds them
+    for ``what`` on ``inputs``; computed (and stored) otherwise."""
+    directory = _dir
+    if directory is None:
+        return tuple(compute())
+    k = key(what, inputs)
+    path = directory / f"{what}-{k[:40]}.npz"
+    hit = _load(path, k, spec)
+    if hit is not None:
+        stats["hits"] += 1
+        return hit
+    stats["misses"] += 1
+    out = tuple(compute())
+    if [(n, a.dtype.str, a.shape) for (n, _, _), a in zip(spec, out, strict=True)] == [
+        (n, d, tuple(sh)) for n, d, sh in spec
+    ]:
+        _store(directory, path, k, [n for n, _, _ in spec], out)
+    else:  # not what the caller expects: computed each time, never stored
+        _note(f"spec:{what}", "estimator design cache: %s gave an unexpected layout; not cached", what)
+    return out
