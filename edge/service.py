@@ -75,6 +75,14 @@ def _open_frame_source(cfg, pipeline, bus=None):
     return LiveFrameSource(cfg.can, pipeline.decoder.frame_ids(), bus=bus)
 
 
+class _EstimatorPending:
+    """The pipeline's estimator while :meth:`EdgeService.start` opens the bus reader before designing
+    the real one; nothing is estimated before ``start`` returns, so a call here is a bug."""
+
+    def process(self, block):
+        raise RuntimeError("the estimator is not built yet (EdgeService.start has not finished)")
+
+
 class EdgeService:
     """Build with a config, :meth:`start`, then :meth:`run` until ``stop_event`` is set; :meth:`close`.
 
@@ -127,18 +135,22 @@ class EdgeService:
     # ------------------------------------------------------------------ life cycle
     def start(self) -> None:
         cfg = self.cfg
+        if self._pipeline is None:
+            from edge.estimate import design_cache
+            from edge.pipeline import Pipeline, make_estimator  # loads and checks the DBC
+
+            design_cache.configure_from(cfg)  # the estimator's design from the cache: no scipy.linalg import
+            # the bus reader starts as soon as the DBC gives the frame ids: frames wait in its bounded
+            # queue (counted drops if it overflows) while the estimator is designed and the store and
+            # Zenoh open, so start-up costs no frames; the estimator is in place before the loop runs
+            self.pipeline = self._pipeline = Pipeline(cfg, estimator=_EstimatorPending())
+            self.source = self._frame_source or _open_frame_source(cfg, self.pipeline, self._bus)
+            self.pipeline.estimator = make_estimator(cfg)
+        self.pipeline = self._pipeline
         st = cfg.store
         self.store = EventStore(self._store_path, retention_days=st.retention_days, max_events=st.max_events,
                                 busy_timeout=st.busy_timeout, retry_interval=st.retry_interval,
                                 pending_max=st.pending_max)
-        if self._pipeline is None:
-            from edge.estimate import design_cache
-            from edge.pipeline import Pipeline  # loads and checks the DBC
-
-            design_cache.configure_from(cfg)  # the estimator's design from the cache: no scipy.linalg import
-
-            self._pipeline = Pipeline(cfg)
-        self.pipeline = self._pipeline
         self.position = make_position_source(cfg, lambda: getattr(self.pipeline, "latest_fix", None))
         self.tracker = PositionTracker(self.position, stale_after=cfg.gps.stale_after)
         self.publisher = ZenohPublisher(cfg, self.store, overrides=self._zenoh_overrides)
@@ -151,7 +163,8 @@ class EdgeService:
         if self._estimates_path is not None:
             self._estimates_path.parent.mkdir(parents=True, exist_ok=True)
             self._estimates_fh = open(self._estimates_path, "w", encoding="utf-8")  # noqa: SIM115
-        self.source = self._frame_source or _open_frame_source(cfg, self.pipeline, self._bus)
+        if self.source is None:
+            self.source = self._frame_source or _open_frame_source(cfg, self.pipeline, self._bus)
         sd_notify("READY=1\nSTATUS=estimating")
         log.info("service ready: vehicle %s, store %s", cfg.zenoh.vehicle, self._store_path)
 
