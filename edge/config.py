@@ -86,9 +86,11 @@ class Origins:
     def __init__(self, default: str) -> None:
         self.default = default
         self.by_key: dict[str, str] = {}
+        self._file_for: dict[str | None, str] = {}  # answers of file_for since the last set()
 
     def set(self, key: str, source: str) -> None:
         """``key`` (and everything below it) now comes from ``source``."""
+        self._file_for.clear()
         below = (key + ".", key + "[")
         for k in [k for k in self.by_key if k.startswith(below)]:
             del self.by_key[k]
@@ -107,11 +109,15 @@ class Origins:
         key inside it."""
         if not key:
             return self.default
+        known = self._file_for.get(key)
+        if known is not None:
+            return known
         src = self.user_source(key)
         if src is None:
             below = [s for k, s in self.by_key.items() if k.startswith((key + ".", key + "["))]
             src = below[-1] if below else None
-        return src or self.default
+        self._file_for[key] = src = src or self.default
+        return src
 
 
 def _parent_key(key: str) -> str:
@@ -230,6 +236,18 @@ def _check_range(value: Any, meta: typing.Mapping[str, Any], key: str, file: str
         raise ConfigError(f"must be <= {hi}, got {shown(value)}", **where)
 
 
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def _type_hints(cls: type) -> dict[str, Any]:
+    """``get_type_hints(cls)``, evaluated once per class (the annotations are strings: evaluating them
+    was ~40 % of a config load)."""
+    hints = _HINTS.get(cls)
+    if hints is None:
+        hints = _HINTS[cls] = get_type_hints(cls)
+    return hints
+
+
 def from_mapping(cls: type[T], data: Any, *, key: str = "", file: str | Origins | None = None) -> T:
     """Build dataclass ``cls`` from a mapping, strictly (unknown keys and missing values fail).
 
@@ -243,7 +261,7 @@ def from_mapping(cls: type[T], data: Any, *, key: str = "", file: str | Origins 
             file=_file(file, key or None),
             key=key or None,
         )
-    hints = get_type_hints(cls)
+    hints = _type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted((k for k in data if k not in fields), key=str)
     if unknown:

@@ -3,7 +3,7 @@ read, and ``adhesion-edge replay`` of a short and a long log.
 
     python -m edge.bench startup                                     # this tree, 3 rounds, 60 s log
     python edge/bench/startup.py run [--tree DIR ...] [--rounds N] [--short LOG] [--long LOG]
-                                     [--cpu K] [--bytecode as-is|source|compiled]
+                                     [--log NAME=LOG ...] [--cpu K] [--bytecode as-is|source|compiled]
 
 Each measurement is a fresh ``python`` process with ``OPENBLAS_NUM_THREADS=1`` and
 ``PYTHONDONTWRITEBYTECODE=1``, pinned to one CPU (``--cpu``, default 0); the trees are taken in turn
@@ -223,6 +223,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--short", default=None, help="short candump log (default: a 60 s synthetic one)")
     p.add_argument("--long", default=None, help="long candump log (e.g. the 600 s synthetic one)")
+    p.add_argument("--log", action="append", default=[], metavar="NAME=LOG", help="more logs to replay")
     p.add_argument("--cpu", type=int, default=0)
     p.add_argument("--bytecode", choices=["as-is", "source", "compiled"], default="as-is")
     a = p.parse_args(argv[1:] if argv[:1] == ["startup"] else argv)
@@ -238,6 +239,9 @@ def main(argv: list[str] | None = None) -> dict:
         logs["short"] = a.short
         if a.long:
             logs["long"] = a.long
+        for item in a.log:
+            name, _, path = item.partition("=")
+            logs[name] = path
         s = measure(trees, a.rounds, logs, a.cpu, a.bytecode)
     finally:
         if tmp is not None:
