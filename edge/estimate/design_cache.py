@@ -22,7 +22,7 @@ computes exactly as without the cache and writes the file atomically (temporary 
 The cache is off until :func:`configure` names a directory (the service and the ``replay`` command do,
 from ``estimator.design_cache`` / ``estimator.design_cache_dir``); library use and the tests compute.
 A directory that cannot be created or written means "no cache" with the reason logged once, never an
-error.
+error. At most :data:`MAX_FILES` results are kept (the oldest removed when a new one is written).
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ log = logging.getLogger(__name__)
 
 FORMAT = 1  # bump when what is stored, or how it is keyed, changes
 SUBDIR = "estimator-design"
+MAX_FILES = 512  # a design is 7 files of ~1-3 kB; beyond this the oldest files are removed at a write
 
 _lock = threading.Lock()
 _dir: Path | None = None
@@ -159,10 +160,25 @@ def _store(directory: Path, path: Path, k: str, names: Sequence[str], arrays: Se
         except BaseException:
             Path(tmp).unlink(missing_ok=True)
             raise
+        _prune(directory)
     except OSError as exc:
         stats["write_failures"] += 1
         _note(f"write:{directory}", "estimator design cache not written in %s (%s): computing at each start",
               directory, exc.strerror or exc)
+
+
+def _prune(directory: Path) -> None:
+    """Keep at most :data:`MAX_FILES` results (the most recently written); a race with another process
+    pruning the same folder is harmless."""
+    try:
+        files = [(f.stat().st_mtime, f) for f in directory.glob("*.npz")]
+        if len(files) <= MAX_FILES:
+            return
+        files.sort()
+        for _, f in files[: len(files) - MAX_FILES]:
+            f.unlink(missing_ok=True)
+    except OSError as exc:
+        _note(f"prune:{directory}", "estimator design cache: cannot prune %s (%s)", directory, exc)
 
 
 def cached(

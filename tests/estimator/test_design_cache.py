@@ -187,3 +187,13 @@ def test_configured_from_the_config(tmp_path, monkeypatch):
         assert Path(tmp_path / "systemd" / design_cache.SUBDIR).is_dir()
     finally:
         design_cache.configure(None)
+
+
+def test_the_cache_keeps_at_most_max_files(cache_dir, monkeypatch):
+    monkeypatch.setattr(design_cache, "MAX_FILES", 5)
+    rng = np.random.default_rng(3)
+    for i in range(9):
+        M = rng.normal(size=(4, 4)) * 0.1
+        design_cache.cached("expm", [M], lambda M=M: (M * 2.0,), [("E", M.dtype.str, M.shape)])
+        os.utime(sorted(cache_dir.glob("*.npz"), key=lambda f: f.stat().st_mtime)[-1], (i, i))
+    assert sorted(int(f.stat().st_mtime) for f in cache_dir.glob("*.npz")) == [4, 5, 6, 7, 8]  # the newest
