@@ -15,9 +15,10 @@ it, timed from the shell's clock at exec (passed in) to two instants: **bus open
 bus is open (from then on every frame sent is kept: the kernel socket, or python-can's virtual
 channel, queues it for the reader thread; ``edge.sources.bus.open_bus`` returning), and **ready**,
 when ``start()`` has returned and the frame source has been asked for its first frame (the figure of
-``edge/bench/_compare.py start``). *replay*: ``adhesion-edge replay LOG`` of the tree (through
-``_compare.py cli``), wall time, user + system CPU and peak RSS of that process (``os.wait4``); the
-real-time factor is the log's span over the wall time.
+``edge/bench/_compare.py start``), each also as the process's CPU time (from exec; on a loaded
+machine the wall time mostly measures the other processes). *replay*: ``adhesion-edge replay LOG``
+of the tree (through ``_compare.py cli``), wall time, user + system CPU and peak RSS of that process
+(``os.wait4``); the real-time factor is the log's span over the wall (or the CPU) time.
 
 ``--bytecode``: ``as-is`` leaves the trees' ``__pycache__`` as they are; ``source`` removes the
 ``__pycache__`` folders under each tree's ``edge/`` first (every start compiles the project's
@@ -61,7 +62,7 @@ def child_service(t_exec: float) -> dict:
     def timed_open_bus(*args, **kwargs):
         bus = open_bus(*args, **kwargs)
         if not opened:
-            opened.append(time.time() - t_exec)
+            opened.extend((time.time() - t_exec, time.process_time()))
         return bus
 
     bus_module.open_bus = timed_open_bus
@@ -75,6 +76,7 @@ def child_service(t_exec: float) -> dict:
         svc.start()
         svc.source.get(timeout=0.0)
         ready = time.time() - t_exec
+        ready_cpu = time.process_time()
     finally:
         svc.close()
         for suffix in ("", "-wal", "-shm"):
@@ -82,6 +84,8 @@ def child_service(t_exec: float) -> dict:
     return {
         "bus_open_s": round(opened[0], 4) if opened else None,
         "ready_s": round(ready, 4),
+        "bus_open_cpu_s": round(opened[1], 4) if opened else None,  # CPU of the process (exec on)
+        "ready_cpu_s": round(ready_cpu, 4),
         "scipy_linalg_loaded": "scipy.linalg" in sys.modules,
     }
 
@@ -151,8 +155,11 @@ def measure(trees: list[Path], rounds: int, logs: dict[str, str], cpu: int, byte
                 svc = json.loads(text.strip().splitlines()[-1])
                 res.setdefault("service_bus_open_s", []).append(svc["bus_open_s"])
                 res.setdefault("service_ready_s", []).append(svc["ready_s"])
+                res.setdefault("service_bus_open_cpu_s", []).append(svc["bus_open_cpu_s"])
+                res.setdefault("service_ready_cpu_s", []).append(svc["ready_cpu_s"])
                 res.setdefault("scipy_linalg_loaded", []).append(svc["scipy_linalg_loaded"])
-                part = f"{tree.name}: bus open {svc['bus_open_s']:.3f} ready {svc['ready_s']:.3f}"
+                part = (f"{tree.name}: bus open {svc['bus_open_s']:.3f} ready {svc['ready_s']:.3f} "
+                        f"(CPU {svc['bus_open_cpu_s']:.3f} / {svc['ready_cpu_s']:.3f})")
                 for name, log in logs.items():
                     csv_out = out_dir / f"{tree.name}-{name}.csv"
                     cli = [py, str(tree / "edge" / "bench" / "_compare.py"), "cli", "--tree", str(tree), "--"]
@@ -194,7 +201,9 @@ def _print_summary(s: dict, trees: list[Path]) -> None:
           f"load {min(s['load_1min']):.2f}-{max(s['load_1min']):.2f}:")
     for t in trees:
         m = s[str(t)]
-        text = f"  {t}: service bus open {m['service_bus_open_s']:.3f} s, ready {m['service_ready_s']:.3f} s"
+        text = (f"  {t}: service bus open {m['service_bus_open_s']:.3f} s, "
+                f"ready {m['service_ready_s']:.3f} s "
+                f"(CPU {m['service_bus_open_cpu_s']:.3f} / {m['service_ready_cpu_s']:.3f} s)")
         text += " (scipy.linalg loaded)" if m["scipy_linalg_loaded"] else " (no scipy.linalg)"
         for name, span in s["log_span_s"].items():
             text += (f"; replay {name} ({span:.0f} s) wall {m[f'replay_{name}_wall_s']:.2f} s = "
