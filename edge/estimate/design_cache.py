@@ -10,7 +10,8 @@ of its input arrays, so each is kept in a ``.npz`` file named by a SHA-256 of
 * what is computed (the function and its options) and a format number,
 * every input array exactly (dtype, shape and bytes: the vehicle, the tuning and the step all reach the
   result only through these arrays),
-* the versions of Python, numpy and scipy and the machine's architecture (a different LAPACK build may
+* the versions of Python, numpy and scipy, the BLAS/LAPACK each links, the machine's architecture and
+  its CPU model and features (OpenBLAS picks its kernels by the CPU: another build or another CPU may
   round differently),
 
 and a hit returns the stored arrays: the bytes a computation on this machine with these libraries
@@ -103,12 +104,50 @@ def _note(tag: str, msg: str, *args) -> None:
         log.warning(msg, *args)
 
 
-def _environment() -> bytes:
-    import scipy  # already imported by edge.estimate.scipy_kernels; cheap, unlike scipy.linalg
+def _build(module) -> tuple:
+    """The BLAS/LAPACK a numpy or scipy build links (name and version), from its ``__config__``."""
+    try:
+        deps = module.__config__.CONFIG["Build Dependencies"]
+        return tuple((k, deps[k].get("name"), deps[k].get("version"))
+                     for k in ("blas", "lapack") if k in deps)
+    except Exception:  # noqa: BLE001 - an older layout: the library versions alone
+        return ()
 
-    return repr(
-        (FORMAT, sys.version_info[:3], np.__version__, scipy.__version__, platform.machine(), sys.byteorder)
-    ).encode()
+
+def _cpu() -> tuple:
+    """What OpenBLAS picks its kernels by: the CPU's model and features (``/proc/cpuinfo``, first CPU)
+    and ``OPENBLAS_CORETYPE``. A cache folder copied to another CPU then misses instead of giving
+    that CPU's rounding."""
+    keep = ("vendor_id", "model name", "flags", "Features", "CPU implementer", "CPU architecture",
+            "CPU variant", "CPU part", "cpu model", "isa")
+    lines = []
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            for line in fh:
+                if not line.strip():
+                    if lines:
+                        break
+                    continue
+                name = line.split(":", 1)[0].strip()
+                if name in keep:
+                    lines.append(line.strip())
+    except OSError:
+        pass
+    return (tuple(lines), os.environ.get("OPENBLAS_CORETYPE", ""))
+
+
+_ENV: bytes | None = None
+
+
+def _environment() -> bytes:
+    global _ENV
+    if _ENV is None:
+        import scipy  # already imported by edge.estimate.scipy_kernels; cheap, unlike scipy.linalg
+        import scipy.__config__  # noqa: F401 - a small generated module
+
+        _ENV = repr((FORMAT, sys.version_info[:3], np.__version__, scipy.__version__, _build(np),
+                     _build(scipy), platform.machine(), sys.byteorder, _cpu())).encode()
+    return _ENV
 
 
 def key(what: str, inputs: Sequence[np.ndarray]) -> str:

@@ -72,7 +72,9 @@ def test_a_hit_gives_the_computed_design_to_the_bit(cache_dir):
     assert from_cache.tobytes() == ConstantGainFilter(dm).run(u, z).tobytes()
 
 
-def test_the_key_covers_every_input(cache_dir):
+def test_the_key_covers_every_input(cache_dir, monkeypatch):
+    monkeypatch.delenv("OPENBLAS_CORETYPE", raising=False)
+    monkeypatch.setattr(design_cache, "_ENV", None)
     cfg = load_config()
     dm = wheelset_model(cfg.vehicle, 1, cfg.estimator.tuning, cfg.align.step)
     k = design_cache.key("steady_state", [dm.F, dm.H, dm.Q, dm.R])
@@ -83,6 +85,14 @@ def test_the_key_covers_every_input(cache_dir):
     assert design_cache.key("expm", [dm.F, dm.H, dm.Q, dm.R]) != k
     other = wheelset_model(cfg.vehicle, 1, cfg.estimator.tuning, cfg.align.step / 2)
     assert design_cache.key("steady_state", [other.F, other.H, other.Q, other.R]) != k
+    # and the machine: another OpenBLAS kernel choice is another key
+    monkeypatch.setattr(design_cache, "_ENV", None)
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "Prescott")
+    assert design_cache.key("steady_state", [dm.F, dm.H, dm.Q, dm.R]) != k
+    monkeypatch.setattr(design_cache, "_ENV", None)
+    monkeypatch.delenv("OPENBLAS_CORETYPE")
+    assert design_cache.key("steady_state", [dm.F, dm.H, dm.Q, dm.R]) == k
+    monkeypatch.setattr(design_cache, "_ENV", None)
 
 
 def test_a_hit_needs_no_scipy_linalg(tmp_path):
