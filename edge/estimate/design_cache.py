@@ -52,15 +52,20 @@ _warned: set[str] = set()
 stats = {"hits": 0, "misses": 0, "rejected": 0, "write_failures": 0}
 
 
-def default_dir() -> Path:
+def default_dir() -> Path | None:
     """``$CACHE_DIRECTORY`` (systemd's ``CacheDirectory=``), else ``$XDG_CACHE_HOME/adhesion-edge``, else
-    ``~/.cache/adhesion-edge``; with ``estimator-design`` under it."""
+    ``~/.cache/adhesion-edge``; with ``estimator-design`` under it. None when there is no home to
+    put it in."""
     systemd = os.environ.get("CACHE_DIRECTORY", "").split(":")[0]
     if systemd:
         return Path(systemd) / SUBDIR
     xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg) if xdg and Path(xdg).is_absolute() else Path.home() / ".cache"
-    return base / "adhesion-edge" / SUBDIR
+    if xdg and Path(xdg).is_absolute():
+        return Path(xdg) / "adhesion-edge" / SUBDIR
+    try:
+        return Path.home() / ".cache" / "adhesion-edge" / SUBDIR
+    except (RuntimeError, KeyError, OSError):  # no $HOME and no passwd entry
+        return None
 
 
 def configure(directory: str | Path | None) -> Path | None:
@@ -71,12 +76,13 @@ def configure(directory: str | Path | None) -> Path | None:
         _dir = None
         if directory is None:
             return None
-        path = Path(directory).expanduser()
         try:
+            path = Path(directory).expanduser()
             path.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
+        except (OSError, RuntimeError) as exc:  # RuntimeError: a '~' with no home
+            path = Path(directory)
             _note(f"mkdir:{path}", "estimator design cache off: cannot create %s (%s)", path,
-                  exc.strerror or exc)
+                  getattr(exc, "strerror", None) or exc)
             return None
         _dir = path
         return path
@@ -89,8 +95,14 @@ def configure_from(cfg) -> Path | None:
     if not est.design_cache:
         return configure(None)
     if est.design_cache_dir:
-        return configure(cfg.resolve(str(Path(est.design_cache_dir).expanduser())))
-    return configure(default_dir())
+        try:
+            return configure(cfg.resolve(str(Path(est.design_cache_dir).expanduser())))
+        except RuntimeError:  # a '~' with no home
+            return configure(cfg.resolve(est.design_cache_dir))
+    folder = default_dir()
+    if folder is None:
+        _note("nohome", "estimator design cache off: no $CACHE_DIRECTORY, $XDG_CACHE_HOME or home folder")
+    return configure(folder)
 
 
 def directory() -> Path | None:

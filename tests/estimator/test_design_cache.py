@@ -195,6 +195,15 @@ def test_configured_from_the_config(tmp_path, monkeypatch):
         monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
         assert design_cache.default_dir() == tmp_path / "xdg" / "adhesion-edge" / design_cache.SUBDIR
         assert Path(tmp_path / "systemd" / design_cache.SUBDIR).is_dir()
+        # no home folder at all (a system user without one): no cache, not an error
+        monkeypatch.delenv("XDG_CACHE_HOME")
+
+        def no_home(cls):
+            raise RuntimeError("Could not determine home directory.")
+
+        monkeypatch.setattr(Path, "home", classmethod(no_home))
+        assert design_cache.default_dir() is None
+        assert design_cache.configure_from(load_config()) is None
     finally:
         design_cache.configure(None)
 
