@@ -620,6 +620,7 @@ class BatchDecoder:
         self._plans = {
             k: _SamplePlan(sp) for k, sp in specs.items() if k in self.vector_keys and sp.kind == "sample"
         }
+        self._stack = _StackedTables(self, [specs[k] for k in self._keys.tolist()])
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()
@@ -673,6 +674,11 @@ class BatchDecoder:
         self._positions: tuple[np.ndarray, ...] | None = None
         self._pos_before = ref._position  # the last position of the chunks before (GNSS pairing)
         unknown_order = []
+        # the usual chunk (every id's times in order on the current timeline): every vectorisable id
+        # at once, in stacked arrays; otherwise (None) id by id below
+        stacked = self._stack.decode(s_idx, s_ts, s_len, s_words)
+        if stacked is not None:
+            pieces.extend(stacked)
         for b, e in zip(starts, ends, strict=True):
             if b >= e:
                 continue
@@ -683,6 +689,8 @@ class BatchDecoder:
                 unknown_order.append((int(idx[0]), key, idx.shape[0]))
                 continue
             if key in self.vector_keys:
+                if stacked is not None:
+                    continue  # decoded above
                 args = (spec, idx, s_ts[b:e], s_len[b:e], s_words[b:e])
                 if spec.kind == "gnss_motion":
                     deferred.append(args)  # pairs with the positions: decode those first
@@ -743,12 +751,14 @@ class BatchDecoder:
         keys = self._keys
         n = len(fa)
         if keys.shape[0] == 0 or n == 0:
+            self._pos, self._known = np.zeros(n, dtype=np.int64), np.zeros(n, dtype=bool)
             self._known_len = np.zeros(n, dtype=bool)
             self._node_code = np.zeros(n, dtype=np.int64)
             self._crc_ok = np.ones(n, dtype=bool)
             return
         pos = np.minimum(np.searchsorted(keys, fa.key), keys.shape[0] - 1)
         known = keys[pos] == fa.key
+        self._pos, self._known = pos, known
         self._known_len = known & (fa.length == self._spec_len[pos])
         self._node_code = self._spec_node[pos]
         crc0 = np.where(known, self._spec_crc0[pos], -1)
@@ -1034,3 +1044,288 @@ class BatchDecoder:
             hdop=last("HDOP"),
             satellites=int(sats) if sats is not None else None,
         )
+
+
+class _StackedTables:
+    """Per-id layouts of the vectorisable messages as tables indexed by the id's position in the
+    decoder's sorted keys, built once, so that a chunk's frames of every such id are checked and
+    decoded together in one pass of array operations (the per-id path of
+    :meth:`BatchDecoder._decode_id` has a fixed cost per id and call). The rules, their order and the
+    arithmetic are those of :meth:`BatchDecoder._decode_id`, which stays the reference and the path
+    for a chunk with any time-order event (a clock step, a frame back in time, a rebase)."""
+
+    def __init__(self, dec: BatchDecoder, specs: list[MessageSpec]) -> None:
+        self.dec = dec
+        ref = dec.ref
+        n = len(specs)
+        self.specs = specs
+        self.vec = np.array([sp.key in dec.vector_keys for sp in specs], dtype=bool)
+        self.sample = np.array([sp.key in dec.vector_keys and sp.kind == "sample" for sp in specs], dtype=bool)
+        self.length = np.array([sp.message.length for sp in specs], dtype=np.int64)
+        self.timeout = np.array([sp.timeout for sp in specs], dtype=float)
+        self.has_c = np.zeros(n, dtype=bool)
+        self.c_shift = np.zeros(n, dtype=np.uint64)
+        self.c_mask = np.zeros(n, dtype=np.uint64)
+        self.c_signed_half = np.zeros(n, dtype=np.int64)  # 0: unsigned
+        self.c_full = np.zeros(n, dtype=np.int64)
+        self.has_s = np.zeros(n, dtype=bool)
+        self.s_shift = np.zeros(n, dtype=np.uint64)
+        self.s_mask = np.zeros(n, dtype=np.uint64)
+        self.s_signed_half = np.zeros(n, dtype=np.int64)
+        self.s_full = np.zeros(n, dtype=np.int64)
+        self.node = np.full(n, -1, dtype=np.int64)
+        width = max([len(sp.channels) for sp in specs if sp.kind == "sample"] + [1])
+        self.width = width
+        self.shift = np.zeros((n, width), dtype=np.uint64)
+        self.mask = np.zeros((n, width), dtype=np.uint64)
+        self.signed = np.zeros((n, width), dtype=bool)
+        self.half = np.ones((n, width), dtype=np.int64)
+        self.full = np.zeros((n, width), dtype=np.int64)
+        self.scale = np.zeros((n, width))
+        self.offset = np.zeros((n, width))
+        self.lo = np.full((n, width), -np.inf)
+        self.hi = np.full((n, width), np.inf)
+        self.si = np.zeros((n, width))
+        self.col = np.full((n, width), 6, dtype=np.int64)  # 6: a padding column, dropped
+        self.valid = np.zeros((n, width), dtype=bool)
+        for i, sp in enumerate(specs):
+            if not self.vec[i]:
+                continue
+            if sp.counter is not None:
+                f = dec._sig_field(sp, sp.counter)
+                self.has_c[i] = True
+                self.c_shift[i], self.c_mask[i] = f.start, f.mask
+                self.c_signed_half[i] = 1 << (f.length - 1) if f.signed else 0
+                self.c_full[i] = 1 << f.length
+            if sp.kind != "sample":
+                continue
+            self.node[i] = dec.node_index[sp.node]
+            if sp.status is not None:
+                f = dec._sig_field(sp, sp.status)
+                self.has_s[i] = True
+                self.s_shift[i], self.s_mask[i] = f.start, f.mask
+                self.s_signed_half[i] = 1 << (f.length - 1) if f.signed else 0
+                self.s_full[i] = 1 << f.length
+            plan = dec._plans[sp.key]
+            w = len(plan.cols)
+            self.shift[i, :w], self.mask[i, :w] = plan.shift, plan.mask
+            self.signed[i, :w], self.half[i, :w], self.full[i, :w] = plan.signed, plan.half, plan.full
+            self.scale[i, :w], self.offset[i, :w] = plan.scale, plan.offset
+            self.lo[i, :w], self.hi[i, :w], self.si[i, :w] = plan.lo, plan.hi, plan.si
+            self.col[i, :w] = plan.cols
+            self.valid[i, :w] = True
+        self.any_signed = bool(self.signed.any())
+        # the order in which the per-id path visits the ids (key order, GNSS motion after the
+        # positions it pairs with): counts are made in it, so the log lines come in the same order
+        order = [i for i in range(n) if self.vec[i] and specs[i].kind != "gnss_motion"]
+        self.order = order + [i for i in range(n) if self.vec[i] and specs[i].kind == "gnss_motion"]
+        self.others = [i for i in self.order if not self.sample[i]]
+        self.ref = ref
+
+    def _counts(self, p: np.ndarray, reason: str, what: np.ndarray | None = None) -> None:
+        """Count ``reason`` per id over the frames of ids ``p`` (``what``: per-frame amounts)."""
+        if p.shape[0] == 0:
+            return
+        per = np.bincount(p, weights=what, minlength=len(self.specs))
+        ref = self.ref
+        for i in self.order:
+            k = int(per[i])
+            if k:
+                sp = self.specs[i]
+                ref.count(sp.node, reason, k, detail=f"({sp.message.name})")
+
+    def decode(self, s_idx: np.ndarray, s_ts: np.ndarray, s_len: np.ndarray, s_words: np.ndarray) -> list | None:
+        """Check and decode the chunk's frames of vectorisable ids (grouped by id, arrival order
+        within; ``s_*`` as in :meth:`BatchDecoder.decode`); the pieces, or None (nothing done, no
+        state touched) when any id's times are not simply in order on the current timeline."""
+        dec, ref = self.dec, self.ref
+        known = dec._known[s_idx]
+        pos = dec._pos[s_idx]
+        v = known & self.vec[pos]
+        if not v.all():
+            s_idx, s_ts, s_len, s_words, pos = s_idx[v], s_ts[v], s_len[v], s_words[v], pos[v]
+        if s_idx.shape[0] == 0:
+            return []
+        ok_len = s_len == self.length[pos]
+        fin = np.isfinite(s_ts)
+        crc_ok = dec._crc_ok[s_idx]
+        tl_ok = dec._tl_ok[s_idx]
+        keep = ok_len & fin & crc_ok & tl_ok
+        all_kept = bool(keep.all())
+        if all_kept:
+            idx, t, words, p = s_idx, s_ts, s_words, pos
+        else:
+            idx, t, words, p = s_idx[keep], s_ts[keep], s_words[keep], pos[keep]
+        m = t.shape[0]
+        # the ids' carried time and counter state (the per-frame decoder's _IdState objects)
+        present = np.unique(pos).tolist()
+        ids = ref._ids
+        nspec = len(self.specs)
+        last_ts = np.full(nspec, -np.inf)
+        st_gen = np.zeros(nspec, dtype=np.int64)
+        prev_c = np.full(nspec, -1, dtype=np.int64)
+        prev_c_ts = np.zeros(nspec)
+        states = {}
+        for i in present:
+            st = ids.get(self.specs[i].key)
+            if st is not None:
+                states[i] = st
+                if st.last_ts is not None:
+                    last_ts[i] = st.last_ts
+                st_gen[i] = st.gen
+                if st.last_counter is not None:
+                    prev_c[i] = st.last_counter
+                    prev_c_ts[i] = st.last_counter_ts
+        if m:
+            gen = dec._gen[idx]
+            first = np.empty(m, dtype=bool)
+            first[0] = True
+            np.not_equal(p[1:], p[:-1], out=first[1:])
+            back = np.empty(m, dtype=bool)
+            back[0] = False
+            np.less(t[1:], t[:-1], out=back[1:])
+            back &= ~first
+            if (
+                back.any()
+                or not np.array_equal(gen, st_gen[p])
+                or bool(np.any(t[first] < last_ts[p[first]]))
+            ):
+                return None  # a time-order event somewhere: the per-id path
+        # -- from here on the chunk is decoded here: count, update the state
+        if not all_kept:
+            self._counts(pos[~ok_len], "dlc")
+            self._counts(pos[ok_len & ~fin], "bad_timestamp")
+            self._counts(pos[ok_len & fin & ~crc_ok], "crc")  # crc_ok is True for ids without CRC
+        for i in present:
+            if i not in states:
+                states[i] = ids[self.specs[i].key] = _IdState()
+        if m == 0:
+            return []
+        last = np.empty(m, dtype=bool)
+        last[-1] = True
+        last[:-1] = first[1:]
+        li = np.flatnonzero(last)
+        for i, tt in zip(p[li].tolist(), t[li].tolist(), strict=True):
+            st = states[i]
+            st.last_ts, st.back_run = tt, 0
+        hc = self.has_c[p]
+        if hc.any():
+            c = ((words >> self.c_shift[p]) & self.c_mask[p]).astype(np.int64)
+            sh = self.c_signed_half[p]
+            if sh.any():
+                c = np.where((sh > 0) & (c >= sh), c - self.c_full[p], c)
+            step = np.empty(m, dtype=np.int64)
+            step[1:] = c[1:] - c[:-1]
+            resync = np.empty(m, dtype=bool)
+            resync[1:] = t[1:] - t[:-1] > self.timeout[p[1:]]
+            fi = np.flatnonzero(first)
+            pf = p[fi]
+            has_prev = prev_c[pf] >= 0
+            step[fi] = c[fi] - prev_c[pf]
+            resync[fi] = ~has_prev | (t[fi] - prev_c_ts[pf] > self.timeout[pf])
+            step %= COUNTER_MODULO
+            for i, cc, tt in zip(p[li].tolist(), c[li].tolist(), t[li].tolist(), strict=True):
+                if self.has_c[i]:
+                    st = states[i]
+                    st.last_counter, st.last_counter_ts = cc, tt
+            live = hc & ~resync
+            jump = live & (step > 1)
+            repeat = live & (step == 0)
+            if jump.any():
+                self._counts(p[jump], "counter_jump")
+                per = np.bincount(p[jump], weights=step[jump] - 1, minlength=nspec)
+                for i in self.order:
+                    if per[i]:
+                        ref.counts[self.specs[i].node]["lost_frames"] += int(per[i])
+            if repeat.any():
+                self._counts(p[repeat], "counter_repeat")
+                k = ~repeat
+                idx, t, words, p = idx[k], t[k], words[k], p[k]
+        if t.shape[0]:
+            tmax = float(t.max())
+            if ref.now is None or tmax > ref.now:
+                ref.now = tmax
+        pieces = []
+        smp = self.sample[p]
+        if smp.all():
+            piece = self._samples(idx, t, words, p)
+        else:
+            piece = self._samples(idx[smp], t[smp], words[smp], p[smp])
+            o = ~smp
+            pieces.extend(self._others(idx[o], t[o], words[o], p[o]))
+        if piece is not None:
+            pieces.insert(0, piece)
+        return pieces
+
+    def _others(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> list:
+        """Status and GNSS ids, one by one (few frames; the per-id rules of ``_decode_other``)."""
+        out = []
+        if not self.others:
+            return out
+        for i in self.others:
+            lo, hi = np.searchsorted(p, [i, i + 1])
+            if hi <= lo:
+                continue
+            piece = self.dec._decode_other(self.specs[i], idx[lo:hi], t[lo:hi], words[lo:hi])
+            if piece is not None:
+                out.append(piece)
+        return out
+
+    def _samples(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> tuple | None:
+        m = t.shape[0]
+        if m == 0:
+            return None
+        ref = self.ref
+        raw = ((words[:, None] >> self.shift[p]) & self.mask[p]).astype(np.int64)
+        if self.any_signed:
+            raw = np.where(self.signed[p] & (raw >= self.half[p]), raw - self.full[p], raw)
+        phys = raw * self.scale[p] + self.offset[p]
+        bad_nan = np.isnan(phys)
+        bad_rng = ((phys < self.lo[p]) | (phys > self.hi[p])) & ~bad_nan
+        good = ~bad_nan & ~bad_rng
+        if not good.all():
+            w = self.width
+            nspec = len(self.specs)
+            cell = (p[:, None] * w + np.arange(w)).ravel()
+            per_nan = np.bincount(cell[bad_nan.ravel()], minlength=nspec * w)
+            per_rng = np.bincount(cell[bad_rng.ravel()], minlength=nspec * w)
+            for i in self.order:
+                if not self.sample[i]:
+                    continue
+                sp = self.specs[i]
+                for j, ch in enumerate(sp.channels):
+                    nn, nr = int(per_nan[i * w + j]), int(per_rng[i * w + j])
+                    if nn:
+                        ref.count(sp.node, "nan", nn, detail=f"({sp.message.name}.{ch.signal.name})")
+                    if nr:
+                        ref.count(sp.node, "out_of_range", nr, detail=f"({sp.message.name}.{ch.signal.name})")
+        si = phys * self.si[p]
+        good &= self.valid[p]
+        vals = np.full((m, 7), np.nan)
+        rows = np.broadcast_to(np.arange(m)[:, None], good.shape)
+        vals[rows[good], self.col[p][good]] = si[good]
+        vals = vals[:, :6]
+        any_ok = good.any(axis=1)
+        all_ok = bool(any_ok.all())
+        pk = p if all_ok else p[any_ok]
+        acc = np.bincount(pk, minlength=len(self.specs))
+        for i in self.order:
+            if acc[i]:
+                ref.count(self.specs[i].node, "accepted", int(acc[i]))
+        if not all_ok:
+            idx, t, words, p, vals = idx[any_ok], t[any_ok], words[any_ok], p[any_ok], vals[any_ok]
+        hs = self.has_s[p]
+        if hs.any():
+            st = ((words >> self.s_shift[p]) & self.s_mask[p]).astype(np.int64)
+            sh = self.s_signed_half[p]
+            if sh.any():
+                st = np.where((sh > 0) & (st >= sh), st - self.s_full[p], st)
+            self.dec._status_pieces.append((idx[hs], st[hs]))
+        hc = self.has_c[p]
+        if hc.any():
+            c = ((words >> self.c_shift[p]) & self.c_mask[p]).astype(np.int64)
+            sh = self.c_signed_half[p]
+            if sh.any():
+                c = np.where((sh > 0) & (c >= sh), c - self.c_full[p], c)
+            self.dec._counter_pieces.append((idx[hc], c[hc]))
+        return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
