@@ -293,6 +293,31 @@ class PlausibilityGate:
         )
 
     # -------------------------------------------------------------- per log
+    def _tables(self) -> None:
+        """The per-node rule parameters as arrays indexed by node (row -1: a GNSS item), built once."""
+        nn = len(self.nodes)
+        self._t_lo = np.full((nn + 1, 6), -math.inf)
+        self._t_hi = np.full((nn + 1, 6), math.inf)
+        self._t_need = np.zeros((nn + 1, 6), dtype=bool)  # the gyro columns of the node's yaw rate
+        self._t_coef = np.zeros((nn + 1, 6))
+        self._t_has_yaw = np.zeros(nn + 1, dtype=bool)
+        for i, n in enumerate(self.nodes):
+            self._t_lo[i], self._t_hi[i] = self.sat_lo[n], self.sat_hi[n]
+            coef = self.yaw_coef.get(n)
+            if coef is not None:
+                self._t_has_yaw[i] = True
+                for c, k in coef.items():
+                    self._t_need[i, c] = True
+                    self._t_coef[i, c] = k
+        self._yaw_cols = sorted({c for coef in self.yaw_coef.values() for c in coef})
+        kmax = max([len(v) for v in self.peers.values()] + [1])
+        self._t_peers = np.full((nn + 1, kmax), -1, dtype=np.int64)
+        for i, n in enumerate(self.nodes):
+            for j, q in enumerate(self.peers.get(n, ())):
+                self._t_peers[i, j] = self.nodes.index(q)
+        self._t_rate = np.array(self._rate)
+        self._node_pos = {n: i for i, n in enumerate(self.nodes)}
+
     def check_arrays(
         self,
         ts: np.ndarray,
@@ -306,116 +331,170 @@ class PlausibilityGate:
         ``values`` (M, 6) NaN where an item has no value, ``status`` (M,) status nibble (0: none),
         ``counter`` (M,) rolling counter (-1: none).
         Returns (values with flagged samples set to NaN, mask of the items to keep).
+
+        Every node at once: the per-node parameters are tables indexed by the items' node, the
+        consistency check finds each peer's last valid yaw rate by a running maximum over the
+        arrival positions, and the gradient rule is judged for all node channels in one pass, with
+        the sequential rule (:func:`_grad_sequence`) run only on a node channel whose first sample
+        fails against the carried state or that has a violation.
         """
         m = ts.shape[0]
         keep = np.ones(m, dtype=bool)
         if not self.p.enabled or m == 0:
             return values, keep
-        values = values.copy()
-        counter = np.full(m, -1, dtype=np.int64) if counter is None else np.asarray(counter, dtype=np.int64)
-        had = (node_idx >= 0) & ~np.all(np.isnan(values), axis=1)
-        reason = np.zeros((m, 6), dtype=np.int8)  # 0 none, else 1 + REASONS index
+        if not hasattr(self, "_t_lo"):
+            self._tables()
         p = self.p
-        status = np.asarray(status, dtype=np.int64)
-        rows_of = {ni: np.flatnonzero(node_idx == ni) for ni in range(len(self.nodes))}
-        for ni, name in enumerate(self.nodes):
-            rows = rows_of[ni]
-            if rows.shape[0] == 0:
-                continue
-            v = values[rows]
-            st = status[rows]
-            present = ~np.isnan(v)
-            r = np.zeros(v.shape, dtype=np.int8)
-            fault = (st & p.fault_mask) != 0
+        nn = len(self.nodes)
+        ni = np.asarray(node_idx, dtype=np.int64)
+        ni_t = np.where(ni >= 0, ni, nn)  # GNSS items: the table row of no node
+        is_node = ni >= 0
+        present = ~np.isnan(values)
+        had = is_node & present.any(axis=1)
+        with np.errstate(invalid="ignore"):
+            full = (values <= self._t_lo[ni_t]) | (values >= self._t_hi[ni_t])
+            rng = np.abs(values) > self.limit
+        reason = np.where(full, np.int8(2), np.where(rng, np.int8(3), np.int8(0))).astype(np.int8)
+        st = np.asarray(status, dtype=np.int64)
+        if st.any():
             sat_a = (st & p.accel_saturated_mask) != 0
             sat_g = (st & p.gyro_saturated_mask) != 0
-            with np.errstate(invalid="ignore"):
-                full = (v <= self.sat_lo[name]) | (v >= self.sat_hi[name])
-                rng = np.abs(v) > self.limit
-            r[full] = 2
-            r[~full & rng] = 3
-            sat = np.zeros(v.shape, dtype=bool)
-            sat[:, :3] = sat_a[:, None]
-            sat[:, 3:] = sat_g[:, None]
-            r[sat] = 2
-            r[fault, :] = 1
-            r[~present] = 0
-            reason[rows] = r
+            reason[:, :3][sat_a] = 2
+            reason[:, 3:][sat_g] = 2
+            reason[(st & p.fault_mask) != 0] = 1
+        reason[~(present & is_node[:, None])] = 0
         # consistency: yaw rates from the samples that passed the status / value checks
+        need = self._t_need[ni_t]
+        yaw_ok = self._t_has_yaw[ni_t] & np.all(~need | (present & (reason == 0)), axis=1)
+        yi = np.flatnonzero(yaw_ok)
+        ny = ni[yi]
+        yt = ts[yi]
+        yaw = np.zeros(yi.shape[0])
+        if yi.shape[0]:
+            coef = self._t_coef[ny]
+            yv = values[yi]
+            for c in self._yaw_cols:  # the per-frame sum, term by term (a 0 term adds +0.0: no change)
+                yaw = yaw + np.where(need[yi, c], coef[:, c] * yv[:, c], 0.0)
         tol, age = p.yaw_rate_tolerance, p.consistency_age
-        yaw_rows: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        for ni, name in enumerate(self.nodes):
-            coef = self.yaw_coef.get(name)
-            rows = rows_of[ni]
-            if coef is None or rows.shape[0] == 0:
-                continue
-            cols = list(coef)
-            ok = np.all(~np.isnan(values[np.ix_(rows, cols)]) & (reason[np.ix_(rows, cols)] == 0), axis=1)
-            yr = rows[ok]
-            yaw = np.zeros(yr.shape[0])
-            for c, k in coef.items():
-                yaw = yaw + k * values[yr, c]
-            yaw_rows[name] = (yr, ts[yr], yaw)
-        for name, (yr, yt, yaw) in yaw_rows.items():
-            fresh = np.zeros(yr.shape[0], dtype=np.int64)
-            disagree = np.zeros(yr.shape[0], dtype=np.int64)
-            for peer in self.peers.get(name, ()):
-                if peer not in yaw_rows:
-                    continue
-                pr, pt, pyaw = yaw_rows[peer]
-                carried = self._yaw.get(peer)  # the peer's last valid yaw rate before these items
-                if carried is not None:  # (so that successive chunks judge as the whole log)
-                    pr = np.concatenate([[-1], pr])
-                    pt = np.concatenate([[carried[0]], pt])
-                    pyaw = np.concatenate([[carried[1]], pyaw])
-                if pr.shape[0] == 0:
-                    continue
-                j = np.searchsorted(pr, yr) - 1  # the peer's last valid item before this one
-                has = j >= 0
-                jj = np.maximum(j, 0)
-                f = has & (yt - pt[jj] <= age)
-                fresh += f
-                disagree += f & (np.abs(yaw - pyaw[jj]) > tol)
-            bad = (fresh >= p.min_peers) & (disagree == fresh)
+        ny_ = yi.shape[0]
+        if ny_:
+            # last[q, i]: the latest valid yaw item of node q at or before item i (-1: none here)
+            pos = np.arange(ny_)
+            last = np.maximum.accumulate(
+                np.where(ny[None, :] == np.arange(nn)[:, None], pos[None, :], -1), axis=1
+            )
+            peers = self._t_peers[ny]  # (Y, K), -1 padding
+            pq = np.maximum(peers, 0)
+            j = last[pq, pos[:, None]]
+            # the peer's value carried from before these items, where it has none earlier here
+            c_t = np.full(nn, np.nan)
+            c_y = np.full(nn, np.nan)
+            for q, (t0, y0) in self._yaw.items():
+                qi = self._node_pos.get(q)
+                if qi is not None:
+                    c_t[qi], c_y[qi] = t0, y0
+            jj = np.maximum(j, 0)
+            pt = np.where(j >= 0, yt[jj], c_t[pq])
+            pyaw = np.where(j >= 0, yaw[jj], c_y[pq])
+            real = (peers >= 0) & ~np.isnan(pt)
+            with np.errstate(invalid="ignore"):
+                f = real & (yt[:, None] - pt <= age)
+                d = f & (np.abs(yaw[:, None] - pyaw) > tol)
+            fresh = f.sum(axis=1)
+            bad = (fresh >= p.min_peers) & (d.sum(axis=1) == fresh)
             if bad.any():
-                for c in self.yaw_coef[name]:
-                    reason[yr[bad], c] = 4
+                rb = yi[bad]
+                sub = reason[rb]
+                sub[need[rb]] = 4
+                reason[rb] = sub
         # gradient, per node channel over what is left
-        ri = {r: i + 1 for i, r in enumerate(REASONS)}
-        for ni, name in enumerate(self.nodes):
-            rows = rows_of[ni]
-            if rows.shape[0] == 0:
-                continue
-            grads = self._grad[name]
-            rebased = 0
-            for c in range(6):
-                col = values[rows, c]
-                sel = ~np.isnan(col) & (reason[rows, c] == 0)
-                if not sel.any():
-                    continue
-                rr = rows[sel]
-                rej, reb = _grad_sequence(
-                    grads[c], col[sel], ts[rr], counter[rr], self.rate[c], self.step, p.gradient_gap
-                )
-                reason[rr[rej], c] = ri["gradient"]
-                rebased += reb
-            if rebased:
-                self.count(name, "gradient_rebase", rebased)
-            # count per reason
-            r = reason[rows]
+        ri_grad = REASONS.index("gradient") + 1
+        order = np.flatnonzero(is_node)
+        order = order[np.argsort(ni[order].astype(np.int16), kind="stable")]  # by node, arrival kept
+        mo = order.shape[0]
+        rebased = np.zeros(nn, dtype=np.int64)
+        if mo:
+            cnt_all = (
+                np.full(m, -1, dtype=np.int64) if counter is None else np.asarray(counter, dtype=np.int64)
+            )
+            vt = values[order].T  # (6, mo): channel-major, then node, then arrival
+            sel = ~np.isnan(vt) & (reason[order].T == 0)
+            fi = np.flatnonzero(sel)
+            if fi.shape[0]:
+                chan = fi // mo
+                col = fi - chan * mo
+                rows = order[col]
+                x = vt.ravel()[fi]
+                t = ts[rows]
+                node = ni[rows]
+                sid = chan * nn + node
+                k = fi.shape[0]
+                first = np.empty(k, dtype=bool)
+                first[0] = True
+                np.not_equal(sid[1:], sid[:-1], out=first[1:])
+                rate = self._t_rate[chan]
+                dt = t[1:] - t[:-1]
+                viol = np.empty(k, dtype=bool)
+                viol[0] = False
+                viol[1:] = (dt <= p.gradient_gap) & (np.abs(x[1:] - x[:-1]) > rate[1:] * np.maximum(dt, self.step))
+                viol &= ~first
+                fpos = np.flatnonzero(first)
+                ends = np.append(fpos[1:], k)
+                f_sid = sid[fpos].tolist()
+                grads = [self._grad[self.nodes[q % nn]][q // nn] for q in f_sid]
+                ref = np.array([np.nan if g.ref is None else g.ref for g in grads])
+                ref_t = np.array([g.ref_t for g in grads])
+                x0, t0 = x[fpos], t[fpos]
+                with np.errstate(invalid="ignore"):
+                    d0 = t0 - ref_t
+                    ok0 = np.isnan(ref) | (d0 > p.gradient_gap) | (
+                        np.abs(x0 - ref) <= rate[fpos] * np.maximum(d0, self.step)
+                    )
+                nviol = np.add.reduceat(viol, fpos) if k else np.zeros(0)
+                simple = ok0 & (nviol == 0)
+                last_x = x[ends - 1].tolist()
+                last_t = t[ends - 1].tolist()
+                rej_rows: list[np.ndarray] = []
+                rej_chan: list[np.ndarray] = []
+                gap, step = p.gradient_gap, self.step
+                rl = self._rate
+                for s_i, g in enumerate(grads):
+                    if simple[s_i]:
+                        g.ref, g.ref_t, g.rej = last_x[s_i], last_t[s_i], None
+                        continue
+                    b, e = int(fpos[s_i]), int(ends[s_i])
+                    q = f_sid[s_i]
+                    rej, reb = _grad_sequence(g, x[b:e], t[b:e], cnt_all[rows[b:e]], rl[q // nn], step, gap)
+                    if rej.any():
+                        rr = rows[b:e][rej]
+                        rej_rows.append(rr)
+                        rej_chan.append(np.full(rr.shape[0], q // nn))
+                    rebased[q % nn] += reb
+                if rej_rows:
+                    reason[np.concatenate(rej_rows), np.concatenate(rej_chan)] = ri_grad
+        # count per node: the rebases, then each reason
+        per = np.bincount(
+            (ni_t[:, None] * 6 + reason.astype(np.int64)).ravel(), minlength=(nn + 1) * 6
+        ).reshape(nn + 1, 6)
+        for q, name in enumerate(self.nodes):
+            if rebased[q]:
+                self.count(name, "gradient_rebase", int(rebased[q]))
             for i, rname in enumerate(REASONS):
-                n = int(np.count_nonzero(r == i + 1))
+                n = int(per[q, i + 1])
                 if n:
                     self.count(name, rname, n)
         flag = reason > 0
         if flag.any():
             self.flagged += int(flag.sum())
+            values = values.copy()
             values[flag] = np.nan
             keep = ~(had & np.all(np.isnan(values), axis=1))
-        # the sequential state after the log: the last valid yaw rate per node
-        for name, (yr, yt, yaw) in yaw_rows.items():
-            if yr.shape[0]:
-                self._yaw[name] = (float(yt[-1]), float(yaw[-1]))
+        # the sequential state after the items: the last valid yaw rate per node
+        if ny_:
+            lastpos = last[:, -1].tolist()
+            for q, lp in enumerate(lastpos):
+                if lp >= 0:
+                    self._yaw[self.nodes[q]] = (float(yt[lp]), float(yaw[lp]))
         return values, keep
 
 
