@@ -405,17 +405,67 @@ def align_arrays(
     return blocks, counters
 
 
-class _OpenSegment:
-    """What the chunked aligner carries of the open segment between chunks."""
+class _Series:
+    """The channels of every node as numbered series (node order, then channel), for the chunked
+    aligner's stacked state: ``sid[node, c]`` the series of channel ``c`` of node ``node`` (-1: the
+    node has no such channel; row -1: a GNSS item)."""
 
-    def __init__(self, ts: float, dt: float, cols: dict[str, list[int]]) -> None:
+    def __init__(self, p: _Params) -> None:
+        nn = len(p.nodes)
+        self.sid = np.full((nn + 1, 6), -1, dtype=np.int64)
+        self.node: list[int] = []
+        self.chan: list[int] = []
+        for i, n in enumerate(p.nodes):
+            for c in p.cols[n]:
+                self.sid[i, c] = len(self.node)
+                self.node.append(i)
+                self.chan.append(c)
+        self.n = len(self.node)
+        self.node_a = np.array(self.node, dtype=np.int64)
+        self.chan_a = np.array(self.chan, dtype=np.int64)
+        # the first series of each node (the nodes' quality flags are ORed over their series)
+        self.node_start = np.searchsorted(self.node_a, np.arange(nn))
+        self.every_node_has_series = all(len(p.cols[n]) for n in p.nodes)
+        self.names = list(p.nodes)
+
+
+class _OpenSegment:
+    """What the chunked aligner carries of the open segment between chunks.
+
+    Per node channel, the samples still needed (the last one at or before the next tick, and every
+    later one), stacked: ``s``/``v``/``sid`` flat, sorted by series and, within one, in arrival
+    (= time) order; the same for the GNSS speed."""
+
+    def __init__(self, ts: float, dt: float, series: _Series) -> None:
         self.k_first = self.k_next = math.ceil(ts / dt)
         self.now = ts
         empty = np.zeros(0)
-        # per node, per channel: the samples still needed (the last one at or before the next tick, and
-        # every later one); the same for the GNSS speed
-        self.tails = {n: {c: (empty, empty) for c in cs} for n, cs in cols.items()}
+        self.series = series
+        self.s = empty
+        self.v = empty
+        self.sid = np.zeros(0, dtype=np.int64)
         self.speed = (empty, empty)
+
+    @property
+    def tails(self) -> dict[str, dict[int, tuple[np.ndarray, np.ndarray]]]:
+        """The samples per node and channel (a copy, for hand-over to the streaming aligner)."""
+        sr = self.series
+        cut = np.searchsorted(self.sid, np.arange(sr.n + 1)).tolist()
+        out: dict[str, dict[int, tuple[np.ndarray, np.ndarray]]] = {n: {} for n in sr.names}
+        for q in range(sr.n):
+            out[sr.names[sr.node[q]]][sr.chan[q]] = (self.s[cut[q] : cut[q + 1]], self.v[cut[q] : cut[q + 1]])
+        return out
+
+    def set_tails(self, tails: dict[str, dict[int, tuple[np.ndarray, np.ndarray]]]) -> None:
+        sr = self.series
+        s, v, sid = [], [], []
+        for q in range(sr.n):
+            ts, vs = tails[sr.names[sr.node[q]]][sr.chan[q]]
+            s.append(np.asarray(ts, dtype=float))
+            v.append(np.asarray(vs, dtype=float))
+            sid.append(np.full(len(ts), q, dtype=np.int64))
+        if sr.n:
+            self.s, self.v, self.sid = np.concatenate(s), np.concatenate(v), np.concatenate(sid)
 
 
 def _append_monotone(tail: tuple[np.ndarray, np.ndarray], s: np.ndarray, v: np.ndarray) -> tuple:
@@ -447,15 +497,30 @@ def _keep_from(s: np.ndarray, v: np.ndarray, t_next: float) -> tuple[np.ndarray,
     return (s[cut:], v[cut:]) if cut else (s, v)
 
 
+def _first_tick_at_or_after(s: np.ndarray, dt: float) -> np.ndarray:
+    """The least integer ``k`` with ``k * dt >= s`` (the product as the ticks compute it), per sample:
+    a sample counts as "at or before" tick ``k`` exactly when this is ``<= k``."""
+    k = np.ceil(s / dt).astype(np.int64)
+    k -= (k - 1) * dt >= s  # the quotient may round up or down by one: settle it on the products
+    k += k * dt < s
+    return k
+
+
 class ChunkAligner:
     """The vectorised aligner, resumable: ``push`` the decoded items of successive chunks (arrays in
     arrival order, as :func:`align_arrays` takes them), get the ticks that are due after each; at the
     end ``flush``. Any split of the items gives the ticks, values, flags and counters of the streaming
     :class:`Aligner` (and of :func:`align_arrays`) on the same items; the memory carried is the open
-    segment's last samples (a few per channel), whatever the length of the input."""
+    segment's last samples (a few per channel), whatever the length of the input.
+
+    Every node channel is handled at once: the carried samples are one stacked array sorted by
+    channel series, new samples are merged into it with one stable sort, and the ticks' neighbours
+    are found for every series with one ``searchsorted`` on integer keys (series, first tick at or
+    after the sample), exact by construction; the interpolation is :func:`_apply`'s arithmetic."""
 
     def __init__(self, cfg: EdgeConfig) -> None:
         self.p = _Params(cfg)
+        self.series = _Series(self.p)
         self.counters = new_counters()
         self.seg: _OpenSegment | None = None
 
@@ -470,11 +535,9 @@ class ChunkAligner:
         if not a.active:
             self.seg = None
             return
-        seg = _OpenSegment(a.now, self.p.dt, self.p.cols)
+        seg = _OpenSegment(a.now, self.p.dt, self.series)
         seg.k_first, seg.k_next, seg.now = a.k_first, a.k_next, a.now
-        for n, chans in a.samples.items():
-            for c, (s, v) in chans.items():
-                seg.tails[n][c] = (np.array(s, dtype=float), np.array(v, dtype=float))
+        seg.set_tails(a.samples)
         seg.speed = (np.array(a.speed_s, dtype=float), np.array(a.speed_v, dtype=float))
         self.seg = seg
         a.active = False
@@ -507,21 +570,25 @@ class ChunkAligner:
             return []
         seg = self.seg
         starts, prev_max = _segments(ts, p.reset_gap, seg.now if seg is not None else None)
-        vals_t = np.ascontiguousarray(np.asarray(values, dtype=float).T)
+        values = np.asarray(values, dtype=float)
+        node_idx = np.asarray(node_idx)
+        out: list[AlignedBlock] = []
+        if seg is not None and not starts.any():  # the usual case: one open segment carries on
+            self._advance(out, ts, node_idx, values, speed, prev_max, False)
+            return out
         bounds = np.flatnonzero(starts).tolist()
         if not bounds or bounds[0] != 0:
             bounds = [0, *bounds]
         bounds.append(m)
-        out: list[AlignedBlock] = []
         for b, e in zip(bounds[:-1], bounds[1:], strict=True):
             new = bool(starts[b])
             if new:
                 if self.seg is not None:
                     self._close(out)
                     self.counters["time_backwards" if ts[b] < prev_max[b] else "gaps"] += 1
-                self.seg = _OpenSegment(float(ts[b]), p.dt, p.cols)
+                self.seg = _OpenSegment(float(ts[b]), p.dt, self.series)
                 self.counters["segments"] += 1
-            self._advance(out, ts[b:e], node_idx[b:e], vals_t[:, b:e], speed[b:e], prev_max[b:e], new)
+            self._advance(out, ts[b:e], node_idx[b:e], values[b:e], speed[b:e], prev_max[b:e], new)
         return out
 
     def flush(self) -> list[AlignedBlock]:
@@ -536,7 +603,7 @@ class ChunkAligner:
         seg = self.seg
         self._emit(out, seg, math.floor(seg.now / self.p.dt))
 
-    def _advance(self, out, seg_ts, seg_nodes, seg_vals_t, seg_speed, pm, new: bool) -> None:
+    def _advance(self, out, seg_ts, seg_nodes, seg_vals, seg_speed, pm, new: bool) -> None:
         p = self.p
         dt, lat = p.dt, p.latency
         seg = self.seg
@@ -548,26 +615,23 @@ class ChunkAligner:
         if n_late:
             self.counters["late"] += n_late
             keep = ~late
-            seg_ts, seg_nodes, seg_vals_t, seg_speed = (
-                seg_ts[keep], seg_nodes[keep], seg_vals_t[:, keep], seg_speed[keep]
-            )
-        # group the kept items by node, arrival order kept (int16 keys: numpy's radix sort)
-        order = np.argsort(seg_nodes.astype(np.int16), kind="stable")
-        kn_sorted = seg_nodes[order]
-        for ni, name in enumerate(p.nodes):
-            lo, hi = np.searchsorted(kn_sorted, [ni, ni + 1])
-            if hi <= lo:
-                continue
-            rows = order[lo:hi]
-            node_ts = seg_ts[rows]
-            node_vals = seg_vals_t[:, rows]
-            tails = seg.tails[name]
-            for c in p.cols[name]:
-                col = node_vals[c]
-                ok = ~np.isnan(col)
-                s, v, dropped = _append_monotone(tails[c], node_ts[ok], col[ok])
-                self.counters["late_channel"] += dropped
-                tails[c] = (s, v)
+            seg_ts, seg_nodes, seg_vals, seg_speed = seg_ts[keep], seg_nodes[keep], seg_vals[keep], seg_speed[keep]
+        # the new samples of every node channel (arrival order), merged into the carried ones
+        sr = self.series
+        sid_tab = sr.sid[seg_nodes]  # (m, 6); GNSS items: the last row, no series
+        have = (sid_tab >= 0) & ~np.isnan(seg_vals)
+        r, c = np.nonzero(have)
+        if r.shape[0]:
+            n_old = seg.s.shape[0]
+            all_s = np.concatenate([seg.s, seg_ts[r]])
+            all_v = np.concatenate([seg.v, seg_vals[r, c]])
+            all_sid = np.concatenate([seg.sid, sid_tab[r, c]])
+            order = np.argsort(all_sid.astype(np.int16), kind="stable")  # carried first, then arrival
+            s, v, sid = all_s[order], all_v[order], all_sid[order]
+            back = (s[1:] < s[:-1]) & (sid[1:] == sid[:-1])
+            if back.any():
+                s, v, sid = self._monotone(seg, seg_ts[r], seg_vals[r, c], sid_tab[r, c], n_old)
+            seg.s, seg.v, seg.sid = s, v, sid
         sp_ok = (seg_nodes < 0) & np.isfinite(seg_speed)
         if sp_ok.any():
             s, v, _ = _append_monotone(seg.speed, seg_ts[sp_ok], seg_speed[sp_ok])
@@ -578,28 +642,81 @@ class ChunkAligner:
                 seg.now = top
         self._emit(out, seg, math.floor((seg.now - lat) / dt))
 
+    def _monotone(self, seg: _OpenSegment, ns: np.ndarray, nv: np.ndarray, nsid: np.ndarray, n_old: int):
+        """The rare case of a sample older than one before it on its channel: series by series with
+        :func:`_append_monotone` (dropped and counted as ``late_channel``)."""
+        tails = seg.tails
+        sr = self.series
+        order = np.argsort(nsid, kind="stable")
+        ns, nv, nsid = ns[order], nv[order], nsid[order]
+        cut = np.searchsorted(nsid, np.arange(sr.n + 1)).tolist()
+        for q in range(sr.n):
+            if cut[q + 1] > cut[q]:
+                name, ch = sr.names[sr.node[q]], sr.chan[q]
+                s, v, dropped = _append_monotone(tails[name][ch], ns[cut[q] : cut[q + 1]], nv[cut[q] : cut[q + 1]])
+                self.counters["late_channel"] += dropped
+                tails[name][ch] = (s, v)
+        seg.set_tails(tails)
+        return seg.s, seg.v, seg.sid
+
     def _emit(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
         p = self.p
         if k_end < seg.k_next:
             return
+        sr = self.series
         k = np.arange(seg.k_next, k_end + 1, dtype=np.int64)
         t = k * p.dt
         nt = t.shape[0]
-        data, quality = {}, {}
-        for name in p.nodes:
-            arr = np.zeros((nt, 6))
-            q = np.zeros(nt, dtype=np.uint8)
-            prev_s, wts = None, None
-            for c, (s, v) in seg.tails[name].items():
-                if s.shape[0] == 0:
-                    q |= MISSING  # no sample at all in the segment: 0, MISSING
-                    continue
-                if wts is None or not (s is prev_s or np.array_equal(s, prev_s)):
-                    prev_s, wts = s, _weights(s, t, p.latency, p.hold)
-                arr[:, c] = _apply(v, wts)
-                q |= wts[-1]
-            data[name] = arr
-            quality[name] = q
+        t_next = (k_end + 1) * p.dt
+        S, V, SID = seg.s, seg.v, seg.sid
+        ns = S.shape[0]
+        nq = sr.n
+        lo_k = seg.k_next - 1
+        span = nt + 3  # keys: series * span + (first tick at or after the sample, clipped) - lo_k
+        if ns:
+            kk = np.clip(_first_tick_at_or_after(S, p.dt), lo_k, k_end + 2) - lo_k
+            keys = SID * span + kk
+        else:
+            keys = np.zeros(0, dtype=np.int64)
+        start = np.searchsorted(SID, np.arange(nq + 1))  # each series' first sample
+        n_q = (start[1:] - start[:-1])[:, None]
+        base = start[:-1, None]
+        # per series and tick (and t_next, for the pruning): samples at or before the tick
+        qk = np.arange(nq)[:, None] * span + (np.arange(nt + 1) + 1)[None, :]
+        J = np.searchsorted(keys, qk, side="right") - base  # (nq, nt + 1)
+        jnext = J[:, -1]
+        J = J[:, :-1]
+        if ns:
+            last = ns - 1
+            jp_i = np.minimum(base + np.maximum(J - 1, 0), last)
+            jn_i = np.minimum(base + np.minimum(J, np.maximum(n_q - 1, 0)), last)
+            s0, s1, v0, v1 = S[jp_i], S[jn_i], V[jp_i], V[jn_i]
+            has_prev = J > 0
+            has_next = (J < n_q) & (s1 <= t + p.latency)
+            interp = has_prev & has_next & (s1 - s0 <= p.hold)
+            hold_prev = ~interp & has_prev & (t - s0 <= p.hold)
+            hold_next = ~interp & ~hold_prev & has_next & (s1 - t <= p.hold)
+            from_prev = hold_prev | (~(interp | hold_prev | hold_next) & has_prev)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                w = (t - s0) / (s1 - s0)
+                lin = v0 + w * (v1 - v0)
+            val = np.where(interp, lin, np.where(from_prev, v0, np.where(hold_next, v1, 0.0)))
+            flag = np.where(interp, np.uint8(0), np.where(hold_prev | hold_next, np.uint8(HELD), np.uint8(MISSING)))
+        else:
+            val = np.zeros((nq, nt))
+            flag = np.full((nq, nt), MISSING, dtype=np.uint8)
+        nn = len(p.nodes)
+        arr = np.zeros((nn, nt, 6))
+        if nq:
+            arr[sr.node_a, :, sr.chan_a] = val
+        if nq and sr.every_node_has_series:
+            q = np.bitwise_or.reduceat(flag.astype(np.uint8), sr.node_start, axis=0)
+        else:
+            q = np.zeros((nn, nt), dtype=np.uint8)
+            for i in range(nq):
+                q[sr.node[i]] |= flag[i].astype(np.uint8)
+        data = {name: arr[i] for i, name in enumerate(p.nodes)}
+        quality = {name: q[i] for i, name in enumerate(p.nodes)}
         ss, sv = seg.speed
         spd = np.full(nt, np.nan)
         if ss.shape[0]:
@@ -613,11 +730,12 @@ class ChunkAligner:
         self.counters["resets"] += int(reset.sum())
         out.append(AlignedBlock(t=t, data=data, quality=quality, speed=spd, reset=reset))
         seg.k_next = k_end + 1
-        t_next = seg.k_next * p.dt
-        for tails in seg.tails.values():
-            for c, (s, v) in tails.items():
-                if s.shape[0] > 1:
-                    tails[c] = _keep_from(s, v, t_next)
+        # drop the samples no later tick can use (keep the last one at or before the next tick)
+        if ns:
+            cut = np.maximum(jnext - 1, 0)
+            if cut.any():
+                keep = (np.arange(ns) - start[SID]) >= cut[SID]
+                seg.s, seg.v, seg.sid = S[keep], V[keep], SID[keep]
         if ss.shape[0] > 1:
             seg.speed = _keep_from(ss, sv, t_next)
 
