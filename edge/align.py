@@ -506,6 +506,13 @@ def _first_tick_at_or_after(s: np.ndarray, dt: float) -> np.ndarray:
     return k
 
 
+# above these sizes a push's samples are appended, and its ticks computed, channel by channel (the
+# per-series Python cost is then small against the arrays, and the stacked arrays cost more memory
+# traffic); below, every channel at once. Both ways give the same bits.
+SERIES_WAY_ITEMS = 4096
+SERIES_WAY_TICKS = 200
+
+
 class ChunkAligner:
     """The vectorised aligner, resumable: ``push`` the decoded items of successive chunks (arrays in
     arrival order, as :func:`align_arrays` takes them), get the ticks that are due after each; at the
@@ -615,8 +622,47 @@ class ChunkAligner:
         if n_late:
             self.counters["late"] += n_late
             keep = ~late
-            seg_ts, seg_nodes, seg_vals, seg_speed = seg_ts[keep], seg_nodes[keep], seg_vals[keep], seg_speed[keep]
-        # the new samples of every node channel (arrival order), merged into the carried ones
+            seg_ts, seg_nodes, seg_vals = seg_ts[keep], seg_nodes[keep], seg_vals[keep]
+            seg_speed = seg_speed[keep]
+        if seg_ts.shape[0] > SERIES_WAY_ITEMS:
+            self._append_by_series(seg, seg_ts, seg_nodes, seg_vals)
+        else:
+            self._append_stacked(seg, seg_ts, seg_nodes, seg_vals)
+        sp_ok = (seg_nodes < 0) & np.isfinite(seg_speed)
+        if sp_ok.any():
+            s, v, _ = _append_monotone(seg.speed, seg_ts[sp_ok], seg_speed[sp_ok])
+            seg.speed = (s, v)
+        if seg_ts.shape[0]:
+            top = float(np.max(seg_ts))
+            if top > seg.now:
+                seg.now = top
+        self._emit(out, seg, math.floor((seg.now - lat) / dt))
+
+    def _append_by_series(self, seg: _OpenSegment, seg_ts, seg_nodes, seg_vals) -> None:
+        """New samples appended channel by channel (a large push: the per-series cost is small)."""
+        p = self.p
+        tails = seg.tails
+        order = np.argsort(seg_nodes.astype(np.int16), kind="stable")
+        kn_sorted = seg_nodes[order]
+        vals_t = seg_vals.T
+        for ni, name in enumerate(p.nodes):
+            lo, hi = np.searchsorted(kn_sorted, [ni, ni + 1])
+            if hi <= lo:
+                continue
+            rows = order[lo:hi]
+            node_ts = seg_ts[rows]
+            node_vals = vals_t[:, rows]
+            tl = tails[name]
+            for c in p.cols[name]:
+                col = node_vals[c]
+                ok = ~np.isnan(col)
+                s, v, dropped = _append_monotone(tl[c], node_ts[ok], col[ok])
+                self.counters["late_channel"] += dropped
+                tl[c] = (s, v)
+        seg.set_tails(tails)
+
+    def _append_stacked(self, seg: _OpenSegment, seg_ts, seg_nodes, seg_vals) -> None:
+        """New samples of every node channel (arrival order) merged into the carried ones at once."""
         sr = self.series
         sid_tab = sr.sid[seg_nodes]  # (m, 6); GNSS items: the last row, no series
         have = (sid_tab >= 0) & ~np.isnan(seg_vals)
@@ -632,15 +678,6 @@ class ChunkAligner:
             if back.any():
                 s, v, sid = self._monotone(seg, seg_ts[r], seg_vals[r, c], sid_tab[r, c], n_old)
             seg.s, seg.v, seg.sid = s, v, sid
-        sp_ok = (seg_nodes < 0) & np.isfinite(seg_speed)
-        if sp_ok.any():
-            s, v, _ = _append_monotone(seg.speed, seg_ts[sp_ok], seg_speed[sp_ok])
-            seg.speed = (s, v)
-        if seg_ts.shape[0]:
-            top = float(np.max(seg_ts))
-            if top > seg.now:
-                seg.now = top
-        self._emit(out, seg, math.floor((seg.now - lat) / dt))
 
     def _monotone(self, seg: _OpenSegment, ns: np.ndarray, nv: np.ndarray, nsid: np.ndarray, n_old: int):
         """The rare case of a sample older than one before it on its channel: series by series with
@@ -653,16 +690,73 @@ class ChunkAligner:
         for q in range(sr.n):
             if cut[q + 1] > cut[q]:
                 name, ch = sr.names[sr.node[q]], sr.chan[q]
-                s, v, dropped = _append_monotone(tails[name][ch], ns[cut[q] : cut[q + 1]], nv[cut[q] : cut[q + 1]])
+                b, e = cut[q], cut[q + 1]
+                s, v, dropped = _append_monotone(tails[name][ch], ns[b:e], nv[b:e])
                 self.counters["late_channel"] += dropped
                 tails[name][ch] = (s, v)
         seg.set_tails(tails)
         return seg.s, seg.v, seg.sid
 
     def _emit(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
-        p = self.p
         if k_end < seg.k_next:
             return
+        if k_end - seg.k_next + 1 > SERIES_WAY_TICKS:
+            self._emit_by_series(out, seg, k_end)
+        else:
+            self._emit_stacked(out, seg, k_end)
+
+    def _emit_by_series(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
+        """Ticks ``seg.k_next .. k_end`` channel by channel (many ticks: the per-series cost is small;
+        the channels of one message share their weights)."""
+        p = self.p
+        k = np.arange(seg.k_next, k_end + 1, dtype=np.int64)
+        t = k * p.dt
+        nt = t.shape[0]
+        data, quality = {}, {}
+        tails = seg.tails
+        for name in p.nodes:
+            arr = np.zeros((nt, 6))
+            q = np.zeros(nt, dtype=np.uint8)
+            prev_s, wts = None, None
+            for c, (s, v) in tails[name].items():
+                if s.shape[0] == 0:
+                    q |= MISSING  # no sample at all in the segment: 0, MISSING
+                    continue
+                if wts is None or not (s is prev_s or np.array_equal(s, prev_s)):
+                    prev_s, wts = s, _weights(s, t, p.latency, p.hold)
+                arr[:, c] = _apply(v, wts)
+                q |= wts[-1]
+            data[name] = arr
+            quality[name] = q
+        ss, sv = seg.speed
+        spd = self._speed_at(ss, sv, t)
+        reset = k == seg.k_first
+        self.counters["ticks"] += nt
+        self.counters["resets"] += int(reset.sum())
+        out.append(AlignedBlock(t=t, data=data, quality=quality, speed=spd, reset=reset))
+        seg.k_next = k_end + 1
+        t_next = seg.k_next * p.dt
+        for tl in tails.values():
+            for c, (s, v) in tl.items():
+                if s.shape[0] > 1:
+                    tl[c] = _keep_from(s, v, t_next)
+        seg.set_tails(tails)
+        if ss.shape[0] > 1:
+            seg.speed = _keep_from(ss, sv, t_next)
+
+    def _speed_at(self, ss: np.ndarray, sv: np.ndarray, t: np.ndarray) -> np.ndarray:
+        spd = np.full(t.shape[0], np.nan)
+        if ss.shape[0]:
+            j = np.searchsorted(ss, t, side="right")
+            okj = j > 0
+            jj = np.maximum(j - 1, 0)
+            fresh = okj & (t - ss[jj] <= self.p.stale_after)
+            spd[fresh] = sv[jj][fresh]
+        return spd
+
+    def _emit_stacked(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
+        """Ticks ``seg.k_next .. k_end`` for every node channel at once."""
+        p = self.p
         sr = self.series
         k = np.arange(seg.k_next, k_end + 1, dtype=np.int64)
         t = k * p.dt
@@ -692,7 +786,7 @@ class ChunkAligner:
             jn_i = np.minimum(base + np.minimum(J, np.maximum(n_q - 1, 0)), last)
             s0, s1, v0, v1 = S[jp_i], S[jn_i], V[jp_i], V[jn_i]
             has_prev = J > 0
-            has_next = (J < n_q) & (s1 <= t + p.latency)
+            has_next = (n_q > J) & (s1 <= t + p.latency)
             interp = has_prev & has_next & (s1 - s0 <= p.hold)
             hold_prev = ~interp & has_prev & (t - s0 <= p.hold)
             hold_next = ~interp & ~hold_prev & has_next & (s1 - t <= p.hold)
@@ -701,7 +795,8 @@ class ChunkAligner:
                 w = (t - s0) / (s1 - s0)
                 lin = v0 + w * (v1 - v0)
             val = np.where(interp, lin, np.where(from_prev, v0, np.where(hold_next, v1, 0.0)))
-            flag = np.where(interp, np.uint8(0), np.where(hold_prev | hold_next, np.uint8(HELD), np.uint8(MISSING)))
+            held = np.where(hold_prev | hold_next, np.uint8(HELD), np.uint8(MISSING))
+            flag = np.where(interp, np.uint8(0), held)
         else:
             val = np.zeros((nq, nt))
             flag = np.full((nq, nt), MISSING, dtype=np.uint8)
@@ -718,13 +813,7 @@ class ChunkAligner:
         data = {name: arr[i] for i, name in enumerate(p.nodes)}
         quality = {name: q[i] for i, name in enumerate(p.nodes)}
         ss, sv = seg.speed
-        spd = np.full(nt, np.nan)
-        if ss.shape[0]:
-            j = np.searchsorted(ss, t, side="right")
-            okj = j > 0
-            jj = np.maximum(j - 1, 0)
-            fresh = okj & (t - ss[jj] <= p.stale_after)
-            spd[fresh] = sv[jj][fresh]
+        spd = self._speed_at(ss, sv, t)
         reset = k == seg.k_first
         self.counters["ticks"] += nt
         self.counters["resets"] += int(reset.sum())

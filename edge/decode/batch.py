@@ -329,6 +329,9 @@ def read_frames(path: str | Path) -> FrameArrays:
     return arrays_from_messages(msgs, frames.stats)
 
 
+# a chunk of up to this many frames is decoded with every id at once (_StackedTables: its cost is the
+# number of array operations); a larger one id by id (fewer passes over large arrays): same results
+STACKED_MAX_FRAMES = 4096
 CHUNK_FRAMES = 1 << 16  # frames per chunk of the streaming replay (~27 s of the default 6-node bus)
 _CANDUMP_LINE_BYTES = 48  # a typical candump -L line, to turn CHUNK_FRAMES into bytes to read
 
@@ -674,9 +677,9 @@ class BatchDecoder:
         self._positions: tuple[np.ndarray, ...] | None = None
         self._pos_before = ref._position  # the last position of the chunks before (GNSS pairing)
         unknown_order = []
-        # the usual chunk (every id's times in order on the current timeline): every vectorisable id
-        # at once, in stacked arrays; otherwise (None) id by id below
-        stacked = self._stack.decode(s_idx, s_ts, s_len, s_words)
+        # the usual chunk of up to STACKED_MAX_FRAMES frames (every id's times in order on the current
+        # timeline): every vectorisable id at once, in stacked arrays; otherwise id by id below
+        stacked = self._stack.decode(s_idx, s_ts, s_len, s_words) if n <= STACKED_MAX_FRAMES else None
         if stacked is not None:
             pieces.extend(stacked)
         for b, e in zip(starts, ends, strict=True):
@@ -1060,7 +1063,7 @@ class _StackedTables:
         n = len(specs)
         self.specs = specs
         self.vec = np.array([sp.key in dec.vector_keys for sp in specs], dtype=bool)
-        self.sample = np.array([sp.key in dec.vector_keys and sp.kind == "sample" for sp in specs], dtype=bool)
+        self.sample = self.vec & np.array([sp.kind == "sample" for sp in specs], dtype=bool)
         self.length = np.array([sp.message.length for sp in specs], dtype=np.int64)
         self.timeout = np.array([sp.timeout for sp in specs], dtype=float)
         self.has_c = np.zeros(n, dtype=bool)
@@ -1134,7 +1137,9 @@ class _StackedTables:
                 sp = self.specs[i]
                 ref.count(sp.node, reason, k, detail=f"({sp.message.name})")
 
-    def decode(self, s_idx: np.ndarray, s_ts: np.ndarray, s_len: np.ndarray, s_words: np.ndarray) -> list | None:
+    def decode(
+        self, s_idx: np.ndarray, s_ts: np.ndarray, s_len: np.ndarray, s_words: np.ndarray
+    ) -> list | None:
         """Check and decode the chunk's frames of vectorisable ids (grouped by id, arrival order
         within; ``s_*`` as in :meth:`BatchDecoder.decode`); the pieces, or None (nothing done, no
         state touched) when any id's times are not simply in order on the current timeline."""

@@ -58,6 +58,8 @@ ACCEL = (0, 1, 2)
 GYRO = (3, 4, 5)
 
 CountFn = Callable[..., None]  # count(node, reason, n)
+_NO_YAW = (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
+STACKED_MAX_ITEMS = 4096  # check_arrays: every node at once up to this many items, node by node above
 
 
 class TimelineGuard:
@@ -332,12 +334,30 @@ class PlausibilityGate:
         ``counter`` (M,) rolling counter (-1: none).
         Returns (values with flagged samples set to NaN, mask of the items to keep).
 
-        Every node at once: the per-node parameters are tables indexed by the items' node, the
-        consistency check finds each peer's last valid yaw rate by a running maximum over the
-        arrival positions, and the gradient rule is judged for all node channels in one pass, with
-        the sequential rule (:func:`_grad_sequence`) run only on a node channel whose first sample
-        fails against the carried state or that has a violation.
+        Up to :data:`STACKED_MAX_ITEMS` items every node at once (:meth:`_check_stacked`: a small
+        call's cost is its number of array operations), above that node by node
+        (:meth:`_check_by_node`: fewer passes over large arrays); the two give the same results.
         """
+        m = ts.shape[0]
+        if not self.p.enabled or m == 0:
+            return values, np.ones(m, dtype=bool)
+        if m <= STACKED_MAX_ITEMS:
+            return self._check_stacked(ts, node_idx, values, status, counter)
+        return self._check_by_node(ts, node_idx, values, status, counter)
+
+    def _check_stacked(
+        self,
+        ts: np.ndarray,
+        node_idx: np.ndarray,
+        values: np.ndarray,
+        status: np.ndarray,
+        counter: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`check_arrays` for every node at once: the per-node parameters are tables indexed
+        by the items' node, the consistency check finds each peer's last valid yaw rate by a running
+        maximum over the arrival positions, and the gradient rule is judged for all node channels in
+        one pass, with the sequential rule (:func:`_grad_sequence`) run only on a node channel whose
+        first sample fails against the carried state or that has a violation."""
         m = ts.shape[0]
         keep = np.ones(m, dtype=bool)
         if not self.p.enabled or m == 0:
@@ -436,7 +456,8 @@ class PlausibilityGate:
                 dt = t[1:] - t[:-1]
                 viol = np.empty(k, dtype=bool)
                 viol[0] = False
-                viol[1:] = (dt <= p.gradient_gap) & (np.abs(x[1:] - x[:-1]) > rate[1:] * np.maximum(dt, self.step))
+                lim = rate[1:] * np.maximum(dt, self.step)
+                viol[1:] = (dt <= p.gradient_gap) & (np.abs(x[1:] - x[:-1]) > lim)
                 viol &= ~first
                 fpos = np.flatnonzero(first)
                 ends = np.append(fpos[1:], k)
@@ -495,6 +516,123 @@ class PlausibilityGate:
             for q, lp in enumerate(lastpos):
                 if lp >= 0:
                     self._yaw[self.nodes[q]] = (float(yt[lp]), float(yaw[lp]))
+        return values, keep
+
+    def _check_by_node(
+        self,
+        ts: np.ndarray,
+        node_idx: np.ndarray,
+        values: np.ndarray,
+        status: np.ndarray,
+        counter: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`check_arrays` node by node (many items: the per-node cost is small)."""
+        m = ts.shape[0]
+        keep = np.ones(m, dtype=bool)
+        values = values.copy()
+        counter = np.full(m, -1, dtype=np.int64) if counter is None else np.asarray(counter, dtype=np.int64)
+        had = (node_idx >= 0) & ~np.all(np.isnan(values), axis=1)
+        reason = np.zeros((m, 6), dtype=np.int8)  # 0 none, else 1 + REASONS index
+        p = self.p
+        status = np.asarray(status, dtype=np.int64)
+        rows_of = {ni: np.flatnonzero(node_idx == ni) for ni in range(len(self.nodes))}
+        for ni, name in enumerate(self.nodes):
+            rows = rows_of[ni]
+            if rows.shape[0] == 0:
+                continue
+            v = values[rows]
+            st = status[rows]
+            present = ~np.isnan(v)
+            r = np.zeros(v.shape, dtype=np.int8)
+            fault = (st & p.fault_mask) != 0
+            sat_a = (st & p.accel_saturated_mask) != 0
+            sat_g = (st & p.gyro_saturated_mask) != 0
+            with np.errstate(invalid="ignore"):
+                full = (v <= self.sat_lo[name]) | (v >= self.sat_hi[name])
+                rng = np.abs(v) > self.limit
+            r[full] = 2
+            r[~full & rng] = 3
+            sat = np.zeros(v.shape, dtype=bool)
+            sat[:, :3] = sat_a[:, None]
+            sat[:, 3:] = sat_g[:, None]
+            r[sat] = 2
+            r[fault, :] = 1
+            r[~present] = 0
+            reason[rows] = r
+        # consistency: yaw rates from the samples that passed the status / value checks
+        tol, age = p.yaw_rate_tolerance, p.consistency_age
+        yaw_rows: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        for ni, name in enumerate(self.nodes):
+            coef = self.yaw_coef.get(name)
+            rows = rows_of[ni]
+            if coef is None or rows.shape[0] == 0:
+                continue
+            cols = list(coef)
+            ok = np.all(~np.isnan(values[np.ix_(rows, cols)]) & (reason[np.ix_(rows, cols)] == 0), axis=1)
+            yr = rows[ok]
+            yaw = np.zeros(yr.shape[0])
+            for c, k in coef.items():
+                yaw = yaw + k * values[yr, c]
+            yaw_rows[name] = (yr, ts[yr], yaw)
+        for name, (yr, yt, yaw) in yaw_rows.items():
+            fresh = np.zeros(yr.shape[0], dtype=np.int64)
+            disagree = np.zeros(yr.shape[0], dtype=np.int64)
+            for peer in self.peers.get(name, ()):
+                # a peer without items here still has its carried value (as in the per-frame path)
+                pr, pt, pyaw = yaw_rows.get(peer, _NO_YAW)
+                carried = self._yaw.get(peer)  # the peer's last valid yaw rate before these items
+                if carried is not None:  # (so that successive chunks judge as the whole log)
+                    pr = np.concatenate([[-1], pr])
+                    pt = np.concatenate([[carried[0]], pt])
+                    pyaw = np.concatenate([[carried[1]], pyaw])
+                if pr.shape[0] == 0:
+                    continue
+                j = np.searchsorted(pr, yr) - 1  # the peer's last valid item before this one
+                has = j >= 0
+                jj = np.maximum(j, 0)
+                f = has & (yt - pt[jj] <= age)
+                fresh += f
+                disagree += f & (np.abs(yaw - pyaw[jj]) > tol)
+            bad = (fresh >= p.min_peers) & (disagree == fresh)
+            if bad.any():
+                for c in self.yaw_coef[name]:
+                    reason[yr[bad], c] = 4
+        # gradient, per node channel over what is left
+        ri = {r: i + 1 for i, r in enumerate(REASONS)}
+        for ni, name in enumerate(self.nodes):
+            rows = rows_of[ni]
+            if rows.shape[0] == 0:
+                continue
+            grads = self._grad[name]
+            rebased = 0
+            for c in range(6):
+                col = values[rows, c]
+                sel = ~np.isnan(col) & (reason[rows, c] == 0)
+                if not sel.any():
+                    continue
+                rr = rows[sel]
+                rej, reb = _grad_sequence(
+                    grads[c], col[sel], ts[rr], counter[rr], self.rate[c], self.step, p.gradient_gap
+                )
+                reason[rr[rej], c] = ri["gradient"]
+                rebased += reb
+            if rebased:
+                self.count(name, "gradient_rebase", rebased)
+            # count per reason
+            r = reason[rows]
+            for i, rname in enumerate(REASONS):
+                n = int(np.count_nonzero(r == i + 1))
+                if n:
+                    self.count(name, rname, n)
+        flag = reason > 0
+        if flag.any():
+            self.flagged += int(flag.sum())
+            values[flag] = np.nan
+            keep = ~(had & np.all(np.isnan(values), axis=1))
+        # the sequential state after the log: the last valid yaw rate per node
+        for name, (yr, yt, yaw) in yaw_rows.items():
+            if yr.shape[0]:
+                self._yaw[name] = (float(yt[-1]), float(yaw[-1]))
         return values, keep
 
 
