@@ -768,7 +768,7 @@ class ChunkAligner:
         lo_k = seg.k_next - 1
         span = nt + 3  # keys: series * span + (first tick at or after the sample, clipped) - lo_k
         if ns:
-            kk = np.clip(_first_tick_at_or_after(S, p.dt), lo_k, k_end + 2) - lo_k
+            kk = np.minimum(np.maximum(_first_tick_at_or_after(S, p.dt), lo_k), k_end + 2) - lo_k
             keys = SID * span + kk
         else:
             keys = np.zeros(0, dtype=np.int64)

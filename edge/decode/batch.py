@@ -803,6 +803,9 @@ class BatchDecoder:
 
     def _staleness(self, ts: np.ndarray, node_idx: np.ndarray) -> None:
         ref = self.ref
+        if ts.shape[0] <= STACKED_MAX_FRAMES:
+            self._staleness_stacked(ts, node_idx)
+            return
         for name, ni in self.node_index.items():
             t = ts[node_idx == ni]
             if t.shape[0] == 0:
@@ -814,6 +817,41 @@ class BatchDecoder:
             if stale:
                 ref.count(name, "stale", stale)
             ref.last_seen[name] = float(t[-1])
+
+    def _staleness_stacked(self, ts: np.ndarray, node_idx: np.ndarray) -> None:
+        """:meth:`_staleness` for every node at once (the gaps between a node's successive items,
+        the first against the node's last item before)."""
+        ref = self.ref
+        names = list(self.node_index)
+        nn = len(names)
+        rows = np.flatnonzero(node_idx >= 0)
+        if rows.shape[0] == 0:
+            return
+        rows = rows[np.argsort(node_idx[rows].astype(np.int16), kind="stable")]
+        nd = node_idx[rows]
+        t = ts[rows]
+        m = t.shape[0]
+        first = np.empty(m, dtype=bool)
+        first[0] = True
+        np.not_equal(nd[1:], nd[:-1], out=first[1:])
+        prev = np.empty(m)
+        prev[1:] = t[:-1]
+        before = np.array([np.nan if (x := ref.last_seen.get(n)) is None else x for n in names])
+        prev[first] = before[nd[first]]
+        timeout = np.array([ref.timeouts.get(n, np.inf) for n in names])
+        with np.errstate(invalid="ignore"):
+            stale = t - prev > timeout[nd]
+        per = np.bincount(nd[stale], minlength=nn).tolist()
+        last = np.empty(m, dtype=bool)
+        last[-1] = True
+        last[:-1] = first[1:]
+        tail = dict(zip(nd[last].tolist(), t[last].tolist(), strict=True))
+        for ni, name in enumerate(names):
+            if ni not in tail:
+                continue
+            if per[ni]:
+                ref.count(name, "stale", per[ni])
+            ref.last_seen[name] = tail[ni]
 
     def _decode_rare(self, fa: FrameArrays, idx: np.ndarray) -> tuple:
         ref = self.ref
