@@ -509,8 +509,8 @@ def _first_tick_at_or_after(s: np.ndarray, dt: float) -> np.ndarray:
 # above these sizes a push's samples are appended, and its ticks computed, channel by channel (the
 # per-series Python cost is then small against the arrays, and the stacked arrays cost more memory
 # traffic); below, every channel at once. Both ways give the same bits.
-SERIES_WAY_ITEMS = 4096
-SERIES_WAY_TICKS = 200
+SERIES_WAY_ITEMS = 6144
+SERIES_WAY_TICKS = 500
 
 
 class ChunkAligner:

@@ -331,7 +331,7 @@ def read_frames(path: str | Path) -> FrameArrays:
 
 # a chunk of up to this many frames is decoded with every id at once (_StackedTables: its cost is the
 # number of array operations); a larger one id by id (fewer passes over large arrays): same results
-STACKED_MAX_FRAMES = 4096
+STACKED_MAX_FRAMES = 8192
 CHUNK_FRAMES = 1 << 16  # frames per chunk of the streaming replay (~27 s of the default 6-node bus)
 _CANDUMP_LINE_BYTES = 48  # a typical candump -L line, to turn CHUNK_FRAMES into bytes to read
 

@@ -59,7 +59,7 @@ GYRO = (3, 4, 5)
 
 CountFn = Callable[..., None]  # count(node, reason, n)
 _NO_YAW = (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
-STACKED_MAX_ITEMS = 4096  # check_arrays: every node at once up to this many items, node by node above
+STACKED_MAX_ITEMS = 8192  # check_arrays: every node at once up to this many items, node by node above
 
 
 class TimelineGuard:
