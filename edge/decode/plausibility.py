@@ -58,7 +58,7 @@ ACCEL = (0, 1, 2)
 GYRO = (3, 4, 5)
 
 CountFn = Callable[..., None]  # count(node, reason, n)
-_NO_YAW = (np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
+_NO_YAW = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
 STACKED_MAX_ITEMS = 8192  # check_arrays: every node at once up to this many items, node by node above
 
 
@@ -526,60 +526,67 @@ class PlausibilityGate:
         status: np.ndarray,
         counter: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`check_arrays` node by node (many items: the per-node cost is small)."""
+        """:meth:`check_arrays` node by node (many items: the per-node cost is small), on the items
+        sorted by node once (arrival order kept within a node), so that every node's items are a
+        contiguous slice."""
         m = ts.shape[0]
         keep = np.ones(m, dtype=bool)
-        values = values.copy()
-        counter = np.full(m, -1, dtype=np.int64) if counter is None else np.asarray(counter, dtype=np.int64)
-        had = (node_idx >= 0) & ~np.all(np.isnan(values), axis=1)
-        reason = np.zeros((m, 6), dtype=np.int8)  # 0 none, else 1 + REASONS index
+        nn = len(self.nodes)
+        ni_all = np.asarray(node_idx)
+        order = np.argsort(ni_all.astype(np.int16), kind="stable")  # GNSS items (-1) first
+        bounds = np.searchsorted(ni_all[order], np.arange(nn + 1)).tolist()
+        vs = values[order]
+        ts_s = ts[order]
+        st_s = np.asarray(status, dtype=np.int64)[order]
+        cnt = np.full(m, -1, dtype=np.int64) if counter is None else np.asarray(counter, dtype=np.int64)
+        cnt_s = cnt[order]
+        had = (ni_all >= 0) & ~np.all(np.isnan(values), axis=1)
+        reason_s = np.zeros((m, 6), dtype=np.int8)  # 0 none, else 1 + REASONS index
         p = self.p
-        status = np.asarray(status, dtype=np.int64)
-        rows_of = {ni: np.flatnonzero(node_idx == ni) for ni in range(len(self.nodes))}
         for ni, name in enumerate(self.nodes):
-            rows = rows_of[ni]
-            if rows.shape[0] == 0:
+            b, e = bounds[ni], bounds[ni + 1]
+            if e <= b:
                 continue
-            v = values[rows]
-            st = status[rows]
+            v = vs[b:e]
+            st = st_s[b:e]
             present = ~np.isnan(v)
             r = np.zeros(v.shape, dtype=np.int8)
-            fault = (st & p.fault_mask) != 0
-            sat_a = (st & p.accel_saturated_mask) != 0
-            sat_g = (st & p.gyro_saturated_mask) != 0
             with np.errstate(invalid="ignore"):
                 full = (v <= self.sat_lo[name]) | (v >= self.sat_hi[name])
                 rng = np.abs(v) > self.limit
             r[full] = 2
             r[~full & rng] = 3
-            sat = np.zeros(v.shape, dtype=bool)
-            sat[:, :3] = sat_a[:, None]
-            sat[:, 3:] = sat_g[:, None]
-            r[sat] = 2
-            r[fault, :] = 1
+            if st.any():
+                fault = (st & p.fault_mask) != 0
+                sat_a = (st & p.accel_saturated_mask) != 0
+                sat_g = (st & p.gyro_saturated_mask) != 0
+                r[:, :3][sat_a] = 2
+                r[:, 3:][sat_g] = 2
+                r[fault, :] = 1
             r[~present] = 0
-            reason[rows] = r
+            reason_s[b:e] = r
         # consistency: yaw rates from the samples that passed the status / value checks
         tol, age = p.yaw_rate_tolerance, p.consistency_age
-        yaw_rows: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        # per node: (arrival indices, sorted positions, times, yaw rates) of the valid yaw items
+        yaw_rows: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
         for ni, name in enumerate(self.nodes):
             coef = self.yaw_coef.get(name)
-            rows = rows_of[ni]
-            if coef is None or rows.shape[0] == 0:
+            b, e = bounds[ni], bounds[ni + 1]
+            if coef is None or e <= b:
                 continue
             cols = list(coef)
-            ok = np.all(~np.isnan(values[np.ix_(rows, cols)]) & (reason[np.ix_(rows, cols)] == 0), axis=1)
-            yr = rows[ok]
-            yaw = np.zeros(yr.shape[0])
+            ok = np.all(~np.isnan(vs[b:e, cols]) & (reason_s[b:e, cols] == 0), axis=1)
+            lp = np.flatnonzero(ok) + b
+            yaw = np.zeros(lp.shape[0])
             for c, k in coef.items():
-                yaw = yaw + k * values[yr, c]
-            yaw_rows[name] = (yr, ts[yr], yaw)
-        for name, (yr, yt, yaw) in yaw_rows.items():
+                yaw = yaw + k * vs[lp, c]
+            yaw_rows[name] = (order[lp], lp, ts_s[lp], yaw)
+        for name, (yr, lp, yt, yaw) in yaw_rows.items():
             fresh = np.zeros(yr.shape[0], dtype=np.int64)
             disagree = np.zeros(yr.shape[0], dtype=np.int64)
             for peer in self.peers.get(name, ()):
                 # a peer without items here still has its carried value (as in the per-frame path)
-                pr, pt, pyaw = yaw_rows.get(peer, _NO_YAW)
+                pr, _, pt, pyaw = yaw_rows.get(peer, _NO_YAW)
                 carried = self._yaw.get(peer)  # the peer's last valid yaw rate before these items
                 if carried is not None:  # (so that successive chunks judge as the whole log)
                     pr = np.concatenate([[-1], pr])
@@ -596,41 +603,44 @@ class PlausibilityGate:
             bad = (fresh >= p.min_peers) & (disagree == fresh)
             if bad.any():
                 for c in self.yaw_coef[name]:
-                    reason[yr[bad], c] = 4
+                    reason_s[lp[bad], c] = 4
         # gradient, per node channel over what is left
-        ri = {r: i + 1 for i, r in enumerate(REASONS)}
+        ri_grad = REASONS.index("gradient") + 1
         for ni, name in enumerate(self.nodes):
-            rows = rows_of[ni]
-            if rows.shape[0] == 0:
+            b, e = bounds[ni], bounds[ni + 1]
+            if e <= b:
                 continue
             grads = self._grad[name]
             rebased = 0
+            t_n, c_n = ts_s[b:e], cnt_s[b:e]
             for c in range(6):
-                col = values[rows, c]
-                sel = ~np.isnan(col) & (reason[rows, c] == 0)
+                col = vs[b:e, c]
+                sel = ~np.isnan(col) & (reason_s[b:e, c] == 0)
                 if not sel.any():
                     continue
-                rr = rows[sel]
                 rej, reb = _grad_sequence(
-                    grads[c], col[sel], ts[rr], counter[rr], self.rate[c], self.step, p.gradient_gap
+                    grads[c], col[sel], t_n[sel], c_n[sel], self.rate[c], self.step, p.gradient_gap
                 )
-                reason[rr[rej], c] = ri["gradient"]
+                if rej.any():
+                    reason_s[np.flatnonzero(sel)[rej] + b, c] = ri_grad
                 rebased += reb
             if rebased:
                 self.count(name, "gradient_rebase", rebased)
             # count per reason
-            r = reason[rows]
+            per = np.bincount(reason_s[b:e].ravel(), minlength=len(REASONS) + 1).tolist()
             for i, rname in enumerate(REASONS):
-                n = int(np.count_nonzero(r == i + 1))
-                if n:
-                    self.count(name, rname, n)
-        flag = reason > 0
-        if flag.any():
-            self.flagged += int(flag.sum())
+                if per[i + 1]:
+                    self.count(name, rname, per[i + 1])
+        flag_s = reason_s > 0
+        if flag_s.any():
+            self.flagged += int(flag_s.sum())
+            flag = np.empty_like(flag_s)
+            flag[order] = flag_s
+            values = values.copy()
             values[flag] = np.nan
             keep = ~(had & np.all(np.isnan(values), axis=1))
         # the sequential state after the log: the last valid yaw rate per node
-        for name, (yr, yt, yaw) in yaw_rows.items():
+        for name, (yr, _, yt, yaw) in yaw_rows.items():
             if yr.shape[0]:
                 self._yaw[name] = (float(yt[-1]), float(yaw[-1]))
         return values, keep
