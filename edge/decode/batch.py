@@ -971,24 +971,30 @@ class BatchDecoder:
                 if nr:
                     ref.count(node, "out_of_range", nr, detail=f"({m.name}.{ch.signal.name})")
         si = phys * plan.si
-        for j, c in enumerate(plan.cols):
-            g = good[:, j]
-            vals[g, c] = si[g, j]
-        any_ok = good.any(axis=1)
-        n_ok = int(any_ok.sum())
+        if good.all():  # the usual case: every channel of every frame in range
+            vals[:, plan.cols] = si
+            n_ok = t.shape[0]
+        else:
+            for j, c in enumerate(plan.cols):
+                g = good[:, j]
+                vals[g, c] = si[g, j]
+            any_ok = good.any(axis=1)
+            n_ok = int(any_ok.sum())
+            if n_ok < t.shape[0]:
+                idx, t, words, vals = idx[any_ok], t[any_ok], words[any_ok], vals[any_ok]
         if n_ok:
             ref.count(node, "accepted", n_ok)
         if spec.status is not None and n_ok:
-            st = _raw(words[any_ok], self._sig_field(spec, spec.status))
-            self._status_pieces.append((idx[any_ok], st))
+            st = _raw(words, self._sig_field(spec, spec.status))
+            self._status_pieces.append((idx, st))
         if spec.counter is not None and n_ok:
-            cn = _raw(words[any_ok], self._sig_field(spec, spec.counter))
-            self._counter_pieces.append((idx[any_ok], cn))
+            cn = _raw(words, self._sig_field(spec, spec.counter))
+            self._counter_pieces.append((idx, cn))
         return (
-            idx[any_ok],
-            t[any_ok],
+            idx,
+            t,
             np.full(n_ok, self.node_index[node], dtype=np.int64),
-            vals[any_ok],
+            vals,
             np.full(n_ok, np.nan),
         )
 
