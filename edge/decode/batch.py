@@ -9,7 +9,9 @@ offset`` in float64). The checks are vectorised too and applied in the per-frame
 (DLC, timestamp, frame-time guard over the arrival order, time order, CRC via ``frame_crc_batch``,
 counter via differences mod 16, NaN/range, then the plausibility gate over the decoded arrays), so
 counts and values are identical; anything else (big-endian, float or multiplexed
-signals) goes through the per-frame decoder itself, in arrival order. The per-frame path stays
+signals) goes through the per-frame decoder itself, in arrival order. A small chunk (up to
+``STACKED_MAX_FRAMES``, e.g. a live block) is checked and decoded for every id at once from tables
+built once (:class:`_StackedTables`), a large one id by id: the same rules and arithmetic. The per-frame path stays
 the reference: tests check batch == per-frame (counts, ticks, estimates).
 
 :func:`read_frames` reads a log into :class:`FrameArrays`. candump ``.log`` text is parsed by
