@@ -11,8 +11,8 @@ counter via differences mod 16, NaN/range, then the plausibility gate over the d
 counts and values are identical; anything else (big-endian, float or multiplexed
 signals) goes through the per-frame decoder itself, in arrival order. A small chunk (up to
 ``STACKED_MAX_FRAMES``, e.g. a live block) is checked and decoded for every id at once from tables
-built once (:class:`_StackedTables`), a large one id by id: the same rules and arithmetic. The per-frame path stays
-the reference: tests check batch == per-frame (counts, ticks, estimates).
+built once (:class:`_StackedTables`), a large one id by id: the same rules and arithmetic. The
+per-frame path stays the reference: tests check batch == per-frame (counts, ticks, estimates).
 
 :func:`read_frames` reads a log into :class:`FrameArrays`. candump ``.log`` text is parsed by
 columns (lines of one length share a layout) or, failing that, by one regular expression; ``.blf``
