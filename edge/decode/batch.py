@@ -57,6 +57,18 @@ log = logging.getLogger(__name__)
 CAN_ERR_FLAG = 0x20000000
 
 
+def _distinct(values: np.ndarray) -> np.ndarray:
+    """The sorted distinct values, as ``np.unique`` gives them; ``np.unique`` imports ``numpy.ma``
+    (0.1-0.2 s of every process start) under numpy 2."""
+    s = np.sort(np.asarray(values).ravel())
+    if s.size < 2:
+        return s
+    keep = np.empty(s.shape[0], dtype=bool)
+    keep[0] = True
+    np.not_equal(s[1:], s[:-1], out=keep[1:])
+    return s[keep]
+
+
 @dataclass
 class FrameArrays:
     """Frames of a log as columns, in arrival order."""
@@ -232,7 +244,7 @@ def _read_candump_columns(raw: bytes) -> FrameArrays | None:
     keys = np.empty(n, dtype=np.int64)
     lengths = np.empty(n, dtype=np.int64)
     data = np.zeros((n, 8), dtype=np.uint8)
-    uniq = np.unique(lens)
+    uniq = _distinct(lens)
     for L in uniq.tolist():
         if L == 0:
             return None
@@ -292,7 +304,7 @@ def _parse_candump_bytes(raw: bytes) -> FrameArrays | None:
     n = len(data_s)
     data = np.zeros((n, 8), dtype=np.uint8)
     lengths = hex_len // 2
-    for L in np.unique(lengths).tolist():
+    for L in _distinct(lengths).tolist():
         idx = np.flatnonzero(lengths == L)
         if L == 0:
             continue
@@ -657,7 +669,7 @@ class BatchDecoder:
         self._counter_pieces: list[tuple[np.ndarray, np.ndarray]] = []
         ukeys = fa.key[usable_idx]
         # group by id keeping arrival order: small integer codes make the stable sort a radix sort
-        distinct = np.unique(ukeys[:: max(1, ukeys.shape[0] // 4096)])
+        distinct = _distinct(ukeys[:: max(1, ukeys.shape[0] // 4096)])
         codes = np.searchsorted(distinct, ukeys)
         hit = (codes < distinct.shape[0]) & (distinct[np.minimum(codes, distinct.shape[0] - 1)] == ukeys)
         if distinct.shape[0] < 30000 and hit.all():
@@ -1209,7 +1221,7 @@ class _StackedTables:
             idx, t, words, p = s_idx[keep], s_ts[keep], s_words[keep], pos[keep]
         m = t.shape[0]
         # the ids' carried time and counter state (the per-frame decoder's _IdState objects)
-        present = np.unique(pos).tolist()
+        present = _distinct(pos).tolist()
         ids = ref._ids
         nspec = len(self.specs)
         last_ts = np.full(nspec, -np.inf)
