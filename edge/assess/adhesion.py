@@ -136,7 +136,7 @@ class AssessmentOutput:
     cls: np.ndarray  # index into CLASS_CODES
     confidence: np.ndarray
     quality: np.ndarray  # Quality bits
-    state: DryState = DryState()  # dry hysteresis after the last tick
+    state: DryState | list[DryState] = DryState()  # dry hysteresis after the last tick (per row if stacked)
 
 
 class Assessor:
@@ -227,31 +227,32 @@ class Classifier:
         self.unsaturated_mu = min(p[1] for p in lookup.points) if lookup is not None else None
 
     def _slope(self, mm: np.ndarray, n_eff: float) -> tuple[np.ndarray, np.ndarray]:
-        k2 = -mm[:, 2] / mm[:, 3]  # least-squares slope (weights xi^2)
-        r2 = mm[:, 2] ** 2 / (mm[:, 0] * mm[:, 3])
+        k2 = -mm[..., 2] / mm[..., 3]  # least-squares slope (weights xi^2)
+        r2 = mm[..., 2] ** 2 / (mm[..., 0] * mm[..., 3])
         spread = np.sqrt(np.clip(1.0 - r2, 1e-6, 1.0) / (np.clip(r2, 1e-6, 1.0) * n_eff))
         beta = self.cfg.saturation_weight
         if beta <= 0.0:
             return k2, spread
         # slope weighted towards the large creepages (weights xi^4): below k2 when the creep curve
         # saturates, equal to it on the linear part; the measure is their weighted geometric mean
-        k4 = -mm[:, 5] / mm[:, 6]
+        k4 = -mm[..., 5] / mm[..., 6]
         k4 = np.maximum(k4, 1e-3 * np.abs(k2))
         return np.sign(k2) * np.abs(k2) ** (1.0 - beta) * k4**beta, spread
 
     def measure(self, mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The method's measure and its relative spread from windowed moments (N, NCOL or 2 NCOL)."""
-        n = mm.shape[0]
+        """The method's measure and its relative spread from windowed moments (N, NCOL or 2 NCOL), or
+        stacked (W, N, NCOL or 2 NCOL) for W wheelsets (the same per-element arithmetic)."""
+        n = mm.shape[:-1]
         with np.errstate(divide="ignore", invalid="ignore"):
             if self.cfg.method == "paper":
-                measure = np.sqrt(mm[:, 1]) / np.sqrt(mm[:, 4])
+                measure = np.sqrt(mm[..., 1]) / np.sqrt(mm[..., 4])
                 spread = np.full(n, 1.0 / np.sqrt(self.n_eff))
             else:
                 # least-squares slope of F on xi; its relative standard error from the correlation
-                measure, spread = self._slope(mm[:, :NCOL], self.n_eff)
-                if mm.shape[1] == 2 * NCOL:
+                measure, spread = self._slope(mm[..., :NCOL], self.n_eff)
+                if mm.shape[-1] == 2 * NCOL:
                     # fast window: the smaller slope wins (falls fast, recovers slowly: the safe side)
-                    fm, fs_ = self._slope(mm[:, NCOL:], self.n_eff_fast)
+                    fm, fs_ = self._slope(mm[..., NCOL:], self.n_eff_fast)
                     take = np.isfinite(fm) & ~(fm >= measure)
                     measure = np.where(take, fm, measure)
                     spread = np.where(take, fs_, spread)
@@ -268,13 +269,16 @@ class Classifier:
         spread: np.ndarray,
         count: np.ndarray,
         quality: np.ndarray,
-        state: DryState = DryState(),
+        state: DryState | list[DryState] = DryState(),
         creepage_rms: np.ndarray | None = None,
     ) -> AssessmentOutput:
         """mu, class, confidence per tick. ``state`` is the dry hysteresis carried from the previous
         block of this wheelset; the new one is in the output. ``creepage_rms`` (the windowed band-limited
-        lateral creepage RMS behind the measure) is used by ``assessment.min_creepage_rms``."""
-        n = measure.shape[0]
+        lateral creepage RMS behind the measure) is used by ``assessment.min_creepage_rms``.
+
+        Stacked wheelsets: (W, N) arrays and a list of W states (one per row, each row's hysteresis
+        along its ticks); the output's arrays are (W, N) and its ``state`` the list of new states."""
+        n = measure.shape
         q = np.asarray(quality, dtype=np.int64).copy()
         if self.lookup is None:
             mu = np.full(n, np.nan)
@@ -291,7 +295,10 @@ class Classifier:
         mu = np.where((q & int(Quality.LOW_SPEED)) != 0, np.nan, mu)
         cls = np.full(n, 3, dtype=np.int8)
         ok = np.isfinite(mu)
-        below_low, new_state = _hysteresis(mu, self.low, self.dry_return, state, self.dwell_len)
+        if mu.ndim == 2:
+            below_low, new_state = _hysteresis_rows(mu, self.low, self.dry_return, state, self.dwell_len)
+        else:
+            below_low, new_state = _hysteresis(mu, self.low, self.dry_return, state, self.dwell_len)
         cls[ok] = 0
         cls[ok & below_low] = 1
         cls[ok & (mu < self.very_low)] = 2
@@ -342,3 +349,162 @@ def _hysteresis(
     last = np.maximum.accumulate(np.where(decided, idx, -1))
     out = np.where(last >= 0, below[np.maximum(last, 0)], state.below)
     return out, DryState(bool(out[-1]), int(run[-1]) if above[-1] else 0)
+
+
+def _hysteresis_rows(
+    mu: np.ndarray, down: float, up: float, states: list[DryState], dwell: int = 1
+) -> tuple[np.ndarray, list[DryState]]:
+    """:func:`_hysteresis` for each row of ``mu`` (W, N), row i starting from ``states[i]``."""
+    w, n = mu.shape
+    below = mu < down
+    up = max(up, down)
+    if n == 0:
+        return below, list(states)
+    if up <= down and dwell <= 1:
+        return below, [DryState(b, 0) for b in below[:, -1].tolist()]
+    idx = np.arange(n)
+    above = mu >= up
+    carried = np.array([s.above_run for s in states], dtype=np.int64)[:, None]
+    last_not = np.maximum.accumulate(np.where(~above, idx, -1), axis=1)
+    run = np.where(last_not >= 0, idx - last_not, idx + 1 + carried)
+    returned = above & (run >= dwell)
+    decided = below | returned | ~np.isfinite(mu)
+    last = np.maximum.accumulate(np.where(decided, idx, -1), axis=1)
+    was = np.array([s.below for s in states], dtype=bool)[:, None]
+    out = np.where(last >= 0, np.take_along_axis(below, np.maximum(last, 0), axis=1), was)
+    new = [
+        DryState(b, r if a else 0)
+        for b, r, a in zip(out[:, -1].tolist(), run[:, -1].tolist(), above[:, -1].tolist(), strict=True)
+    ]
+    return out, new
+
+
+class StackedMovingMean:
+    """:class:`MovingMean` of W wheelsets at once: ``x`` (N, W, C), ``weight`` (N, W); the state of
+    wheelset i in row i. Per wheelset the arithmetic is MovingMean's: the exponential window is the same
+    first-order filter per column; the boxcar keeps the last L-1 rows of every wheelset, zero rows (of
+    zero weight) in front of a wheelset restarted less than L-1 ticks ago, so the cumulative sum starts
+    at the same row as MovingMean's and adds only exact zeros before it."""
+
+    def __init__(self, length: int, ncols: int, kind: str, count: int) -> None:
+        MovingMean(length, ncols, kind)  # the same argument checks
+        self.length = int(length)
+        self.ncols = ncols
+        self.kind = kind
+        self.alpha = 2.0 / (self.length + 1.0)
+        self.w = count
+        self.tail = np.zeros((self.length - 1, count, ncols + 1))
+        self.count = np.zeros(count)
+        self.zi = np.zeros((1, count, ncols))
+        self.zw = np.zeros((1, count))
+
+    def reset(self, rows=None) -> None:
+        sel = slice(None) if rows is None else rows
+        self.tail[:, sel] = 0.0
+        self.count[sel] = 0.0
+        self.zi[:, sel] = 0.0
+        self.zw[:, sel] = 0.0
+
+    def __call__(self, x: np.ndarray, w_in: np.ndarray, rows=None) -> tuple[np.ndarray, np.ndarray]:
+        """Means (N, W', C) (NaN while no sample has weight) and counts (N, W') of the rows ``rows``
+        (default: all W)."""
+        sel = slice(None) if rows is None else rows
+        n, w = x.shape[0], x.shape[1]
+        counts = self.count[sel] + np.cumsum(w_in, axis=0)
+        if n:
+            self.count[sel] = counts[-1]
+        xw = x * w_in[:, :, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if self.kind == "ewm":
+                a = self.alpha
+                zi = self.zi[:, sel].reshape(1, w * self.ncols)
+                y, zf = lfilter([a], [1.0, a - 1.0], xw.reshape(n, w * self.ncols), axis=0, zi=zi)
+                ww, zw = lfilter([a], [1.0, a - 1.0], w_in, axis=0, zi=self.zw[:, sel])
+                self.zi[:, sel] = zf.reshape(1, w, self.ncols)
+                self.zw[:, sel] = zw
+                y = y.reshape(n, w, self.ncols)
+                return np.where(ww[:, :, None] > 0, y / ww[:, :, None], np.nan), counts
+            L = self.length
+            buf = np.concatenate([self.tail[:, sel], np.concatenate([xw, w_in[:, :, None]], axis=2)])
+            c = np.concatenate([np.zeros((1, w, self.ncols + 1)), np.cumsum(buf, axis=0)])
+            end = L - 1 + np.arange(1, n + 1)
+            s = c[end] - c[end - L]
+            self.tail[:, sel] = buf[buf.shape[0] - (L - 1) :]
+            return np.where(s[:, :, -1:] > 0, s[:, :, :-1] / s[:, :, -1:], np.nan), counts
+
+
+class StackedAssessor:
+    """:class:`Assessor` of W wheelsets at once (wheelset i in row i of every state array): the same
+    band-pass and windows with the same arithmetic per wheelset, one filter call over all wheelsets'
+    columns. ``rows`` (an index array) runs a subset, e.g. one wheelset after a divergence reset."""
+
+    def __init__(self, cfg: AssessmentConfig, fs: float, count: int) -> None:
+        proto = Assessor(cfg, fs)
+        self.cfg = cfg
+        self.sos = proto.sos
+        self.window_kind = proto.window_kind
+        self.window_len = proto.window_len
+        self.fast_len = proto.fast_len
+        self.settle_len = proto.settle_len
+        self.w = count
+        self.mean = StackedMovingMean(self.window_len, NCOL, self.window_kind, count)
+        self.fast = (
+            None if self.fast_len is None else StackedMovingMean(self.fast_len, NCOL, self.window_kind, count)
+        )
+        self.zi = np.zeros((self.sos.shape[0], 2, count, 4))
+        self.seen = np.zeros(count, dtype=np.int64)
+
+    def reset(self, rows=None) -> None:
+        sel = slice(None) if rows is None else rows
+        self.seen[sel] = 0
+        self.zi[:, :, sel] = 0.0
+        self.mean.reset(rows)
+        if self.fast is not None:
+            self.fast.reset(rows)
+
+    def moments(
+        self,
+        F: np.ndarray,
+        M: np.ndarray,
+        vy_w: np.ndarray,
+        psi_w: np.ndarray,
+        yaw_acc: np.ndarray,
+        speed: np.ndarray,
+        rows=None,
+    ) -> Moments:
+        """:meth:`Assessor.moments` of the wheelsets ``rows`` (default all): F, M, vy_w, psi_w, yaw_acc
+        (W', N), speed (N,); the Moments' arrays are (W', N) (``mm`` (W', N, cols), ``speed`` (N,))."""
+        acfg = self.cfg
+        sel = slice(None) if rows is None else rows
+        w, n = F.shape
+        vel = np.asarray(speed, dtype=float)
+        no_speed = ~np.isfinite(vel)
+        vel = np.where(no_speed, acfg.speed_fallback, vel)
+        q1 = np.zeros(n, dtype=np.int64)
+        q1[no_speed] |= int(Quality.NO_SPEED)
+        q1[vel < acfg.min_speed] |= int(Quality.LOW_SPEED)
+        xi = vy_w / np.maximum(vel, 1.0) - psi_w
+        raw = np.stack([F, M, xi, yaw_acc], axis=-1)  # (W', N, 4)
+        raw = raw.transpose(1, 0, 2).reshape(n, 4 * w)
+        zi = self.zi[:, :, sel].reshape(self.sos.shape[0], 2, 4 * w)
+        band, zf = sosfilt(self.sos, raw, axis=0, zi=zi)
+        self.zi[:, :, sel] = zf.reshape(self.sos.shape[0], 2, w, 4)
+        band = band.reshape(n, w, 4)
+        Fb, Mb, xib = band[:, :, 0], band[:, :, 1], band[:, :, 2]
+        ya = yaw_acc.T
+        x2 = xib * xib
+        prods = np.stack([Fb * Fb, Mb * Mb, Fb * xib, x2, ya * ya, Fb * xib * x2, x2 * x2], axis=-1)
+        if acfg.method == "paper":
+            Mt = M.T
+            prods[:, :, 1] = Mt * Mt
+        weight = ((self.seen[sel][None, :] + np.arange(n)[:, None]) >= self.settle_len).astype(float)
+        self.seen[sel] += n
+        mm, counts = self.mean(prods, weight, rows)
+        if self.fast is not None:
+            mm = np.concatenate([mm, self.fast(prods, weight, rows)[0]], axis=2)
+        counts = counts.T
+        q = np.broadcast_to(q1, (w, n)).copy()
+        q[counts < self.window_len] |= int(Quality.WARMUP)
+        return Moments(
+            lateral_force=Fb.T, yaw_moment=Mb.T, mm=mm.transpose(1, 0, 2), count=counts, quality=q, speed=vel
+        )

@@ -291,6 +291,32 @@ class Conditioner:
             out[k], self.zi[k] = sosfilt(sos, raw, axis=0, zi=self.zi[k])
         return out
 
+    def wheelsets(self, f: dict[str, np.ndarray], pairs: list[tuple[str, str]]) -> WheelsetSignals:
+        """:meth:`wheelset` of several wheelsets at once, stacked: z, u (W, N, 4), vy_w, yaw_acc_w (W, N)
+        (the same arithmetic per element; the column indices and lever arms are looked up once)."""
+        key = tuple(pairs)
+        idx = self._stack_idx.get(key) if hasattr(self, "_stack_idx") else None
+        if idx is None:
+            jw = np.array([self.names.index(w) for w, _ in pairs])
+            jb = np.array([self.names.index(b) for _, b in pairs])
+            xw = np.array([self.lever[w] for w, _ in pairs])
+            xb = np.array([self.lever[b] for _, b in pairs])
+            idx = (2 * jw, 2 * jw + 1, 2 * jb, 2 * jb + 1, xw, xb)
+            if not hasattr(self, "_stack_idx"):
+                self._stack_idx = {}
+            self._stack_idx[key] = idx
+        aw, rw, ab, rb, xw, xb = idx
+        acc, int1, int2, diff = f["acc"], f["int1"], f["int2"], f["diff"]
+        acc_rw, int1_rw, acc_rb, int1_rb = acc[:, rw], int1[:, rw], acc[:, rb], int1[:, rb]
+        ay_w = acc[:, aw] - xw * diff[:, rw]
+        vy_w = int1[:, aw] - xw * acc_rw
+        y_w = int2[:, aw] - xw * int1_rw
+        z = np.stack([ay_w.T, acc_rw.T, y_w.T, int1_rw.T], axis=-1)
+        y_b = int2[:, ab] - xb * int1_rb
+        vy_b = int1[:, ab] - xb * acc_rb
+        u = np.stack([y_b.T, vy_b.T, int1_rb.T, acc_rb.T], axis=-1)
+        return WheelsetSignals(z=z, u=u, vy_w=vy_w.T, yaw_acc_w=diff[:, rw].T)
+
     def wheelset(self, f: dict[str, np.ndarray], ws_node: str, bg_node: str) -> WheelsetSignals:
         """Assemble one wheelset's measurement and input vectors from the filtered node signals."""
         jw, jb = self.names.index(ws_node), self.names.index(bg_node)

@@ -66,19 +66,22 @@ def sosfilt(sos: np.ndarray, x: np.ndarray, axis: int = 0, zi: np.ndarray | None
     return xs.T, np.moveaxis(zs, (1, 2), (0, 1))
 
 
-def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray) -> np.ndarray:
+def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray, loop_max: int = 0) -> np.ndarray:
     """xi[k] = lam xi[k-1] + beta[k] per column (complex), as ``lfilter([1], [1, -lam], beta, zi=[lam xi0])``
-    computes it column by column; ``beta`` (N, C), ``lam`` and ``xi0`` (C,). Returns xi (N, C)."""
+    computes it column by column; ``beta`` (N, C), ``lam`` and ``xi0`` (C,). Returns xi (N, C).
+
+    ``loop_max``: up to this many samples the numpy loop over all columns at once is used even when the
+    kernel is there (the same bits; one kernel call per column costs more than a short loop)."""
     n = beta.shape[0]
     kernel = _load_kernels()[1]
-    if kernel is not None:  # scipy's kernel per mode, called as lfilter calls it
+    if kernel is not None and n > loop_max:  # scipy's kernel per mode, called as lfilter calls it
         out = np.empty(beta.shape, dtype=complex)
         b = np.array([1.0 + 0.0j])
         for i, lm in enumerate(lam):
             a = np.array([1.0, -lm], dtype=complex)
             out[:, i], _ = kernel(b, a, beta[:, i].astype(complex, copy=False), 0, np.array([lm * xi0[i]]))
         return out
-    if n > SMALL:
+    if kernel is None and n > SMALL:
         out = np.empty_like(beta)
         for i, lm in enumerate(lam):
             out[:, i], _ = lfilter([1.0], [1.0, -lm], beta[:, i], zi=[lm * xi0[i]])
@@ -86,11 +89,12 @@ def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray) -> np.ndarra
     # scipy's complex kernel, in real arithmetic: y = z + x; z = 0 x - y (-lam), with
     # (-y)(-lam) expanded as its C code does (numpy's complex product rounds differently)
     nr, ni = -lam.real, -lam.imag
-    # the initial state as lfilter(zi=[lam * xi0]) gets it: a product of numpy scalars (an array product
-    # may round differently)
-    z0 = np.array([lm * x for lm, x in zip(lam, xi0, strict=True)], dtype=complex)
-    zr = z0.real.copy()
-    zi_ = z0.imag.copy()
+    # the initial state as lfilter(zi=[lam * xi0]) gets it: the product of numpy complex scalars
+    # (re = a c - b d, im = a d + b c, each product rounded; numpy's array product of complex arrays may
+    # round differently), in real arithmetic over all columns at once
+    xr, xim = xi0.real, xi0.imag
+    zr = lam.real * xr - lam.imag * xim
+    zi_ = lam.real * xim + lam.imag * xr
     br, bi = beta.real, beta.imag
     yr = np.empty(beta.shape)
     yi = np.empty(beta.shape)

@@ -195,3 +195,80 @@ def run_reference(
         out[k] = x
         up = u[k]
     return out, P_prior
+
+
+class StackedConstantGain:
+    """The constant-gain filters of W wheelsets (:class:`ConstantGainFilter`, the same state, input and
+    measurement sizes) run together: per wheelset the arithmetic of :meth:`ConstantGainFilter.run`, on
+    arrays with a leading wheelset axis (numpy's stacked matrix product gives each slice the bits of the
+    2-D product), and the modal recursion of all W x n modes in one :func:`first_order` call.
+
+    The state lives here (``xi``, ``x``, ``u_prev`` per row); :meth:`to_filter` / :meth:`from_filter`
+    hand one wheelset's state to and from its ConstantGainFilter (the per-wheelset path after a
+    divergence)."""
+
+    LOOP_MAX = 16  # ticks: up to this, the modal recursion is the numpy loop over all modes
+
+    def __init__(self, filters: list[ConstantGainFilter]) -> None:
+        self.filters = list(filters)
+        dms = [f.dm for f in self.filters]
+        self.w = len(dms)
+        self.n = dms[0].n
+        # the matrices as drive() and run() use them (transposed views of the stacked originals)
+        self.Gt = np.stack([dm.G for dm in dms]).transpose(0, 2, 1)
+        self.G1t = np.stack([dm.G1 for dm in dms]).transpose(0, 2, 1)
+        self.Dt = np.stack([dm.D for dm in dms]).transpose(0, 2, 1)
+        self.IKHt = np.stack([np.eye(dm.n) - f.K @ dm.H for f, dm in zip(self.filters, dms, strict=True)]).transpose(
+            0, 2, 1
+        )
+        self.Kt = np.stack([f.K for f in self.filters]).transpose(0, 2, 1)
+        self.Vinvt = np.stack([f.Vinv for f in self.filters]).transpose(0, 2, 1)
+        self.Vt = np.stack([f.V for f in self.filters]).transpose(0, 2, 1)
+        self.lam = np.concatenate([f.lam for f in self.filters])
+        self.xi = np.zeros((self.w, self.n), dtype=complex)
+        self.x = np.zeros((self.w, self.n))
+        self.u_prev = np.zeros((self.w, dms[0].G.shape[1]))
+        self.has_prev = np.zeros(self.w, dtype=bool)
+        for i in range(self.w):
+            self.reset(i)
+
+    def reset(self, i: int) -> None:
+        """Restart wheelset ``i`` as :meth:`ConstantGainFilter.reset` does (state 0, no input before)."""
+        f = self.filters[i]
+        f.reset()
+        self.from_filter(i)
+
+    def to_filter(self, i: int) -> ConstantGainFilter:
+        f = self.filters[i]
+        f._xi = self.xi[i].copy()
+        f.x = self.x[i].copy()
+        f.u_prev = self.u_prev[i].copy() if self.has_prev[i] else None
+        return f
+
+    def from_filter(self, i: int) -> None:
+        f = self.filters[i]
+        self.xi[i] = f._xi
+        self.x[i] = f.x
+        self.has_prev[i] = f.u_prev is not None
+        if f.u_prev is not None:
+            self.u_prev[i] = f.u_prev
+
+    def run(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """u (W, N, m), z (W, N, p) -> posterior states (W, N, n); every wheelset's state advances."""
+        w, N = u.shape[0], u.shape[1]
+        if N == 0:
+            return np.zeros((w, 0, self.n))
+        u_prev = np.where(self.has_prev[:, None], self.u_prev, u[:, 0])
+        up = np.concatenate([u_prev[:, None, :], u[:, :-1]], axis=1)  # u[k-1]
+        b = (up @ self.Gt + u @ self.G1t) @ self.IKHt
+        b += (z - u @ self.Dt) @ self.Kt
+        beta = (b @ self.Vinvt).astype(complex)  # modal inputs (W, N, n)
+        flat = np.ascontiguousarray(beta.transpose(1, 0, 2)).reshape(N, w * self.n)
+        xi = first_order(self.lam, flat, self.xi.reshape(-1), self.LOOP_MAX)
+        self.xi = xi[-1].reshape(w, self.n).copy()
+        xs = np.ascontiguousarray(xi.reshape(N, w, self.n).transpose(1, 0, 2))
+        x = (xs @ self.Vt).real
+        self.x = x[:, -1].copy()
+        self.u_prev = u[:, -1].copy()
+        self.has_prev[:] = True
+        return x

@@ -43,11 +43,11 @@ import logging
 
 import numpy as np
 
-from edge.assess.adhesion import CLASS_CODES, Assessor, Classifier, DryState
+from edge.assess.adhesion import CLASS_CODES, Assessor, Classifier, DryState, StackedAssessor
 from edge.assess.calibration import Lookup, load_lookup
 from edge.config import EdgeConfig
 from edge.estimate.conditioning import Conditioner
-from edge.estimate.kalman import ConstantGainFilter, TimeVaryingFilter
+from edge.estimate.kalman import ConstantGainFilter, StackedConstantGain, TimeVaryingFilter
 from edge.estimate.model import I_F, I_M, wheelset_model
 from edge.records import AdhesionEstimate, AlignedBlock, Quality
 
@@ -88,8 +88,13 @@ SERIES_KEYS = (
 class VehicleEstimator:
     """Pure numerics: knows nothing of CAN or Zenoh."""
 
-    def __init__(self, cfg: EdgeConfig, *, keep_series: bool = False, lookup: Lookup | None = None) -> None:
+    def __init__(
+        self, cfg: EdgeConfig, *, keep_series: bool = False, lookup: Lookup | None = None, stacked: bool = True
+    ) -> None:
+        """``stacked=False``: the per-wheelset reference path (one filter and assessor object per
+        wheelset, as before the stacked path); the same estimates, several times the CPU per call."""
         self.cfg = cfg
+        self.stacked = stacked
         self.dt = cfg.align.step
         self.fs = 1.0 / self.dt
         self.keep_series = keep_series
@@ -149,7 +154,47 @@ class VehicleEstimator:
         }
         self._v_min = max(cfg.assessment.min_speed, 1.0)  # m/s: the slowest speed a delay is computed for
         self._pool_keep = int(np.ceil(max([0.0, *self._gaps.values()]) / self._v_min / self.dt))
+        self._init_stacked()
         self.reset()
+
+    def _init_stacked(self) -> None:
+        """Index arrays and stacked state of the stacked path (wheelset i = row i, in sorted order)."""
+        ws_list = self.wheelsets
+        self._ws_rows = {ws: i for i, ws in enumerate(ws_list)}
+        col = {name: j for j, name in enumerate(self.node_names)}
+        self._row_w = np.array([col[self.pairs[ws][0]] for ws in ws_list], dtype=np.int64)
+        self._row_b = np.array([col[self.pairs[ws][1]] for ws in ws_list], dtype=np.int64)
+        # the partner box of a two-box wheelset (its own box again when it has none: x | x = x)
+        self._row_p = np.array(
+            [col[self.partners.get(ws, self.pairs[ws][0])] for ws in ws_list], dtype=np.int64
+        )
+        self._pair_list = [self.pairs[ws] for ws in ws_list]
+        # Kalman groups: constant-gain filters with the same measurement count run stacked
+        self._kgroups: list[tuple[np.ndarray, StackedConstantGain | None, bool]] = []
+        by_kind: dict[tuple[bool, bool], list[int]] = {}
+        for i, ws in enumerate(ws_list):
+            by_kind.setdefault((isinstance(self.filters[ws], ConstantGainFilter), self.yaw_acc_measured[ws]), []).append(i)
+        for (const, acc), rows in sorted(by_kind.items()):
+            kg = StackedConstantGain([self.filters[ws_list[i]] for i in rows]) if const else None
+            self._kgroups.append((np.array(rows, dtype=np.int64), kg, acc))
+        self._sa = StackedAssessor(self.cfg.assessment, self.fs, len(ws_list))
+        # pooled sources as rows; per wheelset with pooled sources: its sources' positions and gaps
+        self._pool_src_rows = np.array([self._ws_rows[w] for w in self._pool_sources], dtype=np.int64)
+        pos = {w: j for j, w in enumerate(self._pool_sources)}
+        groups: dict[int, list[int]] = {}
+        self._own_rows = []
+        for i, ws in enumerate(ws_list):
+            src = self.sources[ws]
+            if src == (ws,):
+                self._own_rows.append(i)
+            else:
+                groups.setdefault(len(src), []).append(i)
+        self._pool_groups = []
+        for _, rows in sorted(groups.items()):
+            srcs = [self.sources[ws_list[i]] for i in rows]
+            sp = np.array([[pos[w] for w in src] for src in srcs], dtype=np.int64)
+            gap = np.array([[self._gaps[(ws_list[i], w)] for w in src] for i, src in zip(rows, srcs, strict=True)])
+            self._pool_groups.append((np.array(rows, dtype=np.int64), sp, gap))
 
     def _measure_sources(self) -> dict[int, tuple[int, ...]]:
         """Which wheelsets' moments make up each wheelset's measure (``assessment.combine``)."""
@@ -187,6 +232,18 @@ class VehicleEstimator:
         self._since_start = {ws: 0 for ws in self.pairs}  # ticks since the input (re)started
         self._chunks: dict[int, list[dict[str, np.ndarray]]] = {ws: [] for ws in self.pairs}
         self._pool_tail: dict[int, np.ndarray] = {}
+        # the stacked path's state (row i: wheelset self.wheelsets[i])
+        w = len(self.pairs)
+        self._node_bad_rows = np.zeros(len(self.node_names), dtype=bool)
+        for rows, kg, _ in self._kgroups:
+            if kg is not None:
+                for j in range(len(rows)):
+                    kg.reset(j)
+        self._sa.reset()
+        self._reset_age = np.full(w, np.inf)  # ticks since the last reset (inf: never)
+        self._start_age = np.zeros(w, dtype=np.int64)
+        self._dry = [DryState() for _ in range(w)]
+        self._pool_buf: np.ndarray | None = None
 
     # ------------------------------------------------------------------------------------------
     @property
@@ -231,6 +288,13 @@ class VehicleEstimator:
         n = len(block)
         if n == 0 or not self.pairs:
             return []
+        # the per-wheelset path when asked for, or when a study hooks its per-wheelset assessment
+        if not self.stacked or "_assess" in self.__dict__:
+            return self._process_per_wheelset(block, n)
+        return self._process_stacked(block, n)
+
+    def _process_per_wheelset(self, block: AlignedBlock, n: int) -> list[AdhesionEstimate]:
+        """The reference: conditioning, Kalman filter and assessment wheelset by wheelset."""
         t = np.asarray(block.t, dtype=float)
         data, bad, restart = self._node_masks(block, n)
         parts = self._filter_segments(data, restart, self._speed(block, n), n)
@@ -534,3 +598,377 @@ def block_from_streams(
     else:
         sp = np.broadcast_to(np.asarray(speed, dtype=float), t.shape).copy()
     return AlignedBlock(t=t, data=data, quality=quality, speed=sp, reset=np.zeros(t.shape, dtype=bool))
+
+
+class _Stacked:
+    """Namespace marker (the stacked path's methods live on VehicleEstimator below)."""
+
+
+def _stacked_methods() -> None:
+    """Attach the stacked path to VehicleEstimator (kept apart from the per-wheelset reference)."""
+
+    def _process_stacked(self, block: AlignedBlock, n: int) -> list[AdhesionEstimate]:
+        """All wheelsets at once: one conditioning call per segment, one stacked constant-gain run, one
+        band-pass and window update over all wheelsets' columns, one pooling, one classifier call."""
+        t = np.asarray(block.t, dtype=float)
+        data, bad, held, restart = self._node_masks_stacked(block, n)
+        speed = self._speed(block, n)
+        names = self.node_names
+        ws_restart = restart[self._row_w] | restart[self._row_b] | restart[self._row_p]
+        any_restart = restart.any(axis=0)
+        cuts = [0, *np.flatnonzero(any_restart[1:]) + 1, n] if any_restart[1:].any() else [0, n]
+        segs = []
+        for s_, e in zip(cuts[:-1], cuts[1:], strict=True):
+            if any_restart[s_]:
+                self.conditioner.reset([k for j, k in enumerate(names) if restart[j, s_]])
+            raw = self.conditioner.vehicle_axes({k: data[j, s_:e] for j, k in enumerate(names)})
+            filt = self.conditioner.filter(raw)
+            sig = self.conditioner.wheelsets(filt, self._pair_list)
+            segs.append(self._run_stacked(ws_restart[:, s_], sig, speed[s_:e]))
+        if len(segs) == 1:
+            parts = segs[0]
+        else:
+            parts = {
+                k: np.concatenate([g[k] for g in segs], axis=0 if k == "speed" else 1) for k in segs[0]
+            }
+        # MISSING where either box of a wheelset had no usable sample, HELD where either was held
+        badw = bad[self._row_w] | bad[self._row_b] | bad[self._row_p]
+        heldw = held[self._row_w] | held[self._row_b] | held[self._row_p]
+        q = parts["quality"]
+        q[badw] |= int(Quality.MISSING)
+        q[heldw] |= int(Quality.HELD)
+        parts["bad"] = badw
+        res = self._assess_stacked(parts, block, t, n)
+        return self._emit_stacked(res, t)
+
+    def _node_masks_stacked(self, block: AlignedBlock, n: int):
+        """(nodes, N, 6) data (bad samples zeroed), (nodes, N) bad, held and restart masks."""
+        names = self.node_names
+        blk_reset = block.reset if block.reset.shape[0] == n else np.zeros(n, dtype=bool)
+        xs = []
+        for name in names:
+            x = block.data.get(name)
+            xs.append(np.full((n, 6), np.nan) if x is None else x)
+        x = np.stack(xs)
+        b = ~np.all(np.isfinite(x), axis=2)
+        quals = [block.quality.get(name) for name in names]
+        if all(qq is not None for qq in quals):
+            qa = np.stack([np.asarray(qq) for qq in quals]).astype(np.int64)
+        else:
+            qa = np.stack(
+                [np.zeros(n, dtype=np.int64) if qq is None else np.asarray(qq).astype(np.int64) for qq in quals]
+            )
+        b |= (qa & int(Quality.MISSING)) != 0
+        held = (qa & int(Quality.HELD)) != 0
+        prev = np.concatenate([self._node_bad_rows[:, None], b[:, :-1]], axis=1)
+        r = (prev & ~b) | blk_reset[None, :]
+        self._node_bad_rows = b[:, -1].copy()
+        return np.where(b[:, :, None], 0.0, x), b, held, r
+
+    def _run_stacked(self, restart: np.ndarray, sig, speed: np.ndarray) -> dict[str, np.ndarray]:
+        """Kalman filter + windowed moments of all wheelsets over one segment (see _run_wheelset);
+        a wheelset whose filter diverges here, or with a time-varying filter, takes _run_one."""
+        w, n = sig.vy_w.shape
+        for i in np.flatnonzero(restart).tolist():
+            self._reset_row(i)
+        x = np.empty((w, n, 6))
+        single: list[int] = []
+        saved = []
+        for rows, kg, acc in self._kgroups:
+            if kg is None:
+                single.extend(rows.tolist())
+                continue
+            every = len(rows) == w
+            sel = slice(None) if every else rows
+            z = sig.z[sel]
+            if acc:
+                z = np.concatenate([z, sig.yaw_acc_w[sel][:, :, None]], axis=2)
+            saved.append((rows, kg, kg.xi.copy(), kg.x.copy(), kg.u_prev.copy(), kg.has_prev.copy()))
+            x[sel] = kg.run(sig.u[sel], z)
+        limit = self.cfg.estimator.divergence_limit
+        forces = x[:, :, [I_F, I_M]]
+        badf = ~np.all(np.isfinite(forces), axis=2) | np.any(np.abs(forces) > limit, axis=2)
+        diverged_rows = np.flatnonzero(badf.any(axis=1)).tolist()
+        if diverged_rows:
+            # back to the state before this segment for those: they go through _run_one
+            for rows, kg, xi, xx, up, hp in saved:
+                for j, i in enumerate(rows.tolist()):
+                    if i in diverged_rows:
+                        kg.xi[j], kg.x[j], kg.u_prev[j], kg.has_prev[j] = xi[j], xx[j], up[j], hp[j]
+            single = sorted({*single, *diverged_rows})
+        ok = [i for i in range(w) if i not in single] if single else None
+        sel = slice(None) if ok is None else np.array(ok, dtype=np.int64)
+        out: dict[str, np.ndarray] = {}
+        if ok is None or ok:
+            out = self._moments_rows(sel, x[sel], sig.vy_w[sel], sig.z[sel], sig.yaw_acc_w[sel], speed, n)
+        if single:
+            full: dict[str, np.ndarray] = {}
+            for i in single:
+                one = self._run_one(i, sig, speed)
+                for k, v in one.items():
+                    if k not in full:
+                        full[k] = v if k == "speed" else np.empty((w, *v.shape), dtype=v.dtype)
+                    if k != "speed":
+                        full[k][i] = v
+            if ok:
+                for k, v in out.items():
+                    if k != "speed":
+                        full[k][sel] = v.astype(full[k].dtype, copy=False)
+            out = full
+        return out
+
+    def _reset_row(self, i: int) -> None:
+        """Restart wheelset row ``i``: its Kalman filter, its assessment, its clocks."""
+        ws = self.wheelsets[i]
+        for rows, kg, _ in self._kgroups:
+            if i in rows:
+                if kg is None:
+                    self.filters[ws].reset()
+                else:
+                    kg.reset(int(np.flatnonzero(rows == i)[0]))
+        self._sa.reset(np.array([i]))
+        self._reset_age[i] = 0.0
+        self._start_age[i] = 0
+
+    def _moments_rows(self, sel, x, vy_w, z, yaw_acc_w, speed, n) -> dict[str, np.ndarray]:
+        """Windowed moments and flags of the rows ``sel`` whose filters did not diverge (stacked)."""
+        mom = self._sa.moments(x[:, :, I_F], x[:, :, I_M], vy_w, z[:, :, 3], yaw_acc_w, speed, rows=None
+                               if isinstance(sel, slice) else sel)
+        q = mom.quality
+        age = self._reset_age[sel][:, None] + np.arange(n, dtype=float)
+        q[age < self.window_len] |= int(Quality.RESET)
+        last = age[:, -1]
+        self._reset_age[sel] = np.where(np.isfinite(last), np.floor(last) + 1.0, np.inf)
+        self._start_age[sel] += n
+        mm = mom.mm
+        return {
+            "lateral_force": x[:, :, I_F],
+            "yaw_moment": x[:, :, I_M],
+            "lateral_force_band": mom.lateral_force,
+            "yaw_moment_band": mom.yaw_moment,
+            "lateral_force_rms": np.sqrt(mm[:, :, 0]),
+            "yaw_moment_rms": np.sqrt(mm[:, :, 1]),
+            "mm": mm,
+            "count": mom.count,
+            "quality": q,
+            "creepage": vy_w / np.maximum(mom.speed, 1.0) - z[:, :, 3],
+            "yaw_accel": yaw_acc_w,
+            "speed": mom.speed,
+        }
+
+    def _run_one(self, i: int, sig, speed: np.ndarray) -> dict[str, np.ndarray]:
+        """One wheelset row over one segment with the divergence guard (the reference's
+        _run_wheelset on this row's state)."""
+        ws = self.wheelsets[i]
+        group = next((rows, kg) for rows, kg, _ in self._kgroups if i in rows)
+        j = int(np.flatnonzero(group[0] == i)[0])
+        kf = self.filters[ws] if group[1] is None else group[1].to_filter(j)
+        one = np.array([i])
+        z_i, u_i = sig.z[i], sig.u[i]
+        n = z_i.shape[0]
+        z = np.column_stack([z_i, sig.yaw_acc_w[i]]) if self.yaw_acc_measured[ws] else z_i
+        x = np.empty((n, 6))
+        diverged = np.zeros(n, dtype=bool)
+        k = 0
+        limit = self.cfg.estimator.divergence_limit
+        span = n
+        while k < n:
+            e = min(n, k + span)
+            xs = kf.run(u_i[k:e], z[k:e])
+            forces = xs[:, [I_F, I_M]]
+            bad = ~np.all(np.isfinite(forces), axis=1) | np.any(np.abs(forces) > limit, axis=1)
+            if not bad.any():
+                x[k:e] = xs
+                k = e
+                span = min(2 * span, n)
+                continue
+            jb = int(np.argmax(bad))
+            x[k : k + jb] = xs[:jb]
+            x[k + jb] = 0.0
+            diverged[k + jb] = True
+            kf.reset(u0=u_i[k + jb])
+            k = k + jb + 1
+            span = 64
+        if group[1] is not None:
+            group[1].from_filter(j)
+        settle_len = self._sa.settle_len
+        if diverged.any():
+            self.divergences[ws] += int(diverged.sum())
+            settling = np.flatnonzero(diverged) + int(self._start_age[i]) < settle_len
+            msg = "wheelset %d: filter diverged %d time(s) (|F| or |M| > %g)%s; reset"
+            if settling.any():
+                log.info(msg, ws, settling.sum(), limit, " while its input filters settle after a (re)start")
+            if not settling.all():
+                log.warning(msg, ws, (~settling).sum(), limit, "")
+        self._start_age[i] += n
+        cut = [0, *(np.flatnonzero(diverged) + 1).tolist(), n]
+        pieces = []
+        for a, b in zip(cut[:-1], cut[1:], strict=True):
+            if b <= a:
+                continue
+            if a > 0:
+                self._sa.reset(one)
+            pieces.append(
+                self._sa.moments(
+                    x[None, a:b, I_F], x[None, a:b, I_M], sig.vy_w[i : i + 1, a:b], z_i[None, a:b, 3],
+                    sig.yaw_acc_w[i : i + 1, a:b], speed[a:b], rows=one,
+                )
+            )
+        res = {
+            f: np.concatenate([getattr(p, f)[0] for p in pieces])
+            for f in ("lateral_force", "yaw_moment", "mm", "count", "quality")
+        }
+        res["speed"] = np.concatenate([p.speed for p in pieces])
+        if diverged[-1]:
+            self._sa.reset(one)
+        q = res["quality"].astype(np.int64)
+        q[diverged] |= int(Quality.DIVERGED)
+        idx = np.arange(n)
+        a0 = self._reset_age[i]
+        age = a0 + idx.astype(float)
+        for r in (np.flatnonzero(diverged) + 1).tolist():
+            if r < n:
+                age[r:] = idx[r:] - r
+        q[age < self.window_len] |= int(Quality.RESET)
+        if diverged[-1]:
+            self._reset_age[i] = 0.0
+        elif np.isfinite(age[-1]):
+            self._reset_age[i] = float(int(age[-1]) + 1)
+        else:
+            self._reset_age[i] = np.inf
+        return {
+            "lateral_force": x[:, I_F],
+            "yaw_moment": x[:, I_M],
+            "lateral_force_band": res["lateral_force"],
+            "yaw_moment_band": res["yaw_moment"],
+            "lateral_force_rms": np.sqrt(res["mm"][:, 0]),
+            "yaw_moment_rms": np.sqrt(res["mm"][:, 1]),
+            "mm": res["mm"],
+            "count": res["count"],
+            "quality": q,
+            "creepage": sig.vy_w[i] / np.maximum(res["speed"], 1.0) - z_i[:, 3],
+            "yaw_accel": sig.yaw_acc_w[i],
+            "speed": res["speed"],
+        }
+
+    def _pool_buffer(self, parts: dict, block: AlignedBlock, n: int) -> np.ndarray | None:
+        """(sources, kept + N, cols + 3) rows [moments, use, count, RESET bit] of the pooled sources, the
+        last ``_pool_keep`` ticks of earlier blocks first (see _pool_rows)."""
+        if not self._pool_sources:
+            return None
+        p = self._pool_src_rows
+        mm = parts["mm"][p]
+        ok = ~parts["bad"][p] & np.all(np.isfinite(mm), axis=2)
+        rows = np.concatenate(
+            [np.nan_to_num(mm), ok[:, :, None], parts["count"][p][:, :, None],
+             (parts["quality"][p] & int(Quality.RESET))[:, :, None]],
+            axis=2,
+        ).astype(float)
+        tail = self._pool_buf
+        buf = rows if tail is None or tail.shape[2] != rows.shape[2] else np.concatenate([tail, rows], axis=1)
+        blk_reset = block.reset if block.reset.shape[0] == n else np.zeros(n, dtype=bool)
+        if blk_reset.any():
+            r_last = int(np.flatnonzero(blk_reset)[-1])
+            buf[:, : buf.shape[1] - n + r_last, -3] = 0.0  # nothing from before a reset
+        self._pool_buf = buf[:, -self._pool_keep :] if self._pool_keep else buf[:, :0]
+        return buf
+
+    def _assess_stacked(self, parts: dict, block: AlignedBlock, t: np.ndarray, n: int) -> dict[str, np.ndarray]:
+        """Pooled moments, measure, mu, class and confidence of all wheelsets (see _pooled_moments, _assess)."""
+        w = len(self.pairs)
+        q = parts["quality"].copy()
+        badw = parts["bad"].copy()
+        buf = self._pool_buffer(parts, block, n)
+        mm_all = parts["mm"]
+        count_all = parts["count"]
+        if self._own_rows and not self._pool_groups:
+            mm, count, n_used = mm_all, count_all, np.ones((w, n))
+        else:
+            mm = mm_all.copy()
+            count = count_all.copy()
+            n_used = np.ones((w, n))
+            v = np.maximum(np.asarray(parts["speed"], dtype=float), self._v_min)
+            m = buf.shape[1] - n
+            ar = np.arange(n)
+            for rows, sp, gap in self._pool_groups:
+                g = gap[:, :, None]
+                d = np.minimum(np.rint(g / v / self.dt).astype(np.int64), self._pool_keep)
+                idx = m + ar - np.where(g > 0.0, d, 0)
+                r = buf[sp[:, :, None], np.maximum(idx, 0)]  # (W', S, N, cols + 3)
+                r[..., -3] = np.where(idx < 0, 0.0, r[..., -3])  # before the kept history: no data
+                use = r[..., -3]
+                acc = 0
+                for s_ in range(sp.shape[1]):
+                    acc = acc + r[:, s_, :, :-3] * r[:, s_, :, -3:-2]
+                cnt = np.max(np.where(use > 0, r[..., -2], 0), axis=1)
+                used = use.sum(axis=1)
+                badw[rows] |= used == 0
+                reset_any = np.zeros((len(rows), n), dtype=np.int64)
+                for s_ in range(sp.shape[1]):
+                    reset_any |= np.where(use[:, s_] > 0, r[:, s_, :, -1].astype(np.int64), 0)
+                qg = q[rows] | reset_any
+                qg[cnt < self.window_len] |= int(Quality.WARMUP)
+                q[rows] = qg
+                mm[rows] = acc
+                count[rows] = cnt
+                n_used[rows] = used
+        measure, spread = self.classifier.measure(mm)
+        xi_rms = np.sqrt(mm[:, :, 3] / np.maximum(n_used, 1.0))
+        res = self.classifier.classify(measure, spread, count, q, self._dry, creepage_rms=xi_rms)
+        self._dry = res.state
+        r = dict(parts)
+        r["measure"] = res.measure
+        r["mu"] = np.where(badw, np.nan, res.mu)
+        r["cls"] = np.where(badw, 3, res.cls)
+        r["confidence"] = np.where(badw, 0.0, res.confidence)
+        r["quality"] = res.quality
+        r["creepage_rms"] = xi_rms
+        if self.keep_series:
+            for i, ws in enumerate(self.wheelsets):
+                one = {k: r[k][i] for k in SERIES_KEYS if k not in ("t", "speed")}
+                one["t"] = t
+                one["speed"] = r["speed"]
+                self._chunks[ws].append(one)
+        return r
+
+    def _emit_stacked(self, r: dict[str, np.ndarray], t: np.ndarray) -> list[AdhesionEstimate]:
+        """One estimate per wheelset at each tick whose absolute index is a multiple of the stride."""
+        k_abs = np.rint(t / self.dt).astype(np.int64)
+        idx = np.flatnonzero(k_abs % self.stride == 0)
+        if idx.size == 0:
+            return []
+        cols = {k: r[k][:, idx].tolist() for k in _EMIT_KEYS if k != "speed"}
+        speed = r["speed"][idx].tolist()
+        lf, ym, lfr, ymr = cols["lateral_force_band"], cols["yaw_moment_band"], cols["lateral_force_rms"], cols[
+            "yaw_moment_rms"]
+        me, mu, cl, co, qu = cols["measure"], cols["mu"], cols["cls"], cols["confidence"], cols["quality"]
+        out: list[AdhesionEstimate] = []
+        wss = self.wheelsets
+        for j, ti in enumerate(t[idx].tolist()):
+            for i, ws in enumerate(wss):
+                out.append(
+                    AdhesionEstimate(
+                        t=ti,
+                        wheelset=ws,
+                        lateral_force=lf[i][j],
+                        yaw_moment=ym[i][j],
+                        lateral_force_rms=lfr[i][j],
+                        yaw_moment_rms=ymr[i][j],
+                        measure=me[i][j],
+                        mu=mu[i][j],
+                        adhesion_class=CLASS_CODES[cl[i][j]],
+                        confidence=co[i][j],
+                        quality=qu[i][j],
+                        speed=speed[j],
+                    )
+                )
+        return out
+
+    for f in (
+        _process_stacked, _node_masks_stacked, _run_stacked, _reset_row, _moments_rows, _run_one,
+        _pool_buffer, _assess_stacked, _emit_stacked,
+    ):
+        setattr(VehicleEstimator, f.__name__, f)
+
+
+_stacked_methods()
