@@ -229,7 +229,8 @@ class Classifier:
     def _slope(self, mm: np.ndarray, n_eff: float) -> tuple[np.ndarray, np.ndarray]:
         k2 = -mm[..., 2] / mm[..., 3]  # least-squares slope (weights xi^2)
         r2 = mm[..., 2] ** 2 / (mm[..., 0] * mm[..., 3])
-        spread = np.sqrt(np.clip(1.0 - r2, 1e-6, 1.0) / (np.clip(r2, 1e-6, 1.0) * n_eff))
+        # clip(x, lo, hi) as minimum(maximum(x, lo), hi): the same values (NaN stays NaN), fewer calls
+        spread = np.sqrt(np.minimum(np.maximum(1.0 - r2, 1e-6), 1.0) / (np.minimum(np.maximum(r2, 1e-6), 1.0) * n_eff))
         beta = self.cfg.saturation_weight
         if beta <= 0.0:
             return k2, spread
@@ -392,6 +393,8 @@ class StackedMovingMean:
         self.ncols = ncols
         self.kind = kind
         self.alpha = 2.0 / (self.length + 1.0)
+        a = self.alpha
+        self._b, self._a = np.array([a]), np.array([1.0, a - 1.0])  # as MovingMean's lfilter gets them
         self.w = count
         self.tail = np.zeros((self.length - 1, count, ncols + 1))
         self.count = np.zeros(count)
@@ -417,13 +420,16 @@ class StackedMovingMean:
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.kind == "ewm":
                 a = self.alpha
-                zi = self.zi[:, sel].reshape(1, w * self.ncols)
-                y, zf = lfilter([a], [1.0, a - 1.0], xw.reshape(n, w * self.ncols), axis=0, zi=zi)
-                ww, zw = lfilter([a], [1.0, a - 1.0], w_in, axis=0, zi=self.zw[:, sel])
-                self.zi[:, sel] = zf.reshape(1, w, self.ncols)
-                self.zw[:, sel] = zw
-                y = y.reshape(n, w, self.ncols)
-                return np.where(ww[:, :, None] > 0, y / ww[:, :, None], np.nan), counts
+                wc = w * self.ncols
+                # the weights filtered as w more columns of the same call (each column on its own)
+                cols = np.concatenate([xw.reshape(n, wc), w_in], axis=1)
+                zi = np.concatenate([self.zi[:, sel].reshape(1, wc), self.zw[:, sel]], axis=1)
+                y, zf = lfilter(self._b, self._a, cols, axis=0, zi=zi)
+                self.zi[:, sel] = zf[:, :wc].reshape(1, w, self.ncols)
+                self.zw[:, sel] = zf[:, wc:]
+                ww = y[:, wc:, None]
+                y = y[:, :wc].reshape(n, w, self.ncols)
+                return np.where(ww > 0, y / ww, np.nan), counts
             L = self.length
             buf = np.concatenate([self.tail[:, sel], np.concatenate([xw, w_in[:, :, None]], axis=2)])
             c = np.concatenate([np.zeros((1, w, self.ncols + 1)), np.cumsum(buf, axis=0)])

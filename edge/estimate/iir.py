@@ -61,9 +61,9 @@ def sosfilt(sos: np.ndarray, x: np.ndarray, axis: int = 0, zi: np.ndarray | None
         kernel(sos, xs, zs)
         return xs[0], zs[0]
     xs = np.array(x.T, order="C")  # (C, N): the kernel filters rows in place
-    zs = np.array(np.moveaxis(np.asarray(zi, dtype=np.float64), (0, 1), (1, 2)), order="C")  # (C, S, 2)
+    zs = np.array(np.asarray(zi, dtype=np.float64).transpose(2, 0, 1), order="C")  # (C, S, 2)
     kernel(sos, xs, zs)
-    return xs.T, np.moveaxis(zs, (1, 2), (0, 1))
+    return xs.T, zs.transpose(1, 2, 0)
 
 
 def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray, loop_max: int = 0) -> np.ndarray:
