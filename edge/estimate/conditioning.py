@@ -70,7 +70,7 @@ import numpy as np
 
 import edge.estimate.filterdesign as fd
 from edge.config import ConditioningConfig, EdgeConfig, NodeConfig
-from edge.estimate.iir import sosfilt
+from edge.estimate.iir import sosfilt, sosfilt_rows
 
 LP_ORDER = 2  # the anti-noise low-pass (order 2 keeps the differentiator proper)
 KINDS = ("acc", "int1", "int2", "diff")  # W, W/s, W/s^2, W s
@@ -190,10 +190,12 @@ class Conditioner:
         if self.partners and c.pair_yaw_crossover_hz is not None:
             sos = yaw_blend_sos(c.pair_yaw_crossover_hz, fs)
             self.pair_blend = (sos, (fd.sosfilt_zi(sos[0]), fd.sosfilt_zi(sos[1])))
-        self.sos = {k: design_sos(cfg.conditioning, fs, k) for k in KINDS}
+        self.sos = {k: np.ascontiguousarray(design_sos(cfg.conditioning, fs, k), dtype=np.float64) for k in KINDS}
         self.ncol = 2 * len(self.nodes)  # per node: lateral acceleration, yaw rate
         # filter state giving a steady output for a constant unit input (per filter kind)
         self.zi_unit = {k: fd.sosfilt_zi(s) for k, s in self.sos.items()}
+        self._plans: dict = {}
+        self._stack_idx: dict = {}
         self.reset()
 
     def reset(self, names: list[str] | None = None) -> None:
@@ -235,6 +237,44 @@ class Conditioner:
             cols.append(acc[:, 1])
             cols.append(self._yaw_rate(name, gyr[:, 2], acc[:, 0]) if name in self.yaw_arm else gyr[:, 2])
         raw = np.column_stack(cols) if cols else np.zeros((0, 0))
+        return np.where(np.isfinite(raw), raw, 0.0)
+
+    def vehicle_axes_stacked(self, x: np.ndarray, order: list[str]) -> np.ndarray:
+        """:meth:`vehicle_axes` of stacked node data ``x`` (K, N, 6), node ``order[k]`` in row k: the
+        boxes with a plain rotation (no pair, no yaw blend) in one stacked matrix product (each slice
+        the bits of the per-node product), the others as in :meth:`vehicle_axes`."""
+        key = tuple(order)
+        plan = self._plans.get(key)
+        if plan is None:
+            row = {name: k for k, name in enumerate(order)}
+            plain = [j for j, name in enumerate(self.names) if name not in self.partners and name not in self.yaw_arm]
+            rows = np.array([row[self.names[j]] for j in plain], dtype=np.int64)
+            every = rows.tolist() == list(range(len(order))) and len(plain) == len(order)
+            rt = np.stack([self.R[self.names[j]] for j in plain]).transpose(0, 2, 1) if plain else None
+            cols = np.array(plain, dtype=np.int64)
+            others = [j for j in range(len(self.names)) if j not in plain]
+            plan = (slice(None) if every else rows, rt, 2 * cols, 2 * cols + 1, others, row)
+            self._plans[key] = plan
+        rows, rt, ca, cr, others, row = plan
+        n = x.shape[1]
+        raw = np.empty((n, self.ncol))
+        if rt is not None:
+            xp = x[rows]
+            acc = xp[:, :, 0:3] @ rt
+            gyr = xp[:, :, 3:6] @ rt
+            raw[:, ca] = acc[:, :, 1].T
+            raw[:, cr] = gyr[:, :, 2].T
+        for j in others:
+            name = self.names[j]
+            xn = x[row[name]]
+            acc = xn[:, 0:3] @ self.R[name].T
+            gyr = xn[:, 3:6] @ self.R[name].T
+            if name in self.partners:
+                ay, rate = self._fuse_pair(name, acc, gyr, x[row[self.partners[name]]])
+            else:
+                ay, rate = acc[:, 1], self._yaw_rate(name, gyr[:, 2], acc[:, 0])
+            raw[:, 2 * j] = ay
+            raw[:, 2 * j + 1] = rate
         return np.where(np.isfinite(raw), raw, 0.0)
 
     def _fuse_pair(
@@ -287,6 +327,15 @@ class Conditioner:
             for k, zi in self.zi.items():
                 zi[:, :, cols] = self.zi_unit[k][:, :, None] * raw[0, cols][None, None, :]
             self.unprimed[:] = False
+        if raw.shape[0] and sosfilt_rows is not None:
+            # the kernel's own layout: rows (C, N), states (C, S, 2); one transposed copy of raw
+            xt = np.array(raw.T, order="C")
+            for k, sos in self.sos.items():
+                xs = xt.copy()
+                zs = np.array(self.zi[k].transpose(2, 0, 1), order="C")
+                sosfilt_rows(sos, xs, zs)
+                out[k], self.zi[k] = xs.T, zs.transpose(1, 2, 0)
+            return out
         for k, sos in self.sos.items():
             out[k], self.zi[k] = sosfilt(sos, raw, axis=0, zi=self.zi[k])
         return out
@@ -295,15 +344,13 @@ class Conditioner:
         """:meth:`wheelset` of several wheelsets at once, stacked: z, u (W, N, 4), vy_w, yaw_acc_w (W, N)
         (the same arithmetic per element; the column indices and lever arms are looked up once)."""
         key = tuple(pairs)
-        idx = self._stack_idx.get(key) if hasattr(self, "_stack_idx") else None
+        idx = self._stack_idx.get(key)
         if idx is None:
             jw = np.array([self.names.index(w) for w, _ in pairs])
             jb = np.array([self.names.index(b) for _, b in pairs])
             xw = np.array([self.lever[w] for w, _ in pairs])
             xb = np.array([self.lever[b] for _, b in pairs])
             idx = (2 * jw, 2 * jw + 1, 2 * jb, 2 * jb + 1, xw, xb)
-            if not hasattr(self, "_stack_idx"):
-                self._stack_idx = {}
             self._stack_idx[key] = idx
         aw, rw, ab, rb, xw, xb = idx
         acc, int1, int2, diff = f["acc"], f["int1"], f["int2"], f["diff"]

@@ -66,6 +66,19 @@ def sosfilt(sos: np.ndarray, x: np.ndarray, axis: int = 0, zi: np.ndarray | None
     return xs.T, zs.transpose(1, 2, 0)
 
 
+def _sosfilt_rows():
+    kernel = _load_kernels()[0]
+    if kernel is None:
+        return None
+
+    def rows(sos: np.ndarray, xs: np.ndarray, zs: np.ndarray) -> None:
+        """scipy's ``_sosfilt`` kernel in place: ``xs`` (C, N) and ``zs`` (C, S, 2) C-contiguous float64
+        (what :func:`sosfilt` hands it), ``sos`` (S, 6) float64."""
+        kernel(sos, xs, zs)
+
+    return rows
+
+
 def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray, loop_max: int = 0) -> np.ndarray:
     """xi[k] = lam xi[k-1] + beta[k] per column (complex), as ``lfilter([1], [1, -lam], beta, zi=[lam xi0])``
     computes it column by column; ``beta`` (N, C), ``lam`` and ``xi0`` (C,). Returns xi (N, C).
@@ -122,3 +135,6 @@ def lfilter(b, a, x: np.ndarray, axis: int = 0, zi=None):
     zi = np.asarray(zi)
     dtype = np.result_type(b, a, x, zi)
     return kernel(b.astype(dtype), a.astype(dtype), x.astype(dtype, copy=False), axis, zi.astype(dtype))
+
+
+sosfilt_rows = _sosfilt_rows()  # None without the kernels (then sosfilt's fallback is used)

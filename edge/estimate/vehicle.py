@@ -621,7 +621,7 @@ def _stacked_methods() -> None:
         for s_, e in zip(cuts[:-1], cuts[1:], strict=True):
             if any_restart[s_]:
                 self.conditioner.reset([k for j, k in enumerate(names) if restart[j, s_]])
-            raw = self.conditioner.vehicle_axes({k: data[j, s_:e] for j, k in enumerate(names)})
+            raw = self.conditioner.vehicle_axes_stacked(data[:, s_:e], names)
             filt = self.conditioner.filter(raw)
             sig = self.conditioner.wheelsets(filt, self._pair_list)
             segs.append(self._run_stacked(ws_restart[:, s_], sig, speed[s_:e]))
