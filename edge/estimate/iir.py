@@ -99,28 +99,34 @@ def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray, loop_max: in
         for i, lm in enumerate(lam):
             out[:, i], _ = lfilter([1.0], [1.0, -lm], beta[:, i], zi=[lm * xi0[i]])
         return out
-    # scipy's complex kernel, in real arithmetic: y = z + x; z = 0 x - y (-lam), with
-    # (-y)(-lam) expanded as its C code does (numpy's complex product rounds differently)
-    nr, ni = -lam.real, -lam.imag
+    # scipy's complex kernel, in real arithmetic: y = z + x; z = 0 x - y (-lam), with (-y)(-lam)
+    # expanded as its C code does (numpy's complex product rounds differently):
+    #   z_re = -(y_re (-lam_re) - y_im (-lam_im)) = y_re lam_re + y_im (-lam_im)
+    #   z_im = -(y_re (-lam_im) + y_im (-lam_re)) = y_re lam_im + y_im lam_re
+    # (IEEE negation is exact and rounding is sign-symmetric, so each right side has the left's bits);
+    # real and imaginary parts side by side in one (2, C) array: 4 array operations per sample
     # the initial state as lfilter(zi=[lam * xi0]) gets it: the product of numpy complex scalars
     # (re = a c - b d, im = a d + b c, each product rounded; numpy's array product of complex arrays may
     # round differently), in real arithmetic over all columns at once
+    c = lam.shape[0]
+    lr, li = lam.real, lam.imag
     xr, xim = xi0.real, xi0.imag
-    zr = lam.real * xr - lam.imag * xim
-    zi_ = lam.real * xim + lam.imag * xr
-    br, bi = beta.real, beta.imag
-    yr = np.empty(beta.shape)
-    yi = np.empty(beta.shape)
+    z = np.empty((2, c))
+    z[0] = lr * xr - li * xim
+    z[1] = lr * xim + li * xr
+    b = np.empty((n, 2, c))
+    b[:, 0] = beta.real
+    b[:, 1] = beta.imag
+    y = np.empty((n, 2, c))
+    p_coef = np.stack([lr, li])  # multiplies y_re
+    q_coef = np.stack([-li, lr])  # multiplies y_im
     for k in range(n):
-        a = zr + br[k]
-        c = zi_ + bi[k]
-        yr[k] = a
-        yi[k] = c
-        zr = -(a * nr - c * ni)
-        zi_ = -(a * ni + c * nr)
+        yk = y[k]
+        np.add(z, b[k], out=yk)
+        z = yk[0] * p_coef + yk[1] * q_coef
     out = np.empty(beta.shape, dtype=complex)
-    out.real = yr
-    out.imag = yi
+    out.real = y[:, 0]
+    out.imag = y[:, 1]
     return out
 
 
