@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
+import numpy as np
+
 from edge.align import Aligner, ChunkAligner, concat_blocks
 from edge.config import EdgeConfig
 from edge.decode.batch import BatchDecoder, FrameArrays, LogChunks, arrays_from_messages
@@ -82,6 +84,11 @@ class Pipeline:
         self.ticks = 0
         self.estimates = 0
         self.block_ticks = cfg.align.block_ticks
+        # the estimator's output instants (absolute tick index a multiple of this): a block that reaches
+        # one runs at once, so an estimate is published as soon as its tick is due, not up to
+        # block_ticks - 1 ticks later (the estimator is chunk-invariant: only the timing changes)
+        self._out_stride = getattr(self.estimator, "stride", None)
+        self._dt = cfg.align.step
         self._pending: list[AlignedBlock] = []
         self._pending_ticks = 0
         self._batch: BatchDecoder | None = None  # the chunked path, made on first use
@@ -93,7 +100,11 @@ class Pipeline:
         self._since_run = 0  # frames fed since the estimator last ran
         self._block_frames = 0  # frames fed between the last two estimator runs (the bus's rate)
 
-    def feed_batch(self, frames: list[Frame] | FrameArrays) -> list[AdhesionEstimate]:
+    def feed_batch(
+        self,
+        frames: list[Frame] | FrameArrays,
+        emit: Callable[[list[AdhesionEstimate], float], None] | None = None,
+    ) -> list[AdhesionEstimate]:
         """The chunked path: frames in arrival order (a list as the reader thread hands them over, or
         a log chunk); the estimates of the ticks that became due. On a full bus (the last block had
         ``vector_min_frames`` frames or more) or for a backlog that large, a list is held until its
@@ -101,7 +112,11 @@ class Pipeline:
         vectorised call has a fixed cost that tiny batches would pay again and again); then the held
         frames are decoded and aligned in one go, the state carried to the next call. On a light bus
         the frames go through frame by frame (cheaper there, and a block is published as soon as
-        its last frame arrives). A log chunk (:class:`FrameArrays`) is always vectorised."""
+        its last frame arrives). A log chunk (:class:`FrameArrays`) is always vectorised.
+
+        ``emit(estimates, frame_time)``: estimates made frame by frame are handed to it as soon as the
+        frame that made them is processed (not after the rest of the batch), with that frame's time;
+        they are then not in the returned list."""
         if isinstance(frames, FrameArrays):
             self._use("chunk")
             if self._held:
@@ -120,7 +135,13 @@ class Pipeline:
                 self._use("frame")
             out: list[AdhesionEstimate] = []
             for msg in frames:
-                out.extend(self._feed_one(msg))
+                est = self._feed_one(msg)
+                if not est:
+                    continue
+                if emit is not None:
+                    emit(est, msg.timestamp)
+                else:
+                    out.extend(est)
             return out
         self._use("chunk")
         self._held.extend(frames)
@@ -178,9 +199,19 @@ class Pipeline:
             return []
         self._pending.extend(blocks)
         self._pending_ticks += sum(len(b) for b in blocks)
-        if self._pending_ticks < self.block_ticks:
+        if self._pending_ticks < self.block_ticks and not self._has_output_tick(blocks[-1]):
             return []
         return self._run(self._take_pending())
+
+    def _has_output_tick(self, block: AlignedBlock) -> bool:
+        """Does ``block`` hold one of the estimator's output instants (then an estimate exists now)?"""
+        stride = self._out_stride
+        if not stride or not len(block):
+            return False
+        if len(block) == 1:
+            return round(float(block.t[0]) / self._dt) % stride == 0
+        k = np.rint(np.asarray(block.t, dtype=float) / self._dt).astype(np.int64)
+        return bool(np.any(k % stride == 0))
 
     def feed(self, msg: Frame) -> list[AdhesionEstimate]:
         """The per-frame path: one frame through the decoder and the streaming aligner."""
@@ -206,7 +237,7 @@ class Pipeline:
         # chunk-invariant, so this changes only when estimates appear (at most block_ticks * step later)
         self._pending.append(block)
         self._pending_ticks += len(block)
-        if self._pending_ticks < self.block_ticks:
+        if self._pending_ticks < self.block_ticks and not self._has_output_tick(block):
             return []
         return self._run(self._take_pending())
 

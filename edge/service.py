@@ -218,17 +218,26 @@ class EdgeService:
         if self.recorder is not None:
             for msg in frames:
                 self.recorder.record(msg)
+        early: list[AdhesionEstimate] = []
+
+        def emit(estimates: list[AdhesionEstimate], frame_time: float) -> None:
+            # published as soon as the frame that made them is processed, not after the whole batch
+            if isinstance(self.position, CanPositionSource):
+                self.position.observe(frame_time)
+            self.handle_estimates(estimates)
+            early.extend(estimates)
+
         try:
-            estimates = self.pipeline.feed_batch(frames)
+            estimates = self.pipeline.feed_batch(frames, emit=emit)
         except Exception:
             # a pipeline bug must be visible but must not stop the service; the frames are counted
             log.exception("pipeline failed on a batch of %d frames", len(frames))
-            return []
+            return early
         if isinstance(self.position, CanPositionSource):
             self.position.observe(frames[-1].timestamp)
         if estimates:
             self.handle_estimates(estimates)
-        return estimates
+        return early + estimates
 
     def handle_estimates(self, estimates: list[AdhesionEstimate]) -> None:
         assert self.tracker is not None and self.publisher is not None

@@ -286,6 +286,7 @@ class Classifier:
             q |= int(Quality.UNCALIBRATED)
         else:
             mu = self.lookup(measure)
+            mu_table = mu  # the table's mu (the look-up is a pure function: reused below, not recomputed)
             floor = self.cfg.min_creepage_rms
             if floor is not None and self.cfg.method == "creep_slope" and creepage_rms is not None:
                 # wet but unsaturated: low and very low read alike, so report the safe side
@@ -312,7 +313,7 @@ class Classifier:
                 # the calibration laws disagree: mu is the lowest they allow, the upper table the highest;
                 # half that gap (log) counts as one more standard deviation of log(mu)
                 with np.errstate(invalid="ignore", divide="ignore"):
-                    gap = np.log(self.lookup.upper_mu(measure) / self.lookup(measure))
+                    gap = np.log(self.lookup.upper_mu(measure) / mu_table)
                 s_mu = np.sqrt(s_mu**2 + np.where(np.isfinite(gap), 0.5 * gap, 0.0) ** 2)
             lm = np.log(np.where(ok, mu, 1.0))
             d = np.minimum(np.abs(lm - np.log(self.low)), np.abs(lm - np.log(self.very_low)))
