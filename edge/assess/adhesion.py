@@ -230,7 +230,8 @@ class Classifier:
         k2 = -mm[..., 2] / mm[..., 3]  # least-squares slope (weights xi^2)
         r2 = mm[..., 2] ** 2 / (mm[..., 0] * mm[..., 3])
         # clip(x, lo, hi) as minimum(maximum(x, lo), hi): the same values (NaN stays NaN), fewer calls
-        spread = np.sqrt(np.minimum(np.maximum(1.0 - r2, 1e-6), 1.0) / (np.minimum(np.maximum(r2, 1e-6), 1.0) * n_eff))
+        lo, hi = np.minimum(np.maximum(1.0 - r2, 1e-6), 1.0), np.minimum(np.maximum(r2, 1e-6), 1.0)
+        spread = np.sqrt(lo / (hi * n_eff))
         beta = self.cfg.saturation_weight
         if beta <= 0.0:
             return k2, spread
@@ -420,7 +421,6 @@ class StackedMovingMean:
         xw = x * w_in[:, :, None]
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.kind == "ewm":
-                a = self.alpha
                 wc = w * self.ncols
                 # the weights filtered as w more columns of the same call (each column on its own)
                 cols = np.concatenate([xw.reshape(n, wc), w_in], axis=1)

@@ -190,7 +190,9 @@ class Conditioner:
         if self.partners and c.pair_yaw_crossover_hz is not None:
             sos = yaw_blend_sos(c.pair_yaw_crossover_hz, fs)
             self.pair_blend = (sos, (fd.sosfilt_zi(sos[0]), fd.sosfilt_zi(sos[1])))
-        self.sos = {k: np.ascontiguousarray(design_sos(cfg.conditioning, fs, k), dtype=np.float64) for k in KINDS}
+        self.sos = {
+            k: np.ascontiguousarray(design_sos(cfg.conditioning, fs, k), dtype=np.float64) for k in KINDS
+        }
         self.ncol = 2 * len(self.nodes)  # per node: lateral acceleration, yaw rate
         # filter state giving a steady output for a constant unit input (per filter kind)
         self.zi_unit = {k: fd.sosfilt_zi(s) for k, s in self.sos.items()}
@@ -247,7 +249,11 @@ class Conditioner:
         plan = self._plans.get(key)
         if plan is None:
             row = {name: k for k, name in enumerate(order)}
-            plain = [j for j, name in enumerate(self.names) if name not in self.partners and name not in self.yaw_arm]
+            plain = [
+                j
+                for j, name in enumerate(self.names)
+                if name not in self.partners and name not in self.yaw_arm
+            ]
             rows = np.array([row[self.names[j]] for j in plain], dtype=np.int64)
             every = rows.tolist() == list(range(len(order))) and len(plain) == len(order)
             rt = np.stack([self.R[self.names[j]] for j in plain]).transpose(0, 2, 1) if plain else None

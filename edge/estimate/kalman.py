@@ -218,9 +218,9 @@ class StackedConstantGain:
         self.Gt = np.stack([dm.G for dm in dms]).transpose(0, 2, 1)
         self.G1t = np.stack([dm.G1 for dm in dms]).transpose(0, 2, 1)
         self.Dt = np.stack([dm.D for dm in dms]).transpose(0, 2, 1)
-        self.IKHt = np.stack([np.eye(dm.n) - f.K @ dm.H for f, dm in zip(self.filters, dms, strict=True)]).transpose(
-            0, 2, 1
-        )
+        self.IKHt = np.stack(
+            [np.eye(dm.n) - f.K @ dm.H for f, dm in zip(self.filters, dms, strict=True)]
+        ).transpose(0, 2, 1)
         self.Kt = np.stack([f.K for f in self.filters]).transpose(0, 2, 1)
         self.Vinvt = np.stack([f.Vinv for f in self.filters]).transpose(0, 2, 1)
         self.Vt = np.stack([f.V for f in self.filters]).transpose(0, 2, 1)

@@ -89,7 +89,12 @@ class VehicleEstimator:
     """Pure numerics: knows nothing of CAN or Zenoh."""
 
     def __init__(
-        self, cfg: EdgeConfig, *, keep_series: bool = False, lookup: Lookup | None = None, stacked: bool = True
+        self,
+        cfg: EdgeConfig,
+        *,
+        keep_series: bool = False,
+        lookup: Lookup | None = None,
+        stacked: bool = True,
     ) -> None:
         """``stacked=False``: the per-wheelset reference path (one filter and assessor object per
         wheelset, as before the stacked path); the same estimates, several times the CPU per call."""
@@ -173,7 +178,9 @@ class VehicleEstimator:
         self._kgroups: list[tuple[np.ndarray, StackedConstantGain | None, bool]] = []
         by_kind: dict[tuple[bool, bool], list[int]] = {}
         for i, ws in enumerate(ws_list):
-            by_kind.setdefault((isinstance(self.filters[ws], ConstantGainFilter), self.yaw_acc_measured[ws]), []).append(i)
+            by_kind.setdefault(
+                (isinstance(self.filters[ws], ConstantGainFilter), self.yaw_acc_measured[ws]), []
+            ).append(i)
         for (const, acc), rows in sorted(by_kind.items()):
             kg = StackedConstantGain([self.filters[ws_list[i]] for i in rows]) if const else None
             self._kgroups.append((np.array(rows, dtype=np.int64), kg, acc))
@@ -193,7 +200,9 @@ class VehicleEstimator:
         for _, rows in sorted(groups.items()):
             srcs = [self.sources[ws_list[i]] for i in rows]
             sp = np.array([[pos[w] for w in src] for src in srcs], dtype=np.int64)
-            gap = np.array([[self._gaps[(ws_list[i], w)] for w in src] for i, src in zip(rows, srcs, strict=True)])
+            gap = np.array(
+                [[self._gaps[(ws_list[i], w)] for w in src] for i, src in zip(rows, srcs, strict=True)]
+            )
             self._pool_groups.append((np.array(rows, dtype=np.int64), sp, gap))
 
     def _measure_sources(self) -> dict[int, tuple[int, ...]]:
@@ -408,9 +417,7 @@ class VehicleEstimator:
         if idx.size == 0:
             return []
         # columns as Python numbers once (tolist() gives the same floats and ints as float()/int())
-        cols = {
-            ws: {k: results[ws][k][idx].tolist() for k in _EMIT_KEYS} for ws in self.wheelsets
-        }
+        cols = {ws: {k: results[ws][k][idx].tolist() for k in _EMIT_KEYS} for ws in self.wheelsets}
         out: list[AdhesionEstimate] = []
         for j, ti in enumerate(t[idx].tolist()):
             for ws in self.wheelsets:
@@ -562,51 +569,7 @@ class VehicleEstimator:
             "speed": res["speed"],
         }
 
-
-def block_from_streams(
-    cfg: EdgeConfig,
-    streams: dict,
-    *,
-    speed: np.ndarray | float | None = None,
-    t: np.ndarray | None = None,
-) -> AlignedBlock:
-    """An :class:`AlignedBlock` straight from simulator sensor streams (no CAN): for tests and studies.
-
-    ``streams`` maps node name to an object with ``t_sample`` (M,), ``values`` (M, 6) and optionally
-    ``dropped`` (M,) (a :class:`edge.sim.sensors.SensorStream`). Values are linearly interpolated to the
-    tick grid ``t`` (default: the ticks k*dt inside the first stream's span); a dropped sample is replaced
-    by the previous one and flagged HELD. ``speed`` is a constant, a per-tick array or None (NaN).
-    """
-    dt = cfg.align.step
-    first = next(iter(streams.values()))
-    if t is None:
-        k0 = int(np.ceil(first.t_sample[0] / dt - 1e-9))
-        k1 = int(np.floor(first.t_sample[-1] / dt + 1e-9))
-        t = np.arange(k0, k1 + 1) * dt
-    data, quality = {}, {}
-    for name, s in streams.items():
-        v = np.asarray(s.values, dtype=float).copy()
-        dropped = np.asarray(getattr(s, "dropped", np.zeros(v.shape[0], bool)), dtype=bool)
-        if dropped.any():
-            idx = np.maximum.accumulate(np.where(~dropped, np.arange(v.shape[0]), 0))
-            v = v[idx]
-        data[name] = np.column_stack([np.interp(t, s.t_sample, v[:, j]) for j in range(6)])
-        held = np.interp(t, s.t_sample, dropped.astype(float)) > 0
-        quality[name] = np.where(held, int(Quality.HELD), 0).astype(np.uint8)
-    if speed is None:
-        sp = np.full(t.shape, np.nan)
-    else:
-        sp = np.broadcast_to(np.asarray(speed, dtype=float), t.shape).copy()
-    return AlignedBlock(t=t, data=data, quality=quality, speed=sp, reset=np.zeros(t.shape, dtype=bool))
-
-
-class _Stacked:
-    """Namespace marker (the stacked path's methods live on VehicleEstimator below)."""
-
-
-def _stacked_methods() -> None:
-    """Attach the stacked path to VehicleEstimator (kept apart from the per-wheelset reference)."""
-
+    # --- the stacked path: all wheelsets at once ------------------------------------------------
     def _process_stacked(self, block: AlignedBlock, n: int) -> list[AdhesionEstimate]:
         """All wheelsets at once: one conditioning call per segment, one stacked constant-gain run, one
         band-pass and window update over all wheelsets' columns, one pooling, one classifier call."""
@@ -628,9 +591,7 @@ def _stacked_methods() -> None:
         if len(segs) == 1:
             parts = segs[0]
         else:
-            parts = {
-                k: np.concatenate([g[k] for g in segs], axis=0 if k == "speed" else 1) for k in segs[0]
-            }
+            parts = {k: np.concatenate([g[k] for g in segs], axis=0 if k == "speed" else 1) for k in segs[0]}
         # MISSING where either box of a wheelset had no usable sample, HELD where either was held
         badw = bad[self._row_w] | bad[self._row_b] | bad[self._row_p]
         heldw = held[self._row_w] | held[self._row_b] | held[self._row_p]
@@ -656,7 +617,10 @@ def _stacked_methods() -> None:
             qa = np.stack([np.asarray(qq) for qq in quals]).astype(np.int64)
         else:
             qa = np.stack(
-                [np.zeros(n, dtype=np.int64) if qq is None else np.asarray(qq).astype(np.int64) for qq in quals]
+                [
+                    np.zeros(n, dtype=np.int64) if qq is None else np.asarray(qq).astype(np.int64)
+                    for qq in quals
+                ]
             )
         b |= (qa & int(Quality.MISSING)) != 0
         held = (qa & int(Quality.HELD)) != 0
@@ -732,8 +696,15 @@ def _stacked_methods() -> None:
 
     def _moments_rows(self, sel, x, vy_w, z, yaw_acc_w, speed, n) -> dict[str, np.ndarray]:
         """Windowed moments and flags of the rows ``sel`` whose filters did not diverge (stacked)."""
-        mom = self._sa.moments(x[:, :, I_F], x[:, :, I_M], vy_w, z[:, :, 3], yaw_acc_w, speed, rows=None
-                               if isinstance(sel, slice) else sel)
+        mom = self._sa.moments(
+            x[:, :, I_F],
+            x[:, :, I_M],
+            vy_w,
+            z[:, :, 3],
+            yaw_acc_w,
+            speed,
+            rows=None if isinstance(sel, slice) else sel,
+        )
         q = mom.quality
         age = self._reset_age[sel][:, None] + np.arange(n, dtype=float)
         q[age < self.window_len] |= int(Quality.RESET)
@@ -810,8 +781,13 @@ def _stacked_methods() -> None:
                 self._sa.reset(one)
             pieces.append(
                 self._sa.moments(
-                    x[None, a:b, I_F], x[None, a:b, I_M], sig.vy_w[i : i + 1, a:b], z_i[None, a:b, 3],
-                    sig.yaw_acc_w[i : i + 1, a:b], speed[a:b], rows=one,
+                    x[None, a:b, I_F],
+                    x[None, a:b, I_M],
+                    sig.vy_w[i : i + 1, a:b],
+                    z_i[None, a:b, 3],
+                    sig.yaw_acc_w[i : i + 1, a:b],
+                    speed[a:b],
+                    rows=one,
                 )
             )
         res = {
@@ -860,8 +836,12 @@ def _stacked_methods() -> None:
         mm = parts["mm"][p]
         ok = ~parts["bad"][p] & np.all(np.isfinite(mm), axis=2)
         rows = np.concatenate(
-            [np.nan_to_num(mm), ok[:, :, None], parts["count"][p][:, :, None],
-             (parts["quality"][p] & int(Quality.RESET))[:, :, None]],
+            [
+                np.nan_to_num(mm),
+                ok[:, :, None],
+                parts["count"][p][:, :, None],
+                (parts["quality"][p] & int(Quality.RESET))[:, :, None],
+            ],
             axis=2,
         ).astype(float)
         tail = self._pool_buf
@@ -873,8 +853,10 @@ def _stacked_methods() -> None:
         self._pool_buf = buf[:, -self._pool_keep :] if self._pool_keep else buf[:, :0]
         return buf
 
-    def _assess_stacked(self, parts: dict, block: AlignedBlock, t: np.ndarray, n: int) -> dict[str, np.ndarray]:
-        """Pooled moments, measure, mu, class and confidence of all wheelsets (see _pooled_moments, _assess)."""
+    def _assess_stacked(
+        self, parts: dict, block: AlignedBlock, t: np.ndarray, n: int
+    ) -> dict[str, np.ndarray]:
+        """Pooled moments, measure, mu, class and confidence of all wheelsets (see _assess)."""
         w = len(self.pairs)
         q = parts["quality"].copy()
         badw = parts["bad"].copy()
@@ -939,8 +921,12 @@ def _stacked_methods() -> None:
             return []
         cols = {k: r[k][:, idx].tolist() for k in _EMIT_KEYS if k != "speed"}
         speed = r["speed"][idx].tolist()
-        lf, ym, lfr, ymr = cols["lateral_force_band"], cols["yaw_moment_band"], cols["lateral_force_rms"], cols[
-            "yaw_moment_rms"]
+        lf, ym, lfr, ymr = (
+            cols["lateral_force_band"],
+            cols["yaw_moment_band"],
+            cols["lateral_force_rms"],
+            cols["yaw_moment_rms"],
+        )
         me, mu, cl, co, qu = cols["measure"], cols["mu"], cols["cls"], cols["confidence"], cols["quality"]
         out: list[AdhesionEstimate] = []
         wss = self.wheelsets
@@ -964,11 +950,39 @@ def _stacked_methods() -> None:
                 )
         return out
 
-    for f in (
-        _process_stacked, _node_masks_stacked, _run_stacked, _reset_row, _moments_rows, _run_one,
-        _pool_buffer, _assess_stacked, _emit_stacked,
-    ):
-        setattr(VehicleEstimator, f.__name__, f)
 
+def block_from_streams(
+    cfg: EdgeConfig,
+    streams: dict,
+    *,
+    speed: np.ndarray | float | None = None,
+    t: np.ndarray | None = None,
+) -> AlignedBlock:
+    """An :class:`AlignedBlock` straight from simulator sensor streams (no CAN): for tests and studies.
 
-_stacked_methods()
+    ``streams`` maps node name to an object with ``t_sample`` (M,), ``values`` (M, 6) and optionally
+    ``dropped`` (M,) (a :class:`edge.sim.sensors.SensorStream`). Values are linearly interpolated to the
+    tick grid ``t`` (default: the ticks k*dt inside the first stream's span); a dropped sample is replaced
+    by the previous one and flagged HELD. ``speed`` is a constant, a per-tick array or None (NaN).
+    """
+    dt = cfg.align.step
+    first = next(iter(streams.values()))
+    if t is None:
+        k0 = int(np.ceil(first.t_sample[0] / dt - 1e-9))
+        k1 = int(np.floor(first.t_sample[-1] / dt + 1e-9))
+        t = np.arange(k0, k1 + 1) * dt
+    data, quality = {}, {}
+    for name, s in streams.items():
+        v = np.asarray(s.values, dtype=float).copy()
+        dropped = np.asarray(getattr(s, "dropped", np.zeros(v.shape[0], bool)), dtype=bool)
+        if dropped.any():
+            idx = np.maximum.accumulate(np.where(~dropped, np.arange(v.shape[0]), 0))
+            v = v[idx]
+        data[name] = np.column_stack([np.interp(t, s.t_sample, v[:, j]) for j in range(6)])
+        held = np.interp(t, s.t_sample, dropped.astype(float)) > 0
+        quality[name] = np.where(held, int(Quality.HELD), 0).astype(np.uint8)
+    if speed is None:
+        sp = np.full(t.shape, np.nan)
+    else:
+        sp = np.broadcast_to(np.asarray(speed, dtype=float), t.shape).copy()
+    return AlignedBlock(t=t, data=data, quality=quality, speed=sp, reset=np.zeros(t.shape, dtype=bool))
