@@ -490,17 +490,26 @@ class StackedAssessor:
         q1 = np.zeros(n, dtype=np.int64)
         q1[no_speed] |= int(Quality.NO_SPEED)
         q1[vel < acfg.min_speed] |= int(Quality.LOW_SPEED)
-        xi = vy_w / np.maximum(vel, 1.0) - psi_w
-        raw = np.stack([F, M, xi, yaw_acc], axis=-1)  # (W', N, 4)
-        raw = raw.transpose(1, 0, 2).reshape(n, 4 * w)
+        raw3 = np.empty((n, w, 4))  # tick-major, wheelset-major columns [F, M, xi, yaw_acc] per wheelset
+        raw3[:, :, 0] = F.T
+        raw3[:, :, 1] = M.T
+        np.subtract((vy_w / np.maximum(vel, 1.0)).T, psi_w.T, out=raw3[:, :, 2])  # xi
+        raw3[:, :, 3] = yaw_acc.T
+        raw = raw3.reshape(n, 4 * w)
         zi = self.zi[:, :, sel].reshape(self.sos.shape[0], 2, 4 * w)
         band, zf = sosfilt(self.sos, raw, axis=0, zi=zi)
         self.zi[:, :, sel] = zf.reshape(self.sos.shape[0], 2, w, 4)
         band = band.reshape(n, w, 4)
         Fb, Mb, xib = band[:, :, 0], band[:, :, 1], band[:, :, 2]
         ya = yaw_acc.T
-        x2 = xib * xib
-        prods = np.stack([Fb * Fb, Mb * Mb, Fb * xib, x2, ya * ya, Fb * xib * x2, x2 * x2], axis=-1)
+        prods = np.empty((n, w, NCOL))  # F^2, M^2, F xi, xi^2, yaw_acc^2, F xi^3, xi^4 (see NCOL)
+        np.multiply(Fb, Fb, out=prods[:, :, 0])
+        np.multiply(Mb, Mb, out=prods[:, :, 1])
+        fx = np.multiply(Fb, xib, out=prods[:, :, 2])
+        x2 = np.multiply(xib, xib, out=prods[:, :, 3])
+        np.multiply(ya, ya, out=prods[:, :, 4])
+        np.multiply(fx, x2, out=prods[:, :, 5])
+        np.multiply(x2, x2, out=prods[:, :, 6])
         if acfg.method == "paper":
             Mt = M.T
             prods[:, :, 1] = Mt * Mt

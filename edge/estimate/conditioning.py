@@ -360,15 +360,21 @@ class Conditioner:
             self._stack_idx[key] = idx
         aw, rw, ab, rb, xw, xb = idx
         acc, int1, int2, diff = f["acc"], f["int1"], f["int2"], f["diff"]
-        acc_rw, int1_rw, acc_rb, int1_rb = acc[:, rw], int1[:, rw], acc[:, rb], int1[:, rb]
-        ay_w = acc[:, aw] - xw * diff[:, rw]
-        vy_w = int1[:, aw] - xw * acc_rw
-        y_w = int2[:, aw] - xw * int1_rw
-        z = np.stack([ay_w.T, acc_rw.T, y_w.T, int1_rw.T], axis=-1)
-        y_b = int2[:, ab] - xb * int1_rb
-        vy_b = int1[:, ab] - xb * acc_rb
-        u = np.stack([y_b.T, vy_b.T, int1_rb.T, acc_rb.T], axis=-1)
-        return WheelsetSignals(z=z, u=u, vy_w=vy_w.T, yaw_acc_w=diff[:, rw].T)
+        acc_rw, int1_rw, acc_rb, int1_rb = acc[:, rw].T, int1[:, rw].T, acc[:, rb].T, int1[:, rb].T
+        w, n = acc_rw.shape
+        xw, xb = xw[:, None], xb[:, None]
+        z = np.empty((w, n, 4))  # [ay_w, r_w, y_w, psi_w] as wheelset() builds them
+        np.subtract(acc[:, aw].T, xw * diff[:, rw].T, out=z[:, :, 0])
+        z[:, :, 1] = acc_rw
+        np.subtract(int2[:, aw].T, xw * int1_rw, out=z[:, :, 2])
+        z[:, :, 3] = int1_rw
+        vy_w = int1[:, aw].T - xw * acc_rw
+        u = np.empty((w, n, 4))  # [y_b, vy_b, psi_b, r_b]
+        np.subtract(int2[:, ab].T, xb * int1_rb, out=u[:, :, 0])
+        np.subtract(int1[:, ab].T, xb * acc_rb, out=u[:, :, 1])
+        u[:, :, 2] = int1_rb
+        u[:, :, 3] = acc_rb
+        return WheelsetSignals(z=z, u=u, vy_w=vy_w, yaw_acc_w=diff[:, rw].T)
 
     def wheelset(self, f: dict[str, np.ndarray], ws_node: str, bg_node: str) -> WheelsetSignals:
         """Assemble one wheelset's measurement and input vectors from the filtered node signals."""

@@ -118,8 +118,8 @@ def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray, loop_max: in
     b[:, 0] = beta.real
     b[:, 1] = beta.imag
     y = np.empty((n, 2, c))
-    p_coef = np.stack([lr, li])  # multiplies y_re
-    q_coef = np.stack([-li, lr])  # multiplies y_im
+    p_coef = np.array([lr, li])  # multiplies y_re
+    q_coef = np.array([-li, lr])  # multiplies y_im
     for k in range(n):
         yk = y[k]
         np.add(z, b[k], out=yk)
