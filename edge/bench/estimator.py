@@ -1,7 +1,8 @@
 """Estimator figures (``python -m edge.bench estimator``): speed, force tracking, adhesion separation.
 
 1. Speed: :class:`~edge.estimate.vehicle.VehicleEstimator` alone (4 wheelsets, 6 boxes, 200 Hz) over a 60 s
-   block in one call and in 10-tick blocks (what the live aligner hands over), x real time.
+   block in one call and in 10-tick blocks (what the live aligner hands over), x real time and CPU per
+   call; the 10-tick blocks also through the per-wheelset reference path (``stacked=False``).
 2. Force tracking on the simulator's 60 s irregular-track runs at mu 0.56 / 0.072 / 0.038
    (``config/scenarios/irregular-*.yaml``): correlation and RMS error / truth RMS of the estimated F_FF
    and M_FF per wheelset, both in the stated band (Butterworth 2nd-order band-pass) after passing the
@@ -69,15 +70,22 @@ def main(overrides: list[str] | None = None) -> dict:
 
     blk = block_from_streams(cfg, sims["irregular-dry"].sensors, speed=sims["irregular-dry"].scenario.speed)
     duration = len(blk) * cfg.align.step
-    for label, size in (("one_block", len(blk)), ("blocks_of_10_ticks", 10)):
-        est = VehicleEstimator(cfg)
-        t0 = time.perf_counter()
+    runs = (
+        ("one_block", len(blk), True),
+        ("blocks_of_10_ticks", 10, True),
+        ("blocks_of_10_ticks_per_wheelset_path", 10, False),  # the reference the stacked path replaced
+    )
+    for label, size, stacked in runs:
+        est = VehicleEstimator(cfg, stacked=stacked)
+        t0, c0 = time.perf_counter(), time.thread_time()
         for part in _chunks(blk, size):
             est.process(part)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
         out[f"speed_{label}_x_realtime"] = round(duration / wall, 1)
+        out[f"cpu_{label}_ms_per_call"] = round(1e3 * cpu / max(1, -(-len(blk) // size)), 3)
         print(
             f"estimator, {label}: {duration:.0f} s of data in {wall:.3f} s = {duration / wall:.0f}x real time"
+            f" (CPU {out[f'cpu_{label}_ms_per_call']:.3f} ms per call)"
         )
 
     for name, mu in LEVELS.items():
