@@ -15,7 +15,9 @@ its *publication* is not delayed by the window). The service hands frames to the
 have made the estimate due (an upper bound: the frame that did complete the block came no earlier).
 Stages (p50 / p99): *queue* (arrival -> dequeue of
 that frame), *pipeline* (dequeue -> publish call: decode, align, the estimator call), *publish*
-(JSON + put), *transport* (put returned -> received in the other process).
+(JSON + put), *transport* (put returned -> received in the other process). Also printed: the
+estimate's own tick -> received (the frames carry wall-clock times, so the tick does too), which adds
+``align.latency`` and the wait for the estimator's block to the above.
 Run: ``python -m edge.bench latency``.
 """
 
@@ -131,7 +133,7 @@ def main(duration: float = 20.0) -> dict:
     for suffix in ("", "-wal", "-shm"):
         if os.path.exists(tmp + suffix):
             os.unlink(tmp + suffix)
-    lat_total, lat_service, arrived = [], [], []
+    lat_total, lat_service, arrived, tick_age = [], [], [], []
     stage: dict[str, list[float]] = {"queue": [], "pipeline": [], "publish": [], "transport": []}
     lines = received.strip().splitlines()
     for ws, t_est, t_recv in json.loads(lines[-1]) if lines else []:
@@ -140,6 +142,7 @@ def main(duration: float = 20.0) -> dict:
             continue
         arrival, dequeued, t_call, t_done = a
         lat_total.append(t_recv - arrival)
+        tick_age.append(t_recv - t_est)  # frames are stamped with wall-clock time: so is the tick
         lat_service.append(t_recv - dequeued)
         arrived.append(arrival)
         stage["queue"].append(dequeued - arrival)
@@ -165,6 +168,9 @@ def main(duration: float = 20.0) -> dict:
         "publish_p50_ms": float(np.percentile(publish_cost, 50) * 1e3) if publish_cost else float("nan"),
         "publish_p99_ms": float(np.percentile(publish_cost, 99) * 1e3) if publish_cost else float("nan"),
         "target_p99_ms": 5.0,
+        # the estimate's own tick -> received: align.latency, the wait for the block, the service
+        "tick_to_received_p50_ms": float(np.percentile(tick_age, 50) * 1e3) if tick_age else float("nan"),
+        "tick_to_received_p99_ms": float(np.percentile(tick_age, 99) * 1e3) if tick_age else float("nan"),
         "stages_ms": {
             k: {
                 "p50": float(np.percentile(v, 50) * 1e3) if v else float("nan"),
@@ -181,6 +187,8 @@ def main(duration: float = 20.0) -> dict:
           f"after the first 5 s: p50 {res['steady_p50_ms']:.2f} ms, p99 {res['steady_p99_ms']:.2f} ms; "
           f"JSON + put of one batch: p50 {res['publish_p50_ms']:.2f} ms, p99 {res['publish_p99_ms']:.2f} ms; "
           f"{res['frame_rate']:.0f} frames/s offered; target p99 <= 5 ms; load {os.getloadavg()[0]:.2f}")
+    print(f"  estimate's tick -> received: p50 {res['tick_to_received_p50_ms']:.2f} ms, "
+          f"p99 {res['tick_to_received_p99_ms']:.2f} ms (align.latency {1e3 * lat:.0f} ms included)")
     print("  stages p50 / p99 ms: " + "; ".join(
         f"{k} {v['p50']:.2f} / {v['p99']:.2f}" for k, v in res["stages_ms"].items()))
     return res
