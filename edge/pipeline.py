@@ -84,9 +84,13 @@ class Pipeline:
         self.ticks = 0
         self.estimates = 0
         self.block_ticks = cfg.align.block_ticks
-        # the estimator's output instants (absolute tick index a multiple of this): a block that reaches
-        # one runs at once, so an estimate is published as soon as its tick is due, not up to
-        # block_ticks - 1 ticks later (the estimator is chunk-invariant: only the timing changes)
+        # Off by default: run the estimator as soon as the pending ticks reach one of its output instants
+        # (absolute tick index a multiple of its stride), so an estimate is published when its tick is
+        # due instead of up to block_ticks - 1 ticks later. The estimator is chunk-invariant only to
+        # rounding (BLAS rounds a matrix product's rows differently for different row counts), and
+        # moving the block boundaries changes the estimates' last bits (up to ~3e-12 relative on the
+        # test logs) against the per-frame reference, so it is not the default.
+        self.run_at_output_ticks = False
         self._out_stride = getattr(self.estimator, "stride", None)
         self._dt = cfg.align.step
         self._pending: list[AlignedBlock] = []
@@ -206,7 +210,7 @@ class Pipeline:
     def _has_output_tick(self, block: AlignedBlock) -> bool:
         """Does ``block`` hold one of the estimator's output instants (then an estimate exists now)?"""
         stride = self._out_stride
-        if not stride or not len(block):
+        if not self.run_at_output_ticks or not stride or not len(block):
             return False
         if len(block) == 1:
             return round(float(block.t[0]) / self._dt) % stride == 0
