@@ -61,49 +61,72 @@ def sosfilt(sos: np.ndarray, x: np.ndarray, axis: int = 0, zi: np.ndarray | None
         kernel(sos, xs, zs)
         return xs[0], zs[0]
     xs = np.array(x.T, order="C")  # (C, N): the kernel filters rows in place
-    zs = np.array(np.moveaxis(np.asarray(zi, dtype=np.float64), (0, 1), (1, 2)), order="C")  # (C, S, 2)
+    zs = np.array(np.asarray(zi, dtype=np.float64).transpose(2, 0, 1), order="C")  # (C, S, 2)
     kernel(sos, xs, zs)
-    return xs.T, np.moveaxis(zs, (1, 2), (0, 1))
+    return xs.T, zs.transpose(1, 2, 0)
 
 
-def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray) -> np.ndarray:
+def _sosfilt_rows():
+    kernel = _load_kernels()[0]
+    if kernel is None:
+        return None
+
+    def rows(sos: np.ndarray, xs: np.ndarray, zs: np.ndarray) -> None:
+        """scipy's ``_sosfilt`` kernel in place: ``xs`` (C, N) and ``zs`` (C, S, 2) C-contiguous float64
+        (what :func:`sosfilt` hands it), ``sos`` (S, 6) float64."""
+        kernel(sos, xs, zs)
+
+    return rows
+
+
+def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray, loop_max: int = 0) -> np.ndarray:
     """xi[k] = lam xi[k-1] + beta[k] per column (complex), as ``lfilter([1], [1, -lam], beta, zi=[lam xi0])``
-    computes it column by column; ``beta`` (N, C), ``lam`` and ``xi0`` (C,). Returns xi (N, C)."""
+    computes it column by column; ``beta`` (N, C), ``lam`` and ``xi0`` (C,). Returns xi (N, C).
+
+    ``loop_max``: up to this many samples the numpy loop over all columns at once is used even when the
+    kernel is there (the same bits; one kernel call per column costs more than a short loop)."""
     n = beta.shape[0]
     kernel = _load_kernels()[1]
-    if kernel is not None:  # scipy's kernel per mode, called as lfilter calls it
+    if kernel is not None and n > loop_max:  # scipy's kernel per mode, called as lfilter calls it
         out = np.empty(beta.shape, dtype=complex)
         b = np.array([1.0 + 0.0j])
         for i, lm in enumerate(lam):
             a = np.array([1.0, -lm], dtype=complex)
             out[:, i], _ = kernel(b, a, beta[:, i].astype(complex, copy=False), 0, np.array([lm * xi0[i]]))
         return out
-    if n > SMALL:
+    if kernel is None and n > SMALL:
         out = np.empty_like(beta)
         for i, lm in enumerate(lam):
             out[:, i], _ = lfilter([1.0], [1.0, -lm], beta[:, i], zi=[lm * xi0[i]])
         return out
-    # scipy's complex kernel, in real arithmetic: y = z + x; z = 0 x - y (-lam), with
-    # (-y)(-lam) expanded as its C code does (numpy's complex product rounds differently)
-    nr, ni = -lam.real, -lam.imag
-    # the initial state as lfilter(zi=[lam * xi0]) gets it: a product of numpy scalars (an array product
-    # may round differently)
-    z0 = np.array([lm * x for lm, x in zip(lam, xi0, strict=True)], dtype=complex)
-    zr = z0.real.copy()
-    zi_ = z0.imag.copy()
-    br, bi = beta.real, beta.imag
-    yr = np.empty(beta.shape)
-    yi = np.empty(beta.shape)
+    # scipy's complex kernel, in real arithmetic: y = z + x; z = 0 x - y (-lam), with (-y)(-lam)
+    # expanded as its C code does (numpy's complex product rounds differently):
+    #   z_re = -(y_re (-lam_re) - y_im (-lam_im)) = y_re lam_re + y_im (-lam_im)
+    #   z_im = -(y_re (-lam_im) + y_im (-lam_re)) = y_re lam_im + y_im lam_re
+    # (IEEE negation is exact and rounding is sign-symmetric, so each right side has the left's bits);
+    # real and imaginary parts side by side in one (2, C) array: 4 array operations per sample
+    # the initial state as lfilter(zi=[lam * xi0]) gets it: the product of numpy complex scalars
+    # (re = a c - b d, im = a d + b c, each product rounded; numpy's array product of complex arrays may
+    # round differently), in real arithmetic over all columns at once
+    c = lam.shape[0]
+    lr, li = lam.real, lam.imag
+    xr, xim = xi0.real, xi0.imag
+    z = np.empty((2, c))
+    z[0] = lr * xr - li * xim
+    z[1] = lr * xim + li * xr
+    b = np.empty((n, 2, c))
+    b[:, 0] = beta.real
+    b[:, 1] = beta.imag
+    y = np.empty((n, 2, c))
+    p_coef = np.array([lr, li])  # multiplies y_re
+    q_coef = np.array([-li, lr])  # multiplies y_im
     for k in range(n):
-        a = zr + br[k]
-        c = zi_ + bi[k]
-        yr[k] = a
-        yi[k] = c
-        zr = -(a * nr - c * ni)
-        zi_ = -(a * ni + c * nr)
+        yk = y[k]
+        np.add(z, b[k], out=yk)
+        z = yk[0] * p_coef + yk[1] * q_coef
     out = np.empty(beta.shape, dtype=complex)
-    out.real = yr
-    out.imag = yi
+    out.real = y[:, 0]
+    out.imag = y[:, 1]
     return out
 
 
@@ -118,3 +141,6 @@ def lfilter(b, a, x: np.ndarray, axis: int = 0, zi=None):
     zi = np.asarray(zi)
     dtype = np.result_type(b, a, x, zi)
     return kernel(b.astype(dtype), a.astype(dtype), x.astype(dtype, copy=False), axis, zi.astype(dtype))
+
+
+sosfilt_rows = _sosfilt_rows()  # None without the kernels (then sosfilt's fallback is used)
