@@ -208,8 +208,6 @@ assessment:
     saturation_weight: 0.25   # 0..1, weight of the large-creepage slope (F xi^3 / xi^4) in the measure
     dry_baseline: 1.243e7     # N, this vehicle's creep-slope measure on dry rail; the measure is divided by it
                               # (a per-vehicle value, see docs/accuracy.md); null = the absolute slope
-    dry_hysteresis: 0.0       # relative margin on the measure above the low threshold to return to dry; 0 = off
-    dry_return_dwell: 0.0     # s the measure must stay past that margin before the class returns to dry
     min_creepage_rms: 1.6e-4  # lateral creepage RMS below which a wet reading is reported as the lowest level
                               # (flagged LOW_EXCITATION); null = off
   paper: {}                   # keys only the paper method reads (none: it always uses its 5 s boxcar)

@@ -768,15 +768,6 @@ class AssessmentConfig:
     # the measure is divided by it, so the look-up reads the slope relative to the vehicle's own dry
     # slope (docs/accuracy.md). null = the absolute slope. A per-vehicle value: calibrate it on the fleet
     dry_baseline: float | None = field(default=1.243e7, **_positive(max=1e12, method="creep_slope"))
-    # creep_slope only: hysteresis at the dry threshold, a relative margin on the measure. A wheelset's
-    # class falls below dry when mu < classes.low, but returns to dry only once
-    # mu >= look-up(measure(classes.low) x (1 + margin)); in between it keeps its class. Against chatter
-    # at a threshold where the look-up is steep (creep_slope: every wet mu has the same unsaturated
-    # slope). 0 = off
-    dry_hysteresis: float = field(default=0.0, **_range(0.0, 10.0, method="creep_slope"))
-    # creep_slope only: s the measure must stay past that margin before the class returns to dry (a
-    # debounce of the return only; falling below dry is never delayed). 0 = at the first tick past it
-    dry_return_dwell: float = field(default=0.0, **_range(0.0, 600.0, method="creep_slope"))
     # creep_slope only: below this band-limited lateral creepage RMS (over the window; pooled like the
     # measure) a reading below the dry threshold cannot tell low from very low (every wet mu has the same
     # unsaturated slope; only saturation at larger creepage separates them), so its mu is reported as the

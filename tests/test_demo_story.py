@@ -57,13 +57,9 @@ def _estimate(ws, mu, cls, quality=0):
     )
 
 
-HYSTERESIS_ON = ["assessment.dry_hysteresis=0.1", "assessment.dry_return_dwell=0.5"]
-
-
 @pytest.fixture(scope="module")
 def classifier():
-    # the dry hysteresis and its dwell switched on (the shipped default has them off)
-    return make_estimator(load_config(None, HYSTERESIS_ON)).classifier
+    return make_estimator(load_config(None)).classifier
 
 
 def _service(events, estimates, classifier):
@@ -74,7 +70,7 @@ def _service(events, estimates, classifier):
         estimates=4,
         publisher=SimpleNamespace(counters={"estimates": 4, "events": len(events)}),
         pipeline=SimpleNamespace(estimator=SimpleNamespace(classifier=classifier)),
-        cfg=load_config(None, HYSTERESIS_ON),
+        cfg=load_config(None),
     )
 
 
@@ -116,16 +112,15 @@ def test_story_is_time_ordered_with_km_and_each_event_once(classifier):
     assert "no event yet: the run ends 100 m into it" in cmp2
 
 
-def test_a_class_held_by_the_dry_hysteresis_says_so(classifier):
-    # mu past the return threshold, class still low: the dwell has not elapsed (the 'class=low mu=0.316' case)
+def test_a_class_that_mu_alone_does_not_give_says_so(classifier):
+    # a class that disagrees with its mu (e.g. a record from another tool) is shown with what mu alone reads
     est = {
         1: _estimate(1, 0.316, AdhesionClass.LOW),
         2: _estimate(2, 0.038, AdhesionClass.VERY_LOW),
         3: _estimate(3, 0.56, AdhesionClass.DRY),
     }
     rows = _readings(_service([], est, classifier))
-    assert rows[0].startswith("  ws1: low, mu 0.316 -- held below dry by the dry hysteresis")
-    assert f">= {classifier.dry_return:.2f} for 0.5 s" in rows[0] and classifier.dry_return > 0.15
+    assert rows[0] == "  ws1: low, mu 0.316 -- (mu alone reads dry)" and classifier.low < 0.316
     assert rows[1] == "  ws2: very_low, mu 0.038" and rows[2] == "  ws3: dry, mu 0.560"
 
 

@@ -117,15 +117,6 @@ class Moments:
     speed: np.ndarray  # (N,) m/s used
 
 
-@dataclass(frozen=True)
-class DryState:
-    """Dry hysteresis of one wheelset, carried between blocks: is its class below dry, and for how many
-    ticks in a row has its mu been at or past the return threshold."""
-
-    below: bool = False
-    above_run: int = 0
-
-
 @dataclass
 class AssessmentOutput:
     """Per-tick results of one wheelset (all (N,) arrays)."""
@@ -136,7 +127,6 @@ class AssessmentOutput:
     cls: np.ndarray  # index into CLASS_CODES
     confidence: np.ndarray
     quality: np.ndarray  # Quality bits
-    state: DryState | list[DryState] = DryState()  # dry hysteresis after the last tick (per row if stacked)
 
 
 class Assessor:
@@ -214,15 +204,6 @@ class Classifier:
         classes = dict(lookup.classes) if lookup is not None and lookup.classes else None
         self.low = classes["low"] if classes else cfg.classes.low
         self.very_low = classes["very_low"] if classes else cfg.classes.very_low
-        # dry hysteresis: the mu at which a wheelset's class returns to dry (see config); at or below
-        # self.low it is off (always for 'paper', which is kept exactly as the paper has it)
-        self.dry_return = self.low
-        if lookup is not None and cfg.dry_hysteresis > 0.0 and cfg.method == "creep_slope":
-            self.dry_return = float(lookup(lookup.measure_at(self.low) * (1.0 + cfg.dry_hysteresis)))
-        # ticks the mu must stay at or past dry_return before the class returns to dry (1: at once)
-        self.dwell_len = 1
-        if cfg.method == "creep_slope":
-            self.dwell_len = max(1, int(round(cfg.dry_return_dwell * fs)))
         # assessment.min_creepage_rms: the mu an unsaturated wet reading is reported as (the lowest level)
         self.unsaturated_mu = min(p[1] for p in lookup.points) if lookup is not None else None
 
@@ -271,15 +252,13 @@ class Classifier:
         spread: np.ndarray,
         count: np.ndarray,
         quality: np.ndarray,
-        state: DryState | list[DryState] = DryState(),
         creepage_rms: np.ndarray | None = None,
     ) -> AssessmentOutput:
-        """mu, class, confidence per tick. ``state`` is the dry hysteresis carried from the previous
-        block of this wheelset; the new one is in the output. ``creepage_rms`` (the windowed band-limited
-        lateral creepage RMS behind the measure) is used by ``assessment.min_creepage_rms``.
+        """mu, class, confidence per tick. ``creepage_rms`` (the windowed band-limited lateral creepage
+        RMS behind the measure) is used by ``assessment.min_creepage_rms``. The class is a function of
+        the tick's mu alone, so it carries no state between blocks.
 
-        Stacked wheelsets: (W, N) arrays and a list of W states (one per row, each row's hysteresis
-        along its ticks); the output's arrays are (W, N) and its ``state`` the list of new states."""
+        Stacked wheelsets: (W, N) arrays in, (W, N) arrays out."""
         n = measure.shape
         q = np.asarray(quality, dtype=np.int64).copy()
         if self.lookup is None:
@@ -298,12 +277,8 @@ class Classifier:
         mu = np.where((q & int(Quality.LOW_SPEED)) != 0, np.nan, mu)
         cls = np.full(n, 3, dtype=np.int8)
         ok = np.isfinite(mu)
-        if mu.ndim == 2:
-            below_low, new_state = _hysteresis_rows(mu, self.low, self.dry_return, state, self.dwell_len)
-        else:
-            below_low, new_state = _hysteresis(mu, self.low, self.dry_return, state, self.dwell_len)
         cls[ok] = 0
-        cls[ok & below_low] = 1
+        cls[ok & (mu < self.low)] = 1
         cls[ok & (mu < self.very_low)] = 2
         conf = np.zeros(n)
         if self.lookup is not None:
@@ -323,63 +298,8 @@ class Classifier:
             # a low-excitation reading is a safe-side guess between low and very low, not a finding
             conf = np.where(weak, np.minimum(conf, 0.5), conf)
         return AssessmentOutput(
-            measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q, state=new_state
+            measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q
         )
-
-
-def _hysteresis(
-    mu: np.ndarray, down: float, up: float, state: DryState, dwell: int = 1
-) -> tuple[np.ndarray, DryState]:
-    """Per tick: is the class below the threshold? It falls below when mu < ``down``, returns once mu has
-    been >= ``up`` for ``dwell`` ticks in a row, and keeps its last value in between (``state`` before
-    the first tick). A tick without mu (NaN) clears it: an estimate that was interrupted starts from the
-    plain threshold. Returns the per-tick flags and the state after the last tick."""
-    n = mu.shape[0]
-    below = mu < down
-    up = max(up, down)
-    if n == 0:
-        return below, state
-    if up <= down and dwell <= 1:
-        return below, DryState(bool(below[-1]), 0)
-    idx = np.arange(n)
-    above = mu >= up  # False for NaN
-    # length of the run of 'above' ticks ending at each tick, the run carried from the last block included
-    last_not = np.maximum.accumulate(np.where(~above, idx, -1))
-    run = np.where(last_not >= 0, idx - last_not, idx + 1 + state.above_run)
-    returned = above & (run >= dwell)
-    # decided ticks: below (1), returned (0), no mu (0, the cleared state); the rest hold the last decided
-    decided = below | returned | ~np.isfinite(mu)
-    last = np.maximum.accumulate(np.where(decided, idx, -1))
-    out = np.where(last >= 0, below[np.maximum(last, 0)], state.below)
-    return out, DryState(bool(out[-1]), int(run[-1]) if above[-1] else 0)
-
-
-def _hysteresis_rows(
-    mu: np.ndarray, down: float, up: float, states: list[DryState], dwell: int = 1
-) -> tuple[np.ndarray, list[DryState]]:
-    """:func:`_hysteresis` for each row of ``mu`` (W, N), row i starting from ``states[i]``."""
-    w, n = mu.shape
-    below = mu < down
-    up = max(up, down)
-    if n == 0:
-        return below, list(states)
-    if up <= down and dwell <= 1:
-        return below, [DryState(b, 0) for b in below[:, -1].tolist()]
-    idx = np.arange(n)
-    above = mu >= up
-    carried = np.array([s.above_run for s in states], dtype=np.int64)[:, None]
-    last_not = np.maximum.accumulate(np.where(~above, idx, -1), axis=1)
-    run = np.where(last_not >= 0, idx - last_not, idx + 1 + carried)
-    returned = above & (run >= dwell)
-    decided = below | returned | ~np.isfinite(mu)
-    last = np.maximum.accumulate(np.where(decided, idx, -1), axis=1)
-    was = np.array([s.below for s in states], dtype=bool)[:, None]
-    out = np.where(last >= 0, np.take_along_axis(below, np.maximum(last, 0), axis=1), was)
-    new = [
-        DryState(b, r if a else 0)
-        for b, r, a in zip(out[:, -1].tolist(), run[:, -1].tolist(), above[:, -1].tolist(), strict=True)
-    ]
-    return out, new
 
 
 class StackedMovingMean:

@@ -281,7 +281,7 @@ def _assessment_record(cfg, method: str) -> dict:
     import dataclasses
 
     rec = dataclasses.asdict(cfg.assessment)
-    after_lookup = ("classes", "dry_hysteresis", "dry_return_dwell", "min_creepage_rms")
+    after_lookup = ("classes", "min_creepage_rms")
     not_measure = ("calibration", "calibration_file", "speed_fallback", "min_speed", "output_rate")
     for key in (*not_measure, *after_lookup):
         rec.pop(key, None)

@@ -13,10 +13,11 @@
 It ends by itself and prints one time-ordered story: local clock times, positions in km along
 the line beside lat/lon, the true patches and the detected events (each once), then the detected
 events beside the true patches and the wheelsets' final readings (with the reason when a class
-differs from what its mu alone would say: the dry hysteresis). The service's log goes to
-``demo-service.log`` and the watcher's own output to ``demo-watch.txt`` in ``--out``, so the
-terminal shows only the story (and a progress bar on a terminal). The map ``demo-map.png`` is
-drawn by the demo (it knows the true patches) from the watcher's store, with equal axes in km.
+differs from what its mu alone would say: too little creepage to tell low from very low). The
+service's log goes to ``demo-service.log`` and the watcher's own output to ``demo-watch.txt`` in
+``--out``, so the terminal shows only the story (and a progress bar on a terminal). The map
+``demo-map.png`` is drawn by the demo (it knows the true patches) from the watcher's store, with
+equal axes in km.
 """
 
 from __future__ import annotations
@@ -357,11 +358,7 @@ def _readings(service) -> list[str]:
         if clf is not None and mu is not None:
             by_mu = "very_low" if mu < clf.very_low else "low" if mu < clf.low else "dry"
             if by_mu != cls:
-                if by_mu == "dry" and cls in ("low", "very_low"):
-                    text += (f" -- held below dry by the dry hysteresis: mu is past the low threshold "
-                             f"{clf.low:g}, but the class returns to dry only once mu has stayed >= "
-                             f"{clf.dry_return:.2f} for {service.cfg.assessment.dry_return_dwell:g} s")
-                elif "LOW_EXCITATION" in e.as_dict().get("quality_flags", []):
+                if "LOW_EXCITATION" in e.as_dict().get("quality_flags", []):
                     text += " -- too little creepage to tell low from very low: the safe side"
                 else:
                     text += f" -- (mu alone reads {by_mu})"

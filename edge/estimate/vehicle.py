@@ -43,7 +43,7 @@ import logging
 
 import numpy as np
 
-from edge.assess.adhesion import CLASS_CODES, Assessor, Classifier, DryState, StackedAssessor
+from edge.assess.adhesion import CLASS_CODES, Assessor, Classifier, StackedAssessor
 from edge.assess.calibration import Lookup, load_lookup
 from edge.config import EdgeConfig
 from edge.estimate.conditioning import Conditioner
@@ -237,7 +237,6 @@ class VehicleEstimator:
         self._node_bad = {n: False for n in self.node_names}
         self.divergences = {ws: 0 for ws in self.pairs}
         self._since_reset = {ws: None for ws in self.pairs}  # ticks since the last reset (None: never)
-        self._cls_state = {ws: DryState() for ws in self.pairs}  # dry hysteresis state (assess.Classifier)
         self._since_start = {ws: 0 for ws in self.pairs}  # ticks since the input (re)started
         self._chunks: dict[int, list[dict[str, np.ndarray]]] = {ws: [] for ws in self.pairs}
         self._pool_tail: dict[int, np.ndarray] = {}
@@ -251,7 +250,6 @@ class VehicleEstimator:
         self._sa.reset()
         self._reset_age = np.full(w, np.inf)  # ticks since the last reset (inf: never)
         self._start_age = np.zeros(w, dtype=np.int64)
-        self._dry = [DryState() for _ in range(w)]
         self._pool_buf: np.ndarray | None = None
 
     # ------------------------------------------------------------------------------------------
@@ -396,8 +394,7 @@ class VehicleEstimator:
         measure, spread = self.classifier.measure(mm)
         # the pooled moments are sums over the sources in use: their mean creepage RMS (slow window)
         xi_rms = np.sqrt(mm[:, 3] / np.maximum(n_used, 1.0))
-        res = self.classifier.classify(measure, spread, count, q, self._cls_state[ws], creepage_rms=xi_rms)
-        self._cls_state[ws] = res.state
+        res = self.classifier.classify(measure, spread, count, q, creepage_rms=xi_rms)
         r = dict(parts[ws])
         r["measure"] = res.measure
         r["mu"] = np.where(badw, np.nan, res.mu)
@@ -896,8 +893,7 @@ class VehicleEstimator:
                 n_used[rows] = used
         measure, spread = self.classifier.measure(mm)
         xi_rms = np.sqrt(mm[:, :, 3] / np.maximum(n_used, 1.0))
-        res = self.classifier.classify(measure, spread, count, q, self._dry, creepage_rms=xi_rms)
-        self._dry = res.state
+        res = self.classifier.classify(measure, spread, count, q, creepage_rms=xi_rms)
         r = dict(parts)
         r["measure"] = res.measure
         r["mu"] = np.where(badw, np.nan, res.mu)

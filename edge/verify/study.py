@@ -38,11 +38,6 @@ VARIANTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "cs-no-fast-window": ("creep_slope", ("assessment.fast_window=null",)),
     "cs-yaw-from-accel": ("creep_slope", ("conditioning.yaw_from_accel_hz=0.1",)),
     "cs-saturation-0.5": ("creep_slope", ("assessment.saturation_weight=0.5",)),
-    "cs-no-dry-hysteresis": (
-        "creep_slope",
-        ("assessment.dry_hysteresis=0.0", "assessment.dry_return_dwell=0.0"),
-    ),
-    "cs-no-return-dwell": ("creep_slope", ("assessment.dry_return_dwell=0.0",)),
     "cs-no-excitation-guard": ("creep_slope", ("assessment.min_creepage_rms=null",)),
 }
 

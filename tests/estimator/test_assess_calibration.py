@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from edge.assess.adhesion import Assessor, Classifier, DryState, MovingMean
+from edge.assess.adhesion import Assessor, Classifier, MovingMean
 from edge.assess.calibration import Lookup, fit_lookup, load_lookup
 from edge.config import load_config
 from edge.errors import ConfigError
@@ -169,7 +169,7 @@ def test_classifier_classes_and_uncalibrated(cfg):
     lk = Lookup(method="creep_slope", points=((1.0, 0.03), (10.0, 0.6)))
     c = Classifier(cfg.assessment, FS, lk)
     measure = np.array([1.0, 10.0 ** (np.log10(0.1 / 0.03) / np.log10(0.6 / 0.03)), 10.0])
-    # one tick each, from a fresh state (the dry hysteresis and its dwell are tested below)
+    # one tick each
     res = [c.classify(measure[i : i + 1], np.full(1, 0.05), np.full(1, 10**6), np.zeros(1, dtype=np.int64))
            for i in range(3)]
     assert [r.mu[0] for r in res] == pytest.approx([0.03, 0.1, 0.6])
@@ -183,68 +183,28 @@ def test_classifier_classes_and_uncalibrated(cfg):
 
 
 def _classify_in_parts(clf, measure, parts):
-    """Classify ``measure`` block by block (``parts``: (start, end) pairs), carrying the dry state;
-    returns the classes and the state after the last block."""
-    state, cls = DryState(), []
+    """Classify ``measure`` block by block (``parts``: (start, end) pairs); returns the classes."""
+    cls = []
     for a, b in parts:
         res = clf.classify(measure[a:b], np.full(b - a, 0.05), np.full(b - a, 10**6),
-                           np.zeros(b - a, dtype=np.int64), state)
-        state = res.state
+                           np.zeros(b - a, dtype=np.int64))
         cls += res.cls.tolist()
-    return cls, state
+    return cls
 
 
-def test_dry_hysteresis_returns_to_dry_only_past_the_margin(cfg):
-    # mu = 0.04 x measure / 1e6 on this table (log-log slope 1), so the low threshold 0.15 sits at the
-    # measure 3.75e6, and a 20 % margin on the measure (4.5e6) is mu 0.18 exactly
+def test_class_follows_the_ticks_mu_alone_in_any_split(cfg):
+    # mu = 0.04 x measure / 1e6 on this table (log-log slope 1); thresholds 0.15 / 0.05: the class of a
+    # tick is its mu's, whatever came before it and however the ticks are split into blocks
     lk = Lookup(method="creep_slope", points=((1e6, 0.04), (4e6, 0.16), (1.6e7, 0.64)))
-    acfg = dataclasses.replace(cfg.assessment, dry_hysteresis=0.2, dry_return_dwell=0.0,
+    acfg = dataclasses.replace(cfg.assessment,
                                classes=dataclasses.replace(cfg.assessment.classes, low=0.15, very_low=0.05))
     c = Classifier(acfg, FS, lk)
-    assert lk.measure_at(0.15) == pytest.approx(3.75e6)
-    assert c.dry_return == pytest.approx(0.18)
     mu = np.array([0.3, 0.1, 0.16, 0.179, 0.18, 0.16, 0.03, 0.17, np.nan, 0.16, 0.1, 0.16])
-    want = [0, 1, 1, 1, 0, 0, 2, 1, 3, 0, 1, 1]
+    want = [0, 1, 0, 0, 0, 0, 2, 0, 3, 0, 1, 0]
     measure = mu / 0.04 * 1e6
     n = mu.size
-
-    def run(clf, parts):
-        cls, state = _classify_in_parts(clf, measure, parts)
-        return cls, state.below
-
-    assert run(c, [(0, n)]) == (want, True)
-    # the state carried between blocks: any split gives the same classes
-    assert run(c, [(0, 3), (3, 4), (4, 9), (9, n)]) == (want, True)
-    assert run(c, [(0, 1), (1, 2), (2, 8), (8, 11), (11, n)]) == (want, True)
-    # off: the plain thresholds
-    off = Classifier(dataclasses.replace(acfg, dry_hysteresis=0.0), FS, lk)
-    assert off.dry_return == 0.15
-    assert run(off, [(0, n)])[0] == [0, 1, 0, 0, 0, 0, 2, 0, 3, 0, 1, 0]
-
-
-def test_dry_return_dwell_needs_the_margin_held_for_that_long(cfg):
-    # the same closed-form table as above (return at mu 0.18); a dwell of 3 ticks at FS
-    lk = Lookup(method="creep_slope", points=((1e6, 0.04), (4e6, 0.16), (1.6e7, 0.64)))
-    acfg = dataclasses.replace(cfg.assessment, dry_hysteresis=0.2, dry_return_dwell=3 / FS,
-                               classes=dataclasses.replace(cfg.assessment.classes, low=0.15, very_low=0.05))
-    c = Classifier(acfg, FS, lk)
-    assert c.dwell_len == 3
-    # a 2-tick excursion past 0.18 does not return it; 3 ticks in a row do, on the third; NaN clears
-    mu = np.array([0.3, 0.1, 0.2, 0.2, 0.16, 0.2, 0.19, 0.25, 0.16, 0.1, 0.2, np.nan, 0.16, 0.12])
-    want = [0, 1, 1, 1, 1, 1, 1, 0, 0, 1, 1, 3, 0, 1]
-    measure = mu / 0.04 * 1e6
-    n = mu.size
-
-    def run(parts):
-        return _classify_in_parts(c, measure, parts)
-
-    assert run([(0, n)]) == (want, DryState(below=True, above_run=0))
-    # the run of ticks past the margin is carried between blocks: any split gives the same classes
-    for parts in ([(0, 6), (6, 7), (7, n)], [(0, 3), (3, 5), (5, 6), (6, 8), (8, n)],
-                  [(i, i + 1) for i in range(n)]):
-        assert run(parts)[0] == want
-    # 'paper' is kept as the paper has it: no dwell
-    assert Classifier(dataclasses.replace(acfg, method="paper"), FS, lk).dwell_len == 1
+    for parts in ([(0, n)], [(0, 3), (3, 4), (4, 9), (9, n)], [(i, i + 1) for i in range(n)]):
+        assert _classify_in_parts(c, measure, parts) == want
 
 
 def test_fast_window_takes_the_smaller_slope(cfg):
@@ -316,8 +276,8 @@ def test_low_creepage_reads_wet_as_the_lowest_level(cfg):
     very low and is reported as the look-up's lowest mu, flagged, with confidence at most 0.5."""
     lk = Lookup(method="creep_slope", points=((1e6, 0.04), (4e6, 0.16), (1.6e7, 0.64)))
     acfg = dataclasses.replace(
-        cfg.assessment, method="creep_slope", dry_hysteresis=0.0, dry_return_dwell=0.0,
-        min_creepage_rms=1.6e-4, classes=dataclasses.replace(cfg.assessment.classes, low=0.15, very_low=0.05),
+        cfg.assessment, method="creep_slope", min_creepage_rms=1.6e-4,
+        classes=dataclasses.replace(cfg.assessment.classes, low=0.15, very_low=0.05),
     )
     mu = np.array([0.1, 0.1, 0.3, 0.3, 0.06, 0.04])
     xi = np.array([1.0e-4, 2.0e-4, 1.0e-4, 2.0e-4, 1.59e-4, 1.0e-4])

@@ -108,7 +108,7 @@ def test_stacked_equals_per_wheelset_through_the_guards(est_cfg, sim_dry):
         {"combine": "own"},
         {"combine": "bogie"},
         {"combine": "trailing"},
-        {"dry_hysteresis": 0.2, "dry_return_dwell": 0.1},
+        {"min_creepage_rms": None},
     ],
     ids=lambda c: ",".join(f"{k}={v}" for k, v in c.items()),
 )
