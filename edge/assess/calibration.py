@@ -68,6 +68,9 @@ class Lookup:
             if lo is None or vlo is None or not 0 < vlo < lo <= 1:
                 raise ValueError(f"classes need 0 < very_low < low <= 1, got {self.classes}")
         object.__setattr__(self, "points", tuple(pts))
+        # the table in log units, built once: the estimator looks it up several times per call
+        lm, lu = np.log(meas), np.log(mus)
+        object.__setattr__(self, "_log_table", (meas[0], lm, lu, np.diff(lu) / np.diff(lm)))
         if self.upper is not None:
             up = Lookup(self.method, self.upper)  # validated like points; kept for upper_mu
             object.__setattr__(self, "upper", up.points)
@@ -98,19 +101,20 @@ class Lookup:
         x = np.asarray(measure, dtype=float)
         ok = np.isfinite(x)
         out = np.full(x.shape, np.nan)
-        lx = np.log(np.clip(np.where(ok, x, 1.0), self.measures[0], None))
-        out[ok] = np.exp(np.interp(lx[ok], np.log(self.measures), np.log(self.mus)))
+        m0, lm, lu, _ = self._log_table
+        lx = np.log(np.clip(np.where(ok, x, 1.0), m0, None))
+        out[ok] = np.exp(np.interp(lx[ok], lm, lu))
         return out
 
     def measure_at(self, mu: float) -> float:
         """The measure the table maps to ``mu`` (its inverse; clamped to the calibrated range)."""
-        return float(np.exp(np.interp(np.log(mu), np.log(self.mus), np.log(self.measures))))
+        _, lm, lu, _ = self._log_table
+        return float(np.exp(np.interp(np.log(mu), lu, lm)))
 
     def log_slope(self, measure: np.ndarray | float) -> np.ndarray:
         """d log(mu) / d log(measure) of the table at ``measure`` (0 outside the calibrated range)."""
         x = np.asarray(measure, dtype=float)
-        lm, lu = np.log(self.measures), np.log(self.mus)
-        slopes = np.diff(lu) / np.diff(lm)
+        _, lm, _, slopes = self._log_table
         lx = np.log(np.where(np.isfinite(x) & (x > 0), x, np.exp(lm[0]) * 0.5))
         idx = np.clip(np.searchsorted(lm, lx) - 1, 0, len(slopes) - 1)
         inside = (lx >= lm[0]) & (lx <= lm[-1])
