@@ -1,9 +1,10 @@
-"""Replay and live-input speed (issue 3 speed targets). ``python -m edge.bench replay``.
+"""Replay and live-input speed. ``python -m edge.bench replay``.
 
-1. Replay of a 6-node 200 Hz 60 s log (helper A2's simulator, ``irregular-dry``; a synthetic log
-   built with ``edge.decode.integrity`` if the simulator is unavailable): x real time for the batch path
-   (target >= 200x) and the per-frame path, wall and CPU, split into input (read + decode +
-   align) and estimator.
+1. Replay of a 6-node 200 Hz 60 s log (the simulator's ``irregular-dry``; a synthetic log built with
+   ``edge.decode.integrity`` if the simulator is unavailable): x real time for the batch path and the
+   per-frame path, wall and CPU, split into input (read + decode + align) and estimator, and the ratio
+   of the two (issue 16: batch >= 25x the per-frame path). Replay as a whole process, start-up
+   included, on a 600 s log is measured by :mod:`edge.bench.startup`.
 2. Live path: :mod:`edge.bench.live` at 8,000 frames/s (a fully loaded 1 Mbit/s bus) for a few
    seconds, the load generator in another process: CPU per frame of ``LiveFrameSource`` +
    ``Pipeline`` next to the plain python-can + cantools ``decode_message`` loop, drops and backlog.
@@ -24,6 +25,7 @@ import math
 import os
 import tempfile
 import time
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +34,7 @@ import numpy as np
 
 from edge.config import EdgeConfig, load_config
 from edge.paths import SCENARIO_DIR
+from edge.records import Frame
 
 LIVE_RATE = 8000.0  # frames/s: ~1 Mbit/s fully loaded with 8-byte standard frames
 LIVE_SECONDS = 5.0
@@ -99,6 +102,21 @@ class _NullEstimator:
 
     def process(self, block: Any) -> list:
         return []
+
+
+def write_log(frames: Iterable[Frame], path: str | Path) -> int:
+    """Write ``frames`` (as the log readers hand them over) with python-can's writer for ``path``'s
+    suffix (``.log``, ``.asc``, ``.blf``); returns the number written."""
+    n = 0
+    with can.Logger(str(path)) as logger:
+        for f in frames:
+            logger.on_message_received(can.Message(
+                timestamp=f.timestamp, arbitration_id=f.arbitration_id, is_extended_id=f.is_extended_id,
+                is_error_frame=f.is_error_frame, is_remote_frame=f.is_remote_frame, dlc=f.dlc,
+                data=f.data, channel=f.channel, is_fd=f.is_fd, bitrate_switch=f.bitrate_switch,
+                error_state_indicator=f.error_state_indicator))
+            n += 1
+    return n
 
 
 def stages(path: str | Path, cfg: EdgeConfig | None = None) -> dict[str, float]:
@@ -249,9 +267,7 @@ def bench_replay(path: Path, cfg: EdgeConfig, duration: float) -> dict[str, Any]
 
     with tempfile.TemporaryDirectory() as tmp:
         blf = Path(tmp) / "bench.blf"
-        with can.Logger(str(blf)) as logger:
-            for m in read_log(path):
-                logger.on_message_received(m)
+        write_log(read_log(path), blf)
         est, _ = _estimator(cfg)
         c0, p0 = time.perf_counter(), time.process_time()
         replay(blf, cfg, batch=True, estimator=est)
@@ -312,7 +328,7 @@ def main() -> dict:
     print(f"log: {source}, {duration:g} s, {fig['frames']} frames, {fig['ticks']} ticks")
     print(
         f"batch replay: {fig['batch_total_wall_s']:.3f} s wall = {fig['batch_x_realtime']}x real time "
-        f"({fig['batch_x_realtime_cpu']}x on CPU time; target >= 200x); input stages alone "
+        f"({fig['batch_x_realtime_cpu']}x on CPU time); input stages alone "
         f"{fig['batch_input_wall_s']:.3f} s = {fig['batch_input_x_realtime']}x; "
         f"estimator ({fig['estimator']}) "
         f"{fig['batch_estimator_wall_s']:.3f} s"
@@ -325,6 +341,8 @@ def main() -> dict:
         f"per-frame replay (first {PER_FRAME_SECONDS:g} s): {fig['per_frame_x_realtime']}x real time; "
         f"input stages alone {fig['per_frame_input_x_realtime']}x"
     )
+    fig["batch_over_per_frame"] = round(fig["batch_x_realtime"] / fig["per_frame_x_realtime"], 1)
+    print(f"batch replay / per-frame replay, wall: {fig['batch_over_per_frame']}x (target >= 25x)")
     lv = live_fig
     print(
         f"live @ {LIVE_RATE:.0f} frames/s from another process (edge.bench.live): plain python-can + "
