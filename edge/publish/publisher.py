@@ -41,7 +41,7 @@ from typing import Any
 
 from edge.errors import ConfigError
 from edge.publish.store import as_doc
-from edge.records import AdhesionEstimate
+from edge.records import AdhesionClass, AdhesionEstimate
 
 log = logging.getLogger(__name__)
 
@@ -94,6 +94,71 @@ def load_zenoh_config(path: str | Path | None, overrides: dict[str, str] | None 
     return conf
 
 
+_ESCAPE = json.encoder.encode_basestring_ascii  # the function json.dumps uses for str (ensure_ascii)
+_FLAG_NAMES: dict[int, str] = {}  # quality bits -> the JSON of their names (a handful of values occur)
+_POSITION_KEYS = ("fix", "lat", "lon", "fix_age", "distance_since_fix")
+
+
+def _num(x: Any) -> str | None:
+    """``x`` as :func:`dumps` writes it (a float's repr, null for NaN/inf or None, an int's digits);
+    None when ``x`` is of a type only the generic path handles."""
+    if isinstance(x, float):  # (numpy float64 too: json.dumps writes float.__repr__ of it)
+        return float.__repr__(x) if x - x == 0.0 else "null"
+    if type(x) is int:
+        return int.__repr__(x)
+    if x is None:
+        return "null"
+    return None
+
+
+def estimate_json(est: AdhesionEstimate, *, fleet: str, vehicle: str, position: dict | None,
+                  tail: str | None = None) -> str:
+    """``dumps(estimate_payload(...))``, the same string, built directly: on the live path an estimate
+    is encoded per wheelset per tick between the estimator and the put, and the generic encoder
+    (``as_dict`` + ``jsonable`` + ``json.dumps``) costs ~100 us of it. Any field of a type other than
+    float, int, str or None takes the generic path. ``tail``: the constant
+    ``,"schema":...,"vehicle":...`` part, precomputed by the caller (:func:`estimate_tail`)."""
+    nums = []
+    for x in (est.t, est.wheelset, est.lateral_force, est.yaw_moment, est.lateral_force_rms,
+              est.yaw_moment_rms, est.measure, est.mu):
+        j = _num(x)
+        if j is None:
+            return dumps(estimate_payload(est, fleet=fleet, vehicle=vehicle, position=position))
+        nums.append(j)
+    conf, speed, cls = _num(est.confidence), _num(est.speed), est.adhesion_class
+    q = est.quality
+    if conf is None or speed is None or type(q) is not int or not isinstance(cls, AdhesionClass):
+        return dumps(estimate_payload(est, fleet=fleet, vehicle=vehicle, position=position))
+    flags = _FLAG_NAMES.get(q)
+    if flags is None:
+        flags = _FLAG_NAMES[q] = json.dumps(est.as_dict()["quality_flags"], separators=(",", ":"))
+    if position is None:
+        pos = ""
+    else:
+        parts = []
+        for k in _POSITION_KEYS:
+            v = position.get(k)
+            j = _ESCAPE(v) if type(v) is str else _num(v)
+            if j is None:
+                return dumps(estimate_payload(est, fleet=fleet, vehicle=vehicle, position=position))
+            parts.append(f'"{k}":{j}')
+        pos = ',"position":{' + ",".join(parts) + "}"
+    if tail is None:
+        tail = estimate_tail(fleet, vehicle)
+    return (
+        f'{{"t":{nums[0]},"wheelset":{nums[1]},"lateral_force":{nums[2]},"yaw_moment":{nums[3]},'
+        f'"lateral_force_rms":{nums[4]},"yaw_moment_rms":{nums[5]},"measure":{nums[6]},"mu":{nums[7]},'
+        f'"adhesion_class":{_ESCAPE(cls.value)},"confidence":{conf},"quality":{int.__repr__(q)},'
+        f'"quality_flags":{flags},"speed":{speed}{tail}{pos}}}'
+    )
+
+
+def estimate_tail(fleet: str, vehicle: str) -> str:
+    """The constant fields of every estimate payload, as :func:`estimate_json` appends them."""
+    return (f',"schema":{dumps(ESTIMATE_SCHEMA)},"schema_version":{dumps(SCHEMA_VERSION)},'
+            f'"fleet":{dumps(fleet)},"vehicle":{dumps(vehicle)}')
+
+
 def estimate_payload(est: AdhesionEstimate, *, fleet: str, vehicle: str, position: dict | None) -> dict:
     d = est.as_dict()
     d.update(schema=ESTIMATE_SCHEMA, schema_version=SCHEMA_VERSION, fleet=fleet, vehicle=vehicle)
@@ -120,6 +185,7 @@ class ZenohPublisher:
         self.delivery_base = f"{self.prefix}/{z.delivery_key}"
         self.status_key = f"{self.prefix}/{z.status_key}"
         self.min_interval = 1.0 / z.publish_rate
+        self._est_tail = estimate_tail(self.fleet, self.vehicle)
         path = cfg.resolve(z.config_file) if z.config_file else None
         self._conf_path = path
         self._overrides = dict(overrides or {})
@@ -260,7 +326,8 @@ class ZenohPublisher:
             self._last_est[ws] = e.t
             try:
                 self._est_pub(ws).put(
-                    dumps(estimate_payload(e, fleet=self.fleet, vehicle=self.vehicle, position=position))
+                    estimate_json(e, fleet=self.fleet, vehicle=self.vehicle, position=position,
+                                  tail=self._est_tail)
                 )
                 n += 1
             except Exception as exc:
