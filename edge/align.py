@@ -170,6 +170,12 @@ class Aligner:
             del self.speed_s[:cut]
             del self.speed_v[:cut]
 
+    @property
+    def ready(self) -> int:
+        """How many ticks are due and not yet popped (a caller gathering a block of ticks can pop them
+        once, as one block, instead of one small block per tick)."""
+        return len(self._rows)
+
     def pop_ready(self) -> AlignedBlock | None:
         """All ticks emitted since the last call, as one block (None if there are none)."""
         if not self._rows:

@@ -176,6 +176,10 @@ class Pipeline:
             self._batch = BatchDecoder(self.cfg, ref=self.decoder)
             self._chunks = ChunkAligner(self.cfg)
         if mode == "chunk":
+            block = self.aligner.pop_ready()  # ticks due and not yet gathered (see _feed_one)
+            if block is not None:
+                self._pending.append(block)
+                self._pending_ticks += len(block)
             self._chunks.take_from(self.aligner)
         else:
             assert not self._held, "process the held frames first"
@@ -234,11 +238,14 @@ class Pipeline:
         if isinstance(item, GnssFix):
             self.latest_fix = item
         self.aligner.push(item)
-        block = self.aligner.pop_ready()
-        if block is None:
-            return []
         # gather a few ticks per estimator call: its per-call cost dominates single ticks, and it is
-        # chunk-invariant, so this changes only when estimates appear (at most block_ticks * step later)
+        # chunk-invariant, so this changes only when estimates appear (at most block_ticks * step later).
+        # The due ticks stay in the aligner until the block is full and are popped as one block (the
+        # same values as one block per tick joined, without numpy arrays per tick and the join)
+        ready = self.aligner.ready
+        if not ready or (self._pending_ticks + ready < self.block_ticks and not self.run_at_output_ticks):
+            return []
+        block = self.aligner.pop_ready()
         self._pending.append(block)
         self._pending_ticks += len(block)
         if self._pending_ticks < self.block_ticks and not self._has_output_tick(block):
