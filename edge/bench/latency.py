@@ -18,7 +18,9 @@ that frame), *pipeline* (dequeue -> publish call: decode, align, the estimator c
 (JSON + put), *transport* (put returned -> received in the other process). Also printed: the
 estimate's own tick -> received (the frames carry wall-clock times, so the tick does too), which adds
 ``align.latency`` and the wait for the estimator's block to the above.
-Run: ``python -m edge.bench latency``.
+Run: ``python -m edge.bench latency`` (options: ``--duration S``; ``--vector-min-frames N``, the
+pipeline's switch between frame-by-frame and vectorised work per block, default
+:data:`edge.pipeline.VECTOR_MIN_FRAMES`; 0 = always vectorised).
 """
 
 from __future__ import annotations
@@ -40,7 +42,9 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def main(duration: float = 20.0) -> dict:
+def main(argv: list[str] | float | None = None) -> dict:
+    import argparse
+
     import can
 
     from edge.config import load_config
@@ -50,6 +54,15 @@ def main(duration: float = 20.0) -> dict:
     from edge.sim.run import simulate
     from edge.sim.scenario import load_scenario
 
+    ap = argparse.ArgumentParser(prog="python -m edge.bench latency")
+    ap.add_argument("--duration", type=float, default=20.0, help="seconds of the demo scenario")
+    ap.add_argument("--vector-min-frames", type=int, default=None,
+                    help="frames per block from which the live path vectorises (default: the pipeline's)")
+    if isinstance(argv, (int, float)):
+        args = ap.parse_args([f"--duration={argv}"])
+    else:
+        args = ap.parse_args(argv or [])
+    duration = args.duration
     channel = f"latency-{os.getpid()}"
     cfg = load_config(None, ["can.interface=virtual", f"can.channel={channel}",
                              "zenoh.publish_rate=1000", "can.receive_queue=1000000"])
@@ -59,6 +72,8 @@ def main(duration: float = 20.0) -> dict:
     tmp = f"/tmp/adhesion-latency-{os.getpid()}.sqlite"
     svc = EdgeService(cfg, zenoh_overrides={"listen/endpoints": f'["tcp/127.0.0.1:{port}"]'}, store_path=tmp)
     svc.start()
+    if args.vector_min_frames is not None:
+        svc.pipeline.vector_min_frames = args.vector_min_frames
     current: dict = {"arrival": 0.0, "dequeued": 0.0, "batch": None}
     orig_handle, orig_pub = svc.handle_frame, svc.publisher.publish_estimates
     orig_batch = svc.handle_frames
@@ -178,6 +193,7 @@ def main(duration: float = 20.0) -> dict:
             }
             for k, v in stage.items()
         },
+        "vector_min_frames": svc.pipeline.vector_min_frames,
         "load_average": list(os.getloadavg()),
         "bus": backlog,
     }
@@ -186,9 +202,14 @@ def main(duration: float = 20.0) -> dict:
           f"dequeue -> received: p50 {res['service_p50_ms']:.2f} ms, p99 {res['service_p99_ms']:.2f} ms; "
           f"after the first 5 s: p50 {res['steady_p50_ms']:.2f} ms, p99 {res['steady_p99_ms']:.2f} ms; "
           f"JSON + put of one batch: p50 {res['publish_p50_ms']:.2f} ms, p99 {res['publish_p99_ms']:.2f} ms; "
-          f"{res['frame_rate']:.0f} frames/s offered; target p99 <= 5 ms; load {os.getloadavg()[0]:.2f}")
+          f"{res['frame_rate']:.0f} frames/s offered; target p99 <= 5 ms; load {os.getloadavg()[0]:.2f}; "
+          f"vector_min_frames {res['vector_min_frames']}")
     print(f"  estimate's tick -> received: p50 {res['tick_to_received_p50_ms']:.2f} ms, "
           f"p99 {res['tick_to_received_p99_ms']:.2f} ms (align.latency {1e3 * lat:.0f} ms included)")
     print("  stages p50 / p99 ms: " + "; ".join(
         f"{k} {v['p50']:.2f} / {v['p99']:.2f}" for k, v in res["stages_ms"].items()))
     return res
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
