@@ -167,6 +167,26 @@ class Pipeline:
                 return []
         return self._process(arrays_from_messages(self._take_held()))
 
+    def hold_window(self) -> tuple[float, float, int] | None:
+        """Frame times between which the next frames would only be held by :meth:`feed_batch`
+        (no block due yet), for :meth:`edge.sources.bus.LiveFrameSource.get_batch`'s ``hold``:
+        ``(lo, hi, max_frames)``. While every frame that has come is below ``hi``, the latest not
+        below ``lo`` and fewer than ``max_frames`` have come, feed_batch would hold them and return
+        nothing, so the reader need not wake the consumer for them; the first frame at or past
+        ``hi`` (the instant the next block falls due, taken a little early so as never to be late)
+        wakes it. None (hand every batch over at once) on the frame-by-frame path, while the bus is
+        light (the next small batch would go frame by frame), and when the estimator runs at its
+        output ticks."""
+        chunks = self._chunks
+        if self._mode != "chunk" or chunks is None or chunks.seg is None or self.run_at_output_ticks:
+            return None
+        if not self._held and self._block_frames < self.vector_min_frames:
+            return None
+        seg, p = chunks.seg, chunks.p
+        m = self.block_ticks - 1 + seg.k_next - self._pending_ticks  # due >= block_ticks from tick m
+        hi = min(p.latency + m * p.dt - 1e-3 * p.dt, seg.now + p.reset_gap)
+        return seg.now - p.reset_gap, hi, HOLD_MAX_FRAMES - len(self._held)
+
     def _use(self, mode: str) -> None:
         """Hand the decode/align state to the per-frame or the chunked objects (the decoder state is
         shared: the batch decoder works on the per-frame decoder's counters, ids and guards)."""

@@ -191,9 +191,13 @@ class EdgeService:
         last_frame = time.monotonic()
         # frames in batches (everything queued) through the chunked pipeline, where both offer it
         batched = hasattr(self.source, "get_batch") and hasattr(self.pipeline, "feed_batch")
+        # while no block can be due the reader keeps the frames and the loop sleeps (one wake-up per
+        # block, not per reader batch; docs/performance-live.md)
+        hold_window = getattr(self.pipeline, "hold_window", None) if batched else None
         while not stop_event.is_set():
             if batched:
-                frames = self.source.get_batch(0.05)
+                hold = hold_window() if hold_window is not None else None
+                frames = self.source.get_batch(0.05, hold=hold)
                 msg = frames[-1] if frames else None
             else:
                 msg = self.source.get(0.05)

@@ -146,7 +146,7 @@ def _run(kind: str, rate: float, seconds: float) -> dict[str, Any]:
                     pipe.feed(msg)
                     processed += 1
                     continue
-                frames = src.get_batch(0.2)
+                frames = src.get_batch(0.2, hold=pipe.hold_window())  # as the service's run loop
                 if not frames:
                     if sender:
                         break

@@ -31,10 +31,10 @@ from __future__ import annotations
 import errno
 import logging
 import math
-import queue
 import re
 import threading
 import time
+from collections import deque
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
@@ -139,9 +139,12 @@ class LiveFrameSource:
         self._own_bus = bus is None
         self._bus: can.BusABC | None = bus if bus is not None else open_bus(can_cfg, frame_ids)
         self.capacity = max(1, int(can_cfg.receive_queue))  # frames
-        self._queue: queue.SimpleQueue[list[Frame]] = queue.SimpleQueue()
+        self._queue: deque[list[Frame]] = deque()  # batches, oldest first (under _qlock)
         self._queued = 0  # frames in the queue (under _qlock)
         self._qlock = threading.Lock()
+        self._ready = threading.Condition(self._qlock)  # the consumer waits here for a wake-up
+        self._queued_top = -math.inf  # latest finite frame time queued (under _qlock)
+        self._hold: tuple[float, float, int] | None = None  # the consumer's hold window, see get_batch
         self._local: list[Frame] = []  # consumer side of get(): the rest of the batch being handed out
         self._stop = threading.Event()
         self._lock = threading.Lock()
@@ -216,15 +219,24 @@ class LiveFrameSource:
             self._offer(batch)
 
     def _offer(self, batch: list[Frame]) -> None:
-        """Queue what fits of ``batch``; the rest is dropped (the newest frames) and counted."""
+        """Queue what fits of ``batch``; the rest is dropped (the newest frames) and counted. The
+        consumer is woken unless its hold window says the queued frames cannot be due yet."""
         n = len(batch)
         with self._qlock:
             room = self.capacity - self._queued
             if room < n:
                 batch = batch[: max(room, 0)]
-            self._queued += len(batch)
+            if batch:
+                top = self._queued_top
+                for m in batch:
+                    if m.timestamp > top:  # (a NaN time is never greater, as in Pipeline.feed_batch)
+                        top = m.timestamp
+                self._queued_top = top
+                self._queue.append(batch)
+                self._queued += len(batch)
+                if self._wake_due():
+                    self._ready.notify()
         if batch:
-            self._queue.put(batch)
             self.counters["received"] += len(batch)
         lost = n - len(batch)
         if lost:
@@ -245,18 +257,41 @@ class LiveFrameSource:
 
     # -- consumer side --------------------------------------------------------------------------
 
-    def _take(self, timeout: float) -> list[Frame] | None:
-        try:
-            batch = self._queue.get(timeout=timeout) if timeout > 0 else self._queue.get_nowait()
-        except queue.Empty:
-            return None
+    def _wake_due(self) -> bool:
+        """Is there a reason to hand the queued frames over now? (under _qlock, queue not empty)"""
+        hold = self._hold
+        if hold is None:
+            return True
+        lo, hi, max_frames = hold
+        top = self._queued_top
+        return not (lo <= top < hi) or self._queued >= max_frames
+
+    def _take(self, timeout: float, max_frames: int = 1) -> list[Frame] | None:
+        """Queued batches (at least one, then more up to about ``max_frames`` frames), waiting up to
+        ``timeout`` s for a wake-up (any frame, or, with a hold window, a reason to hand over)."""
         with self._qlock:
-            self._queued -= len(batch)
-        return batch
+            if not (self._queue and self._wake_due()) and timeout > 0:
+                deadline = time.monotonic() + timeout
+                while True:
+                    left = deadline - time.monotonic()
+                    if left <= 0 or not self._ready.wait(left):
+                        break
+                    if self._queue and self._wake_due():
+                        break
+            if not self._queue:
+                return None
+            out = self._queue.popleft()
+            while self._queue and len(out) < max_frames:
+                out.extend(self._queue.popleft())
+            self._queued -= len(out)
+            if not self._queue:
+                self._queued_top = -math.inf
+            return out
 
     def get(self, timeout: float) -> Frame | None:
         """Next frame, or None after ``timeout`` seconds without one."""
         if not self._local:
+            self._hold = None
             batch = self._take(timeout)
             if batch is None:
                 return None
@@ -264,19 +299,26 @@ class LiveFrameSource:
             self._local = batch
         return self._local.pop()
 
-    def get_batch(self, timeout: float, max_frames: int = GET_BATCH) -> list[Frame]:
+    def get_batch(
+        self, timeout: float, max_frames: int = GET_BATCH, hold: tuple[float, float, int] | None = None
+    ) -> list[Frame]:
         """Every frame queued (up to about ``max_frames``), in arrival order; waits up to
-        ``timeout`` seconds for the first; [] if none came."""
+        ``timeout`` seconds for the first; [] if none came.
+
+        ``hold=(lo, hi, n)`` (the consumer's promise that it would only hold these frames anyway,
+        :meth:`edge.pipeline.Pipeline.hold_window`): the wait goes on, up to ``timeout``, while
+        every queued frame time is below ``hi``, the latest not below ``lo`` and fewer than ``n``
+        frames are queued; the consumer then wakes once per block instead of once per reader
+        batch. What has come is handed over at the timeout either way."""
+        with self._qlock:
+            self._hold = hold
         if self._local:
             out, self._local = self._local[::-1], []
-        else:
-            out = self._take(timeout) or []
-        while out and len(out) < max_frames:
-            more = self._take(0.0)
-            if more is None:
-                break
-            out.extend(more)
-        return out
+            more = self._take(0.0, max_frames - len(out))
+            if more:
+                out.extend(more)
+            return out
+        return self._take(timeout, max_frames) or []
 
     @property
     def alive(self) -> bool:
