@@ -118,7 +118,10 @@ class LiveFrameSource:
     operation per batch, not per frame, while a frame on a quiet bus is handed over at once. The
     queue is bounded in frames (``can.receive_queue``); frames that do not fit are dropped and
     counted. The consumer takes every queued batch at once (:meth:`get_batch`) or frame by frame
-    (:meth:`get`).
+    (:meth:`get`). With a hold window (``get_batch(hold=...)``, from
+    :meth:`edge.pipeline.Pipeline.hold_window`) the reader wakes the consumer only when a queued
+    frame could make a block due (or the window's other limits are passed), so on a full bus the
+    consumer wakes once per tick block instead of once per reader batch (docs/performance-live.md).
     """
 
     def __init__(
@@ -264,7 +267,8 @@ class LiveFrameSource:
             return True
         lo, hi, max_frames = hold
         top = self._queued_top
-        return not (lo <= top < hi) or self._queued >= max_frames
+        # half the queue at most: holding must never be the reason for a drop
+        return not (lo <= top < hi) or self._queued >= min(max_frames, self.capacity // 2)
 
     def _take(self, timeout: float, max_frames: int = 1) -> list[Frame] | None:
         """Queued batches (at least one, then more up to about ``max_frames`` frames), waiting up to
