@@ -18,6 +18,15 @@ from edge.pipeline import Pipeline
 from edge.sources.bus import LiveFrameSource
 
 
+def wait_for(cond, timeout: float = 60.0) -> bool:
+    """Poll ``cond`` (a guard against hangs, not a timing assertion)."""
+    deadline = time.monotonic() + max(timeout, 60.0)
+    while not cond():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.0002)
+    return True
+
 def _received(src: LiveFrameSource, n: int) -> None:
     deadline = time.monotonic() + 30.0  # guard against a hang only
     while src.stats()["received"] < n and time.monotonic() < deadline:
@@ -98,7 +107,10 @@ def test_live_source_with_hold_gives_the_per_frame_estimates():
         for i in range(0, len(frames), 40):
             for m in frames[i : i + 40]:
                 tx.send(m)
-            time.sleep(0.0005)  # spread out, so the consumer catches up and waits on the window
+            # 40 frames at a time, each once the reader has taken the last ones, so the consumer catches
+            # up and waits on the window
+            n = min(i + 40, len(frames))
+            wait_for(lambda: src.stats()["received"] >= n)  # noqa: B023 (called before n changes)
 
     sender = threading.Thread(target=send)
     live = []
