@@ -57,6 +57,17 @@ log = logging.getLogger(__name__)
 CAN_ERR_FLAG = 0x20000000
 
 
+def _payload_field(words: np.ndarray, p: np.ndarray, shift: np.ndarray, mask: np.ndarray,
+                   signed_half: np.ndarray, full: np.ndarray) -> np.ndarray:
+    """One integer field (status, counter) of every frame's payload word, by each frame's layout row
+    ``p``: shifted, masked and, where the row's field is signed (``signed_half`` > 0), sign-extended."""
+    v = ((words >> shift[p]) & mask[p]).astype(np.int64)
+    sh = signed_half[p]
+    if sh.any():
+        v = np.where((sh > 0) & (v >= sh), v - full[p], v)
+    return v
+
+
 def _distinct(values: np.ndarray) -> np.ndarray:
     """The sorted distinct values, as ``np.unique`` gives them; ``np.unique`` imports ``numpy.ma``
     (0.1-0.2 s of every process start) under numpy 2."""
@@ -1379,16 +1390,10 @@ class _StackedTables:
             idx, t, words, p, vals = idx[any_ok], t[any_ok], words[any_ok], p[any_ok], vals[any_ok]
         hs = self.has_s[p]
         if hs.any():
-            st = ((words >> self.s_shift[p]) & self.s_mask[p]).astype(np.int64)
-            sh = self.s_signed_half[p]
-            if sh.any():
-                st = np.where((sh > 0) & (st >= sh), st - self.s_full[p], st)
+            st = _payload_field(words, p, self.s_shift, self.s_mask, self.s_signed_half, self.s_full)
             self.dec._status_pieces.append((idx[hs], st[hs]))
         hc = self.has_c[p]
         if hc.any():
-            c = ((words >> self.c_shift[p]) & self.c_mask[p]).astype(np.int64)
-            sh = self.c_signed_half[p]
-            if sh.any():
-                c = np.where((sh > 0) & (c >= sh), c - self.c_full[p], c)
+            c = _payload_field(words, p, self.c_shift, self.c_mask, self.c_signed_half, self.c_full)
             self.dec._counter_pieces.append((idx[hc], c[hc]))
         return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
