@@ -4,9 +4,10 @@
   and send frames (the simulator writes logs, the benchmarks feed buses);
 * zenoh only on the publishing and receiving sides (``edge/publish/``, ``edge/wayside/``), the
   commands that open sessions, and the benchmarks;
-* the numerical core (``edge/estimate/``, ``edge/assess/``) imports only the standard library,
-  numpy, scipy and the project's own records, configuration and errors; the one exception is the
-  look-up's own file format (YAML) in ``edge/assess/calibration.py``.
+* the numerical core (``edge/estimate/``, ``edge/assess/``, and ``edge/kernels/``, the compiled
+  kernels' loader) imports only the standard library, numpy, scipy and the project's own records,
+  configuration and errors; the one exception is the look-up's own file format (YAML) in
+  ``edge/assess/calibration.py``.
 
 Imports inside functions count too (a lazy import is still a dependency).
 """
@@ -24,10 +25,17 @@ RULES: list[tuple[str, tuple[str, ...]]] = [
     ("can", ("sources", "sim", "bench")),
     ("zenoh", ("publish", "wayside", "commands", "bench")),
 ]
-CORE = ("estimate", "assess")
+CORE = ("estimate", "assess", "kernels")  # kernels: the compiled kernels' loader (stdlib + numpy)
 CORE_ALLOWED_THIRD_PARTY = {"numpy", "scipy"}
 CORE_FILE_FORMATS = {"assess/calibration.py": {"yaml"}}  # the look-up file's reader and writer
-CORE_ALLOWED_PROJECT = ("edge.estimate", "edge.assess", "edge.config", "edge.errors", "edge.records")
+CORE_ALLOWED_PROJECT = (
+    "edge.estimate",
+    "edge.assess",
+    "edge.kernels",
+    "edge.config",
+    "edge.errors",
+    "edge.records",
+)
 
 
 def imports_of(path: Path, edge: Path = EDGE) -> list[tuple[int, str]]:

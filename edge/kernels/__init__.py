@@ -1,0 +1,122 @@
+"""Compiled kernels of the numerical stages, optional, with the pure Python/numpy code as reference.
+
+The kernels are plain C functions in one shared object, ``edge.kernels._compiled``, built by
+``pip install`` when a C compiler is there (``setup.py``; without one the install still succeeds and
+every stage runs its Python/numpy code). They are called through :mod:`ctypes`, which releases the
+GIL for the call, on arrays the calling stage owns: a kernel keeps no state of its own, so a stage
+can switch between its kernel and its Python code between two calls and carry on.
+
+Which path runs is chosen by the environment variable ``ADHESION_EDGE_KERNELS``:
+
+* ``auto`` (default): the compiled kernels when they are built and current, else Python;
+* ``python``: always the Python/numpy reference;
+* ``compiled``: the compiled kernels, or :class:`KernelsUnavailableError` naming why not.
+
+Each stage reads it once, when it is built (:func:`wanted`), and takes an explicit ``compiled=``
+argument that overrides it (the tests build both and compare them).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import logging
+import os
+from collections.abc import Sequence
+from functools import cache
+from pathlib import Path
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+ENV = "ADHESION_EDGE_KERNELS"
+MODES = ("auto", "python", "compiled")
+ABI_VERSION = 1  # edge/kernels/src/abi.c: a build of another version is not used
+
+F64 = ctypes.c_void_p  # argument types: every array goes as its data pointer
+I64 = ctypes.c_int64
+DBL = ctypes.c_double
+
+
+class KernelsUnavailableError(RuntimeError):
+    """``ADHESION_EDGE_KERNELS=compiled`` (or ``compiled=True``) but the kernels cannot be used."""
+
+
+def mode() -> str:
+    """The environment's choice, checked: one of :data:`MODES`."""
+    value = os.environ.get(ENV, "auto").strip().lower() or "auto"
+    if value not in MODES:
+        raise KernelsUnavailableError(f"{ENV}={value!r}: expected one of {', '.join(MODES)}")
+    return value
+
+
+@cache
+def _load() -> tuple[ctypes.CDLL | None, str]:
+    """(the shared object, '') or (None, why not)."""
+    spec = importlib.util.find_spec("edge.kernels._compiled")
+    if spec is None or not spec.origin:
+        return None, "edge.kernels._compiled is not built (no C compiler at install time?)"
+    path = Path(spec.origin)
+    src = Path(__file__).with_name("src")
+    if src.is_dir():  # a checkout (editable install): a source newer than the build means a stale build
+        newest = max((p.stat().st_mtime for p in src.iterdir() if p.suffix in (".c", ".h")), default=0.0)
+        if newest > path.stat().st_mtime:
+            return None, f"{path.name} is older than edge/kernels/src (rebuild: pip install -e .)"
+    try:
+        lib = ctypes.CDLL(str(path))
+    except OSError as exc:
+        return None, f"{path.name} cannot be loaded: {exc}"
+    lib.ae_abi_version.restype = ctypes.c_int
+    lib.ae_abi_version.argtypes = []
+    version = lib.ae_abi_version()
+    if version != ABI_VERSION:
+        return None, f"{path.name} has ABI version {version}, this code needs {ABI_VERSION} (rebuild)"
+    return lib, ""
+
+
+def status() -> str:
+    """One line for logs and ``--version``-like output: which path ``auto`` takes, and why."""
+    lib, why = _load()
+    return f"compiled kernels: {'loaded' if lib is not None else 'not used: ' + why}"
+
+
+def wanted(compiled: bool | None = None) -> bool:
+    """Whether a stage being built now should use the compiled kernels.
+
+    ``compiled`` True/False overrides the environment; True when they cannot be used raises
+    :class:`KernelsUnavailableError`, as does ``ADHESION_EDGE_KERNELS=compiled``."""
+    m = mode() if compiled is None else ("compiled" if compiled else "python")
+    if m == "python":
+        return False
+    lib, why = _load()
+    if lib is None:
+        if m == "compiled":
+            raise KernelsUnavailableError(why)
+        return False
+    return True
+
+
+def function(name: str, argtypes: Sequence[type], restype: type | None = ctypes.c_int):
+    """The kernel ``name`` with its ctypes signature; raises :class:`KernelsUnavailableError` if the build
+    lacks it (a build older than the code)."""
+    lib, why = _load()
+    if lib is None:
+        raise KernelsUnavailableError(why)
+    try:
+        fn = getattr(lib, name)
+    except AttributeError:
+        why = f"the compiled kernels lack {name} (rebuild: pip install -e .)"
+        raise KernelsUnavailableError(why) from None
+    fn.argtypes = list(argtypes)
+    fn.restype = restype
+    return fn
+
+
+def ptr(a: np.ndarray, dtype: type = np.float64) -> int:
+    """The data pointer of ``a``, checked to be C-contiguous and of ``dtype`` (a wrong array would be
+    read as garbage by C, so it is refused here)."""
+    if a.dtype != dtype or not a.flags.c_contiguous:
+        want = np.dtype(dtype).name
+        raise TypeError(f"kernel argument must be C-contiguous {want}, got {a.dtype} {a.shape}")
+    return a.ctypes.data
