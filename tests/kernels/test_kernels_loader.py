@@ -1,0 +1,37 @@
+"""The compiled kernels' loader: the environment's choice, and a refused bad value."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import edge.kernels as kernels
+
+
+def test_python_mode_never_uses_the_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(kernels.ENV, "python")
+    assert kernels.wanted() is False
+    assert kernels.wanted(False) is False
+
+
+def test_a_bad_mode_is_refused_naming_the_variable(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(kernels.ENV, "fast")
+    with pytest.raises(kernels.KernelsUnavailableError, match="ADHESION_EDGE_KERNELS='fast'"):
+        kernels.wanted()
+
+
+def test_compiled_mode_loads_the_build(compiled: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv(kernels.ENV, "compiled")
+    assert kernels.wanted() is True
+    assert kernels.status() == "compiled kernels: loaded"
+    with pytest.raises(kernels.KernelsUnavailableError, match="lack ae_no_such_kernel"):
+        kernels.function("ae_no_such_kernel", [])
+
+
+def test_ptr_refuses_arrays_c_would_misread() -> None:
+    a = np.zeros((3, 4))
+    assert kernels.ptr(a) == a.ctypes.data
+    with pytest.raises(TypeError, match="C-contiguous float64"):
+        kernels.ptr(a.T)
+    with pytest.raises(TypeError, match="C-contiguous float64"):
+        kernels.ptr(a.astype(np.float32))
