@@ -39,6 +39,11 @@ assert p.DEFAULT_CONFIG.is_file() and "site-packages" in str(p.DEFAULT_CONFIG), 
 print("wheel-check: edge from", edge.__file__)
 PY
 
+# the compiled kernels were built into the wheel and are the ones that run (ADHESION_EDGE_KERNELS=compiled
+# in CI makes every stage refuse to fall back)
+"$ae" --version | tee /dev/stderr | grep -q "compiled kernels: loaded"
+"$PYTHON" -m zipfile -l "$wheel" | grep -q "edge/kernels/_compiled"
+
 step "simulate (packaged scenario irregular-dry, 8 s)"
 "$ae" --log-level WARNING simulate --scenario irregular-dry --set duration=8 --out run.log --truth truth.csv
 step "replay with the embedded default"

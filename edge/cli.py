@@ -47,7 +47,9 @@ class _VersionAction(argparse.Action):
         super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0, help=help)
 
     def __call__(self, parser, namespace, values, option_string=None):
-        print(f"adhesion-edge {package_version()}")
+        from edge import kernels
+
+        print(f"adhesion-edge {package_version()} ({kernels.status()})")
         parser.exit()
 
 

@@ -4,6 +4,7 @@ replay's progress bar: tests/pipeline/test_log_damage.py."""
 from __future__ import annotations
 
 import argparse
+import re
 from importlib.metadata import version
 
 import pytest
@@ -13,10 +14,15 @@ from edge.commands.run import virtual_bus_refusal
 
 
 def test_version_prints_the_installed_version(capsys):
+    """The version, and whether the compiled kernels run (what a fleet engineer asks first)."""
+    from edge import kernels
+
     with pytest.raises(SystemExit) as done:
         main(["--version"])
     assert done.value.code == 0
-    assert capsys.readouterr().out.strip() == f"adhesion-edge {version('adhesion-edge')}"
+    out = capsys.readouterr().out.strip()
+    assert out == f"adhesion-edge {version('adhesion-edge')} ({kernels.status()})"
+    assert re.fullmatch(r"adhesion-edge \S+ \(compiled kernels: (loaded|off \(.*\)|not used: .+)\)", out)
 
 
 def test_run_refuses_the_default_virtual_bus_with_a_one_line_reason(tmp_path, capsys, monkeypatch):

@@ -76,7 +76,13 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
 
 
 def status() -> str:
-    """One line for logs and ``--version``-like output: which path ``auto`` takes, and why."""
+    """One line for logs and ``--version``: which path the stages take by default, and why."""
+    try:
+        m = mode()
+    except KernelsUnavailableError as exc:
+        return f"compiled kernels: {exc}"
+    if m == "python":
+        return f"compiled kernels: off ({ENV}=python)"
     lib, why = _load()
     return f"compiled kernels: {'loaded' if lib is not None else 'not used: ' + why}"
 

@@ -12,6 +12,7 @@ def test_python_mode_never_uses_the_kernels(monkeypatch: pytest.MonkeyPatch) -> 
     monkeypatch.setenv(kernels.ENV, "python")
     assert kernels.wanted() is False
     assert kernels.wanted(False) is False
+    assert kernels.status() == "compiled kernels: off (ADHESION_EDGE_KERNELS=python)"
 
 
 def test_a_bad_mode_is_refused_naming_the_variable(monkeypatch: pytest.MonkeyPatch) -> None:
