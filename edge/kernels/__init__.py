@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from edge.errors import EdgeError
+
 log = logging.getLogger(__name__)
 
 ENV = "ADHESION_EDGE_KERNELS"
@@ -39,7 +41,7 @@ I64 = ctypes.c_int64
 DBL = ctypes.c_double
 
 
-class KernelsUnavailableError(RuntimeError):
+class KernelsUnavailableError(EdgeError, RuntimeError):
     """``ADHESION_EDGE_KERNELS=compiled`` (or ``compiled=True``) but the kernels cannot be used."""
 
 

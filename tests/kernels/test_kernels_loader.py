@@ -36,3 +36,5 @@ def test_ptr_refuses_arrays_c_would_misread() -> None:
         kernels.ptr(a.T)
     with pytest.raises(TypeError, match="C-contiguous float64"):
         kernels.ptr(a.astype(np.float32))
+
+
