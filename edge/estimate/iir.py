@@ -79,6 +79,14 @@ def _sosfilt_rows():
     return rows
 
 
+def first_order_lfilter(n: int, loop_max: int = 0) -> bool:
+    """Whether :func:`first_order` runs ``n`` samples through scipy's complex ``lfilter`` kernel (else
+    its real-arithmetic loop): the two give the same bits on finite numbers and differ only in how a
+    non-finite input reaches the imaginary part (the compiled Kalman kernel follows either)."""
+    kernel = _load_kernels()[1]
+    return n > loop_max if kernel is not None else n > SMALL
+
+
 def first_order(lam: np.ndarray, beta: np.ndarray, xi0: np.ndarray, loop_max: int = 0) -> np.ndarray:
     """xi[k] = lam xi[k-1] + beta[k] per column (complex), as ``lfilter([1], [1, -lam], beta, zi=[lam xi0])``
     computes it column by column; ``beta`` (N, C), ``lam`` and ``xi0`` (C,). Returns xi (N, C).

@@ -14,14 +14,20 @@ which is diagonalised once, A_cl = V diag(lam) V^-1, and run as one first-order 
 bit-identical numpy loop over all modes when the kernel cannot be loaded). The mode's state is carried
 between calls, so any split of the samples gives the same result (to rounding). :func:`run_reference` is
 the per-step implementation it is tested against.
+
+Both constant-gain filters (:class:`ConstantGainFilter`, :class:`StackedConstantGain`) can run the same
+arithmetic as one compiled kernel (``ae_kalman_stacked_run`` in ``edge/kernels/src/kalman.c``,
+docs/kernels-kalman.md), chosen once at construction by :func:`edge.kernels.wanted`; the numpy code
+stays as the reference it is tested against.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from edge import kernels
 from edge.estimate import design_cache
-from edge.estimate.iir import first_order
+from edge.estimate.iir import first_order, first_order_lfilter
 from edge.estimate.model import DiscreteModel
 
 # scipy.linalg is imported when first needed (0.25-0.85 s at start-up otherwise): the design's results
@@ -133,10 +139,83 @@ def drive(dm: DiscreteModel, K: np.ndarray, u_prev: np.ndarray, u: np.ndarray, z
     return b
 
 
-class ConstantGainFilter:
-    """Steady-state Kalman filter over whole segments (modal form), with its state carried between calls."""
+KERNEL_MAX = 32  # largest state, input or measurement size of the compiled kernel (AE_KALMAN_MAX)
 
-    def __init__(self, dm: DiscreteModel, K: np.ndarray | None = None) -> None:
+
+def _kernel_run():
+    """The compiled ``ae_kalman_stacked_run`` with its signature."""
+    F64, I64 = kernels.F64, kernels.I64
+    return kernels.function("ae_kalman_stacked_run", [I64] * 5 + [F64] * 15 + [I64])
+
+
+class _KernelMatrices:
+    """The matrices of W constant-gain filters as the compiled kernel reads them: C-contiguous copies
+    of the transposed matrices run() multiplies by (the same numbers), with their data pointers."""
+
+    def __init__(self, Gt, G1t, Dt, IKHt, Kt, Vinvt, Vt, lam: np.ndarray) -> None:
+        self.arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (Gt, G1t, Dt, IKHt, Kt)]
+        cplx = (np.ascontiguousarray(a, dtype=np.complex128) for a in (Vinvt, Vt, lam))
+        self.arrays += [a.view(np.float64) for a in cplx]  # interleaved re/im
+        # b Vinvt is a complex product only when Vinv is complex (else real, then cast: imaginary +0)
+        self.complex_v = np.iscomplexobj(Vinvt)
+        self.ptrs = [a.ctypes.data for a in self.arrays]
+        w, m, n = self.arrays[0].shape
+        self.sizes = (w, n, m, self.arrays[2].shape[2])
+        self.fn = _kernel_run()
+
+    @staticmethod
+    def fits(n: int, m: int, p: int) -> bool:
+        return max(n, m, p) <= KERNEL_MAX
+
+    def run(
+        self,
+        xi: np.ndarray,
+        x: np.ndarray,
+        u_prev: np.ndarray,
+        has_prev: np.ndarray,
+        u: np.ndarray,
+        z: np.ndarray,
+        lfilter_form: bool,
+    ) -> np.ndarray:
+        """The kernel over u (W, N, m), z (W, N, p): the posterior states (W, N, n); the state arrays
+        (xi (W, n) complex, x (W, n), u_prev (W, m), has_prev (W,) bool) advance in place."""
+        w, n, m, p = self.sizes
+        N = u.shape[1]
+        if u.shape != (w, N, m) or z.shape != (w, N, p):
+            raise ValueError(f"u {u.shape}, z {z.shape}: expected ({w}, N, {m}) and ({w}, N, {p})")
+        u = np.ascontiguousarray(u, dtype=np.float64)
+        z = np.ascontiguousarray(z, dtype=np.float64)
+        out = np.empty((w, N, n))
+        state = (
+            kernels.ptr(xi, np.complex128),
+            kernels.ptr(x),
+            kernels.ptr(u_prev),
+            kernels.ptr(has_prev, np.bool_),
+        )
+        data = (kernels.ptr(u), kernels.ptr(z), kernels.ptr(out))
+        flags = (1 if lfilter_form else 0) | (2 if self.complex_v else 0)
+        rc = self.fn(w, N, n, m, p, *self.ptrs, *state, *data, flags)
+        if rc != 0:
+            raise ValueError(f"ae_kalman_stacked_run: sizes n={n}, m={m}, p={p} out of range")
+        return out
+
+
+def _own(a: np.ndarray, dtype: type) -> np.ndarray:
+    """``a`` itself when the kernel can update it in place (C-contiguous, of ``dtype``), else a copy."""
+    if a.dtype == dtype and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, dtype=dtype, order="C")
+
+
+class ConstantGainFilter:
+    """Steady-state Kalman filter over whole segments (modal form), with its state carried between calls.
+
+    ``compiled``: run :meth:`run` as the compiled kernel (True), the numpy code (False), or as
+    ``ADHESION_EDGE_KERNELS`` says (None, :func:`edge.kernels.wanted`); the same numbers to ~1e-15."""
+
+    def __init__(
+        self, dm: DiscreteModel, K: np.ndarray | None = None, *, compiled: bool | None = None
+    ) -> None:
         self.dm = dm
         self.K = steady_state(dm)[1] if K is None else K
         self.A_cl = closed_loop(dm, self.K)
@@ -154,7 +233,18 @@ class ConstantGainFilter:
         self.lam = lam
         self.V = V
         self.Vinv = np.linalg.inv(Vb) / s[None, :]
+        self._kernel: _KernelMatrices | None = None
+        m, p = dm.G.shape[1], dm.H.shape[0]
+        if kernels.wanted(compiled) and _KernelMatrices.fits(dm.n, m, p):
+            IKH = np.eye(dm.n) - self.K @ dm.H  # as drive() computes it
+            mats = (dm.G.T, dm.G1.T, dm.D.T, IKH.T, self.K.T, self.Vinv.T, self.V.T)
+            self._kernel = _KernelMatrices(*(a[None] for a in mats), lam)
         self.reset()
+
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`run` runs the compiled kernel."""
+        return self._kernel is not None
 
     def reset(self, x0: np.ndarray | None = None, u0: np.ndarray | None = None) -> None:
         """Restart from state ``x0`` (default 0), with ``u0`` taken as the input before the first sample."""
@@ -169,6 +259,8 @@ class ConstantGainFilter:
         N = u.shape[0]
         if N == 0:
             return np.zeros((0, self.dm.n))
+        if self._kernel is not None:
+            return self._run_kernel(u, z)
         u_prev = u[0] if self.u_prev is None else self.u_prev
         b = drive(self.dm, self.K, u_prev, u, z)
         beta = (b @ self.Vinv.T).astype(complex)  # modal inputs (N, n)
@@ -178,6 +270,20 @@ class ConstantGainFilter:
         self.x = x[-1].copy()
         self.u_prev = u[-1].copy()
         return x
+
+    def _run_kernel(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """:meth:`run` as the compiled kernel (one wheelset); the state is left as the numpy code leaves
+        it (new arrays, ``u_prev`` the last input)."""
+        m = self._m
+        xi = np.array(self._xi, dtype=np.complex128).reshape(1, -1)
+        x = np.empty((1, self.dm.n))
+        has_prev = np.array([self.u_prev is not None])
+        u_prev = (
+            np.zeros((1, m)) if self.u_prev is None else np.array(self.u_prev, dtype=np.float64).reshape(1, m)
+        )
+        out = self._kernel.run(xi, x, u_prev, has_prev, u[None], z[None], first_order_lfilter(u.shape[0]))
+        self._xi, self.x, self.u_prev = xi[0], x[0], u_prev[0]
+        return out[0]
 
 
 class TimeVaryingFilter:
@@ -264,7 +370,7 @@ class StackedConstantGain:
 
     LOOP_MAX = 16  # ticks: up to this, the modal recursion is the numpy loop over all modes
 
-    def __init__(self, filters: list[ConstantGainFilter]) -> None:
+    def __init__(self, filters: list[ConstantGainFilter], *, compiled: bool | None = None) -> None:
         self.filters = list(filters)
         dms = [f.dm for f in self.filters]
         self.w = len(dms)
@@ -284,8 +390,20 @@ class StackedConstantGain:
         self.x = np.zeros((self.w, self.n))
         self.u_prev = np.zeros((self.w, dms[0].G.shape[1]))
         self.has_prev = np.zeros(self.w, dtype=bool)
+        # the compiled kernel (``compiled``: True, False, or None = ADHESION_EDGE_KERNELS)
+        m, p = self.Gt.shape[1], self.Dt.shape[2]
+        self._kernel: _KernelMatrices | None = None
+        if kernels.wanted(compiled) and _KernelMatrices.fits(self.n, m, p):
+            self._kernel = _KernelMatrices(
+                self.Gt, self.G1t, self.Dt, self.IKHt, self.Kt, self.Vinvt, self.Vt, self.lam
+            )
         for i in range(self.w):
             self.reset(i)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`run` runs the compiled kernel."""
+        return self._kernel is not None
 
     def reset(self, i: int) -> None:
         """Restart wheelset ``i`` as :meth:`ConstantGainFilter.reset` does (state 0, no input before)."""
@@ -313,6 +431,8 @@ class StackedConstantGain:
         w, N = u.shape[0], u.shape[1]
         if N == 0:
             return np.zeros((w, 0, self.n))
+        if self._kernel is not None:
+            return self._run_kernel(u, z)
         u_prev = np.where(self.has_prev[:, None], self.u_prev, u[:, 0])
         up = np.concatenate([u_prev[:, None, :], u[:, :-1]], axis=1)  # u[k-1]
         b = (up @ self.Gt + u @ self.G1t) @ self.IKHt
@@ -327,3 +447,13 @@ class StackedConstantGain:
         self.u_prev = u[:, -1].copy()
         self.has_prev[:] = True
         return x
+
+    def _run_kernel(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """:meth:`run` as the compiled kernel: the state arrays advance in place (copied first if they
+        are not C-contiguous arrays of their dtype, e.g. after an assignment from outside)."""
+        self.xi = _own(self.xi, np.complex128)
+        self.x = _own(self.x, np.float64)
+        self.u_prev = _own(self.u_prev, np.float64)
+        self.has_prev = _own(self.has_prev, np.bool_)
+        lfilter_form = first_order_lfilter(u.shape[1], self.LOOP_MAX)
+        return self._kernel.run(self.xi, self.x, self.u_prev, self.has_prev, u, z, lfilter_form)
