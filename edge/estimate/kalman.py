@@ -150,22 +150,51 @@ def _kernel_run():
 
 class _KernelMatrices:
     """The matrices of W constant-gain filters as the compiled kernel reads them: C-contiguous copies
-    of the transposed matrices run() multiplies by (the same numbers), with their data pointers."""
+    of the transposed matrices run() multiplies by (the same numbers), with their data pointers.
+
+    Reading an array's data pointer costs more than the kernel's arithmetic on a 10-tick block, so the
+    pointers are read once: of the matrices here, of the state arrays while they stay the same objects,
+    and of input/output buffers kept here for blocks up to ``BUFFERED`` ticks (the inputs are copied in,
+    the output copied out); longer blocks use their own arrays (no buffer grows with a long replay)."""
+
+    BUFFERED = 256  # ticks
 
     def __init__(self, Gt, G1t, Dt, IKHt, Kt, Vinvt, Vt, lam: np.ndarray) -> None:
         self.arrays = [np.ascontiguousarray(a, dtype=np.float64) for a in (Gt, G1t, Dt, IKHt, Kt)]
         cplx = (np.ascontiguousarray(a, dtype=np.complex128) for a in (Vinvt, Vt, lam))
         self.arrays += [a.view(np.float64) for a in cplx]  # interleaved re/im
         # b Vinvt is a complex product only when Vinv is complex (else real, then cast: imaginary +0)
-        self.complex_v = np.iscomplexobj(Vinvt)
-        self.ptrs = [a.ctypes.data for a in self.arrays]
+        self.complex_v = bool(np.iscomplexobj(Vinvt))
+        self.ptrs = tuple(a.ctypes.data for a in self.arrays)
         w, m, n = self.arrays[0].shape
         self.sizes = (w, n, m, self.arrays[2].shape[2])
         self.fn = _kernel_run()
+        self._state: tuple = ()  # (xi, x, u_prev, has_prev, their pointers)
+        cap = self.BUFFERED
+        self._ubuf, self._zbuf = np.empty(w * cap * m), np.empty(w * cap * self.sizes[3])
+        self._obuf = np.empty(w * cap * n)
+        self._bptrs = (self._ubuf.ctypes.data, self._zbuf.ctypes.data, self._obuf.ctypes.data)
 
     @staticmethod
     def fits(n: int, m: int, p: int) -> bool:
         return max(n, m, p) <= KERNEL_MAX
+
+    def _state_ptrs(self, xi: np.ndarray, x: np.ndarray, u_prev: np.ndarray, has_prev: np.ndarray) -> tuple:
+        st = self._state
+        if st and st[0] is xi and st[1] is x and st[2] is u_prev and st[3] is has_prev:
+            return st[4]
+        w, n, m, _ = self.sizes
+        for a, shape in ((xi, (w, n)), (x, (w, n)), (u_prev, (w, m)), (has_prev, (w,))):
+            if a.shape != shape:
+                raise ValueError(f"state array {a.shape}: expected {shape}")
+        ptrs = (
+            kernels.ptr(xi, np.complex128),
+            kernels.ptr(x),
+            kernels.ptr(u_prev),
+            kernels.ptr(has_prev, np.bool_),
+        )
+        self._state = (xi, x, u_prev, has_prev, ptrs)
+        return ptrs
 
     def run(
         self,
@@ -178,23 +207,26 @@ class _KernelMatrices:
         lfilter_form: bool,
     ) -> np.ndarray:
         """The kernel over u (W, N, m), z (W, N, p): the posterior states (W, N, n); the state arrays
-        (xi (W, n) complex, x (W, n), u_prev (W, m), has_prev (W,) bool) advance in place."""
+        (xi (W, n) complex, x (W, n), u_prev (W, m), has_prev (W,) bool, C-contiguous) advance in place."""
         w, n, m, p = self.sizes
         N = u.shape[1]
         if u.shape != (w, N, m) or z.shape != (w, N, p):
             raise ValueError(f"u {u.shape}, z {z.shape}: expected ({w}, N, {m}) and ({w}, N, {p})")
-        u = np.ascontiguousarray(u, dtype=np.float64)
-        z = np.ascontiguousarray(z, dtype=np.float64)
-        out = np.empty((w, N, n))
-        state = (
-            kernels.ptr(xi, np.complex128),
-            kernels.ptr(x),
-            kernels.ptr(u_prev),
-            kernels.ptr(has_prev, np.bool_),
-        )
-        data = (kernels.ptr(u), kernels.ptr(z), kernels.ptr(out))
+        state = self._state_ptrs(xi, x, u_prev, has_prev)
         flags = (1 if lfilter_form else 0) | (2 if self.complex_v else 0)
-        rc = self.fn(w, N, n, m, p, *self.ptrs, *state, *data, flags)
+        if N <= self.BUFFERED:
+            ub = self._ubuf[: w * N * m].reshape(w, N, m)
+            zb = self._zbuf[: w * N * p].reshape(w, N, p)
+            np.copyto(ub, u)
+            np.copyto(zb, z)
+            rc = self.fn(w, N, n, m, p, *self.ptrs, *state, *self._bptrs, flags)
+            out = self._obuf[: w * N * n].reshape(w, N, n).copy()
+        else:
+            u = np.ascontiguousarray(u, dtype=np.float64)
+            z = np.ascontiguousarray(z, dtype=np.float64)
+            out = np.empty((w, N, n))
+            data = (kernels.ptr(u), kernels.ptr(z), kernels.ptr(out))
+            rc = self.fn(w, N, n, m, p, *self.ptrs, *state, *data, flags)
         if rc != 0:
             raise ValueError(f"ae_kalman_stacked_run: sizes n={n}, m={m}, p={p} out of range")
         return out
@@ -239,6 +271,13 @@ class ConstantGainFilter:
             IKH = np.eye(dm.n) - self.K @ dm.H  # as drive() computes it
             mats = (dm.G.T, dm.G1.T, dm.D.T, IKH.T, self.K.T, self.Vinv.T, self.V.T)
             self._kernel = _KernelMatrices(*(a[None] for a in mats), lam)
+            # the kernel's state arrays (xi, x, u_prev, has_prev), copied from and to the attributes
+            self._kstate = (
+                np.zeros((1, dm.n), complex),
+                np.zeros((1, dm.n)),
+                np.zeros((1, m)),
+                np.zeros(1, bool),
+            )
         self.reset()
 
     @property
@@ -272,17 +311,15 @@ class ConstantGainFilter:
         return x
 
     def _run_kernel(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """:meth:`run` as the compiled kernel (one wheelset); the state is left as the numpy code leaves
-        it (new arrays, ``u_prev`` the last input)."""
-        m = self._m
-        xi = np.array(self._xi, dtype=np.complex128).reshape(1, -1)
-        x = np.empty((1, self.dm.n))
-        has_prev = np.array([self.u_prev is not None])
-        u_prev = (
-            np.zeros((1, m)) if self.u_prev is None else np.array(self.u_prev, dtype=np.float64).reshape(1, m)
-        )
+        """:meth:`run` as the compiled kernel (one wheelset), on state buffers kept for it; the state is
+        left as the numpy code leaves it (new arrays, ``u_prev`` the last input)."""
+        xi, x, u_prev, has_prev = self._kstate
+        xi[0] = self._xi
+        has_prev[0] = self.u_prev is not None
+        if self.u_prev is not None:
+            u_prev[0] = self.u_prev
         out = self._kernel.run(xi, x, u_prev, has_prev, u[None], z[None], first_order_lfilter(u.shape[0]))
-        self._xi, self.x, self.u_prev = xi[0], x[0], u_prev[0]
+        self._xi, self.x, self.u_prev = xi[0].copy(), x[0].copy(), u_prev[0].copy()
         return out[0]
 
 

@@ -9,8 +9,9 @@
  *
  * with every matrix product a plain loop summing in index order (numpy's BLAS sums in another
  * order: the results agree to ~1e-15 relative) and the elementwise operations in numpy's order.
- * Complex products are numpy's (a + bi)(c + di) = (ac - bd) + (ad + bc)i with every term kept, so a
- * non-finite number spreads where it spreads in numpy (0 * Inf and 0 * NaN are NaN).
+ * Complex products are numpy's (a + bi)(c + di) = (ac - bd) + (ad + bc)i with every term that can
+ * carry a non-finite number kept, so NaN and Inf spread where they spread in numpy (0 * Inf and
+ * 0 * NaN are NaN); terms that are a zero times a finite matrix entry are left out.
  *
  * `flags` bit 0 (AE_KALMAN_LFILTER): the modal recursion's form. The two forms give the same bits on
  * finite numbers and differ only in how a non-finite input reaches the other part:
@@ -35,6 +36,133 @@
 #define AE_KALMAN_LFILTER 1
 #define AE_KALMAN_COMPLEX_V 2
 
+#if defined(__GNUC__)
+#define AE_INLINE static inline __attribute__((always_inline))
+#else
+#define AE_INLINE static inline
+#endif
+
+/* One wheelset w over the block. Inlined with the sizes of the common models as constants (the
+ * loops then unroll); the arithmetic is the same in every instance. */
+AE_INLINE void run_wheelset(int64_t w, int64_t N, const int64_t n, const int64_t m, const int64_t p,
+                            const double *Gt, const double *G1t, const double *Dt,
+                            const double *IKHt, const double *Kt, const double *Vinvt,
+                            const double *Vt, const double *lam, double *xi, double *x,
+                            double *u_prev, uint8_t *has_prev, const double *u, const double *z,
+                            double *out, const int lfilter_form, const int complex_v) {
+    const double *gt = Gt + w * m * n, *g1t = G1t + w * m * n, *dt = Dt + w * m * p;
+    const double *ikht = IKHt + w * n * n, *kt = Kt + w * p * n;
+    const double *vinvt = Vinvt + 2 * w * n * n, *vt = Vt + 2 * w * n * n;
+    const double *lw = lam + 2 * w * n;
+    double *xiw = xi + 2 * w * n;
+    const double *uw = u + w * N * m, *zw = z + w * N * p;
+    double *ow = out + w * N * n;
+    double zr[AE_KALMAN_MAX], zi[AE_KALMAN_MAX]; /* the recursion's delay: lam xi[k-1] */
+    double yr[AE_KALMAN_MAX], yi[AE_KALMAN_MAX]; /* xi[k] */
+    double t[AE_KALMAN_MAX], b[AE_KALMAN_MAX], d[AE_KALMAN_MAX];
+    double s1[AE_KALMAN_MAX], s2[AE_KALMAN_MAX]; /* partial sums */
+    double br[AE_KALMAN_MAX], bi[AE_KALMAN_MAX]; /* beta */
+    /* the initial delay lam * xi0 as numpy's complex scalar product: (a c - b d, a d + b c) */
+    for (int64_t j = 0; j < n; j++) {
+        double lr = lw[2 * j], li = lw[2 * j + 1], xr = xiw[2 * j], xm = xiw[2 * j + 1];
+        zr[j] = lr * xr - li * xm;
+        zi[j] = lr * xm + li * xr;
+    }
+    for (int64_t k = 0; k < N; k++) {
+        const double *up = k > 0 ? uw + (k - 1) * m : (has_prev[w] ? u_prev + w * m : uw);
+        const double *uk = uw + k * m, *zk = zw + k * p;
+        /* the products as loops over the output index inside the summation index: each output
+         * element is still summed in index order from 0, with independent chains side by side */
+        /* t = up Gt + uk G1t (two products, then their sum) */
+        for (int64_t j = 0; j < n; j++) s1[j] = s2[j] = 0.0;
+        for (int64_t i = 0; i < m; i++) {
+            const double a1 = up[i], a2 = uk[i], *r1 = gt + i * n, *r2 = g1t + i * n;
+            for (int64_t j = 0; j < n; j++) {
+                s1[j] += a1 * r1[j];
+                s2[j] += a2 * r2[j];
+            }
+        }
+        for (int64_t j = 0; j < n; j++) t[j] = s1[j] + s2[j];
+        /* d = zk - uk Dt */
+        for (int64_t q = 0; q < p; q++) d[q] = 0.0;
+        for (int64_t i = 0; i < m; i++) {
+            const double a = uk[i], *r = dt + i * p;
+            for (int64_t q = 0; q < p; q++) d[q] += a * r[q];
+        }
+        for (int64_t q = 0; q < p; q++) d[q] = zk[q] - d[q];
+        /* b = t IKHt; b = b + d Kt */
+        for (int64_t j = 0; j < n; j++) s1[j] = s2[j] = 0.0;
+        for (int64_t l = 0; l < n; l++) {
+            const double a = t[l], *r = ikht + l * n;
+            for (int64_t j = 0; j < n; j++) s1[j] += a * r[j];
+        }
+        for (int64_t q = 0; q < p; q++) {
+            const double a = d[q], *r = kt + q * n;
+            for (int64_t j = 0; j < n; j++) s2[j] += a * r[j];
+        }
+        for (int64_t j = 0; j < n; j++) b[j] = s1[j] + s2[j];
+        /* beta = b Vinvt: (b + 0i)(V_re + V_im i) summed, or the real product */
+        for (int64_t j = 0; j < n; j++) br[j] = bi[j] = 0.0;
+        if (complex_v) {
+            for (int64_t l = 0; l < n; l++) {
+                const double a = b[l], *r = vinvt + 2 * l * n;
+                for (int64_t j = 0; j < n; j++) {
+                    /* numpy's terms -0 vm and +0 vr of the product with b's zero imaginary
+                     * part are left out: V is finite, so they are +-0 and change no bits
+                     * beyond the sign of a zero */
+                    br[j] += a * r[2 * j];
+                    bi[j] += a * r[2 * j + 1];
+                }
+            }
+        } else {
+            for (int64_t l = 0; l < n; l++) {
+                const double a = b[l], *r = vinvt + 2 * l * n;
+                for (int64_t j = 0; j < n; j++) br[j] += a * r[2 * j];
+            }
+        }
+        /* xi[k] = lam xi[k-1] + beta, per mode */
+        for (int64_t j = 0; j < n; j++) {
+            double lr = lw[2 * j], li = lw[2 * j + 1];
+            if (lfilter_form) {
+                /* cmplx_filt: y = Z + (1 x_re - 0 x_im, 0 x_re + 1 x_im) / 1;
+                 * Z = (0 x_re - 0 x_im, 0 x_re + 0 x_im) / 1 - (a1 y) / 1, a1 = -lam
+                 * (the products by 0 are kept: 0 * Inf and 0 * NaN are NaN) */
+                double ar = -lr + -li * 0.0, ai = -li * 1.0 - -lr * 0.0;
+                double y_r = zr[j] + (1.0 * br[j] - 0.0 * bi[j]);
+                double y_i = zi[j] + (0.0 * br[j] + 1.0 * bi[j]);
+                double z_r = 0.0 * br[j] - 0.0 * bi[j], z_i = 0.0 * br[j] + 0.0 * bi[j];
+                z_r -= ar * y_r - ai * y_i;
+                z_i -= ai * y_r + ar * y_i;
+                yr[j] = y_r;
+                yi[j] = y_i;
+                zr[j] = z_r;
+                zi[j] = z_i;
+            } else {
+                /* first_order's loop: y = z + b; z = y_re (lam_re, lam_im) + y_im (-lam_im, lam_re) */
+                double y_r = zr[j] + br[j], y_i = zi[j] + bi[j];
+                yr[j] = y_r;
+                yi[j] = y_i;
+                zr[j] = y_r * lr + y_i * -li;
+                zi[j] = y_r * li + y_i * lr;
+            }
+        }
+        /* x[k] = Re(xi[k] Vt) = the sum of y_re V_re - y_im V_im */
+        double *ok = ow + k * n;
+        for (int64_t c = 0; c < n; c++) ok[c] = 0.0;
+        for (int64_t j = 0; j < n; j++) {
+            const double ar = yr[j], am = yi[j], *r = vt + 2 * j * n;
+            for (int64_t c = 0; c < n; c++) ok[c] += ar * r[2 * c] - am * r[2 * c + 1];
+        }
+    }
+    for (int64_t j = 0; j < n; j++) {
+        xiw[2 * j] = yr[j];
+        xiw[2 * j + 1] = yi[j];
+    }
+    for (int64_t c = 0; c < n; c++) x[w * n + c] = ow[(N - 1) * n + c];
+    for (int64_t i = 0; i < m; i++) u_prev[w * m + i] = uw[(N - 1) * m + i];
+    has_prev[w] = 1;
+}
+
 int ae_kalman_stacked_run(int64_t W, int64_t N, int64_t n, int64_t m, int64_t p, const double *Gt,
                           const double *G1t, const double *Dt, const double *IKHt, const double *Kt,
                           const double *Vinvt, const double *Vt, const double *lam, double *xi,
@@ -46,103 +174,15 @@ int ae_kalman_stacked_run(int64_t W, int64_t N, int64_t n, int64_t m, int64_t p,
         p > AE_KALMAN_MAX)
         return 1;
     if (N == 0) return 0; /* run() returns an empty block and leaves the state as it is */
+#define AE_KALMAN_ARGS Gt, G1t, Dt, IKHt, Kt, Vinvt, Vt, lam, xi, x, u_prev, has_prev, u, z, out
     for (int64_t w = 0; w < W; w++) {
-        const double *gt = Gt + w * m * n, *g1t = G1t + w * m * n, *dt = Dt + w * m * p;
-        const double *ikht = IKHt + w * n * n, *kt = Kt + w * p * n;
-        const double *vinvt = Vinvt + 2 * w * n * n, *vt = Vt + 2 * w * n * n;
-        const double *lw = lam + 2 * w * n;
-        double *xiw = xi + 2 * w * n;
-        const double *uw = u + w * N * m, *zw = z + w * N * p;
-        double *ow = out + w * N * n;
-        double zr[AE_KALMAN_MAX], zi[AE_KALMAN_MAX]; /* the recursion's delay: lam xi[k-1] */
-        double yr[AE_KALMAN_MAX], yi[AE_KALMAN_MAX]; /* xi[k] */
-        double t[AE_KALMAN_MAX], b[AE_KALMAN_MAX], d[AE_KALMAN_MAX];
-        double br[AE_KALMAN_MAX], bi[AE_KALMAN_MAX]; /* beta */
-        /* the initial delay lam * xi0 as numpy's complex scalar product: (a c - b d, a d + b c) */
-        for (int64_t j = 0; j < n; j++) {
-            double lr = lw[2 * j], li = lw[2 * j + 1], xr = xiw[2 * j], xm = xiw[2 * j + 1];
-            zr[j] = lr * xr - li * xm;
-            zi[j] = lr * xm + li * xr;
-        }
-        for (int64_t k = 0; k < N; k++) {
-            const double *up = k > 0 ? uw + (k - 1) * m : (has_prev[w] ? u_prev + w * m : uw);
-            const double *uk = uw + k * m, *zk = zw + k * p;
-            /* t = up Gt + uk G1t (two products, then their sum) */
-            for (int64_t j = 0; j < n; j++) {
-                double s1 = 0.0, s2 = 0.0;
-                for (int64_t i = 0; i < m; i++) s1 += up[i] * gt[i * n + j];
-                for (int64_t i = 0; i < m; i++) s2 += uk[i] * g1t[i * n + j];
-                t[j] = s1 + s2;
-            }
-            /* d = zk - uk Dt */
-            for (int64_t q = 0; q < p; q++) {
-                double s = 0.0;
-                for (int64_t i = 0; i < m; i++) s += uk[i] * dt[i * p + q];
-                d[q] = zk[q] - s;
-            }
-            /* b = t IKHt; b = b + d Kt */
-            for (int64_t j = 0; j < n; j++) {
-                double s1 = 0.0, s2 = 0.0;
-                for (int64_t l = 0; l < n; l++) s1 += t[l] * ikht[l * n + j];
-                for (int64_t q = 0; q < p; q++) s2 += d[q] * kt[q * n + j];
-                b[j] = s1 + s2;
-            }
-            /* beta = b Vinvt: (b + 0i)(V_re + V_im i) summed, or the real product */
-            for (int64_t j = 0; j < n; j++) {
-                double sr = 0.0, si = 0.0;
-                if (complex_v) {
-                    for (int64_t l = 0; l < n; l++) {
-                        double vr = vinvt[2 * (l * n + j)], vm = vinvt[2 * (l * n + j) + 1];
-                        sr += b[l] * vr - 0.0 * vm;
-                        si += b[l] * vm + 0.0 * vr;
-                    }
-                } else {
-                    for (int64_t l = 0; l < n; l++) sr += b[l] * vinvt[2 * (l * n + j)];
-                }
-                br[j] = sr;
-                bi[j] = si;
-            }
-            /* xi[k] = lam xi[k-1] + beta, per mode */
-            for (int64_t j = 0; j < n; j++) {
-                double lr = lw[2 * j], li = lw[2 * j + 1];
-                if (lfilter_form) {
-                    /* cmplx_filt: y = Z + (1 x_re - 0 x_im, 0 x_re + 1 x_im) / 1;
-                     * Z = (0 x_re - 0 x_im, 0 x_re + 0 x_im) / 1 - (a1 y) / 1, a1 = -lam
-                     * (the products by 0 are kept: 0 * Inf and 0 * NaN are NaN) */
-                    double ar = -lr + -li * 0.0, ai = -li * 1.0 - -lr * 0.0;
-                    double y_r = zr[j] + (1.0 * br[j] - 0.0 * bi[j]);
-                    double y_i = zi[j] + (0.0 * br[j] + 1.0 * bi[j]);
-                    double z_r = 0.0 * br[j] - 0.0 * bi[j], z_i = 0.0 * br[j] + 0.0 * bi[j];
-                    z_r -= ar * y_r - ai * y_i;
-                    z_i -= ai * y_r + ar * y_i;
-                    yr[j] = y_r;
-                    yi[j] = y_i;
-                    zr[j] = z_r;
-                    zi[j] = z_i;
-                } else {
-                    /* first_order's loop: y = z + b; z = y_re (lam_re, lam_im) + y_im (-lam_im, lam_re) */
-                    double y_r = zr[j] + br[j], y_i = zi[j] + bi[j];
-                    yr[j] = y_r;
-                    yi[j] = y_i;
-                    zr[j] = y_r * lr + y_i * -li;
-                    zi[j] = y_r * li + y_i * lr;
-                }
-            }
-            /* x[k] = Re(xi[k] Vt) = the sum of y_re V_re - y_im V_im */
-            double *ok = ow + k * n;
-            for (int64_t c = 0; c < n; c++) {
-                double s = 0.0;
-                for (int64_t j = 0; j < n; j++) s += yr[j] * vt[2 * (j * n + c)] - yi[j] * vt[2 * (j * n + c) + 1];
-                ok[c] = s;
-            }
-        }
-        for (int64_t j = 0; j < n; j++) {
-            xiw[2 * j] = yr[j];
-            xiw[2 * j + 1] = yi[j];
-        }
-        for (int64_t c = 0; c < n; c++) x[w * n + c] = ow[(N - 1) * n + c];
-        for (int64_t i = 0; i < m; i++) u_prev[w * m + i] = uw[(N - 1) * m + i];
-        has_prev[w] = 1;
+        if (n == 6 && m == 4 && p == 4) /* the wheelset model; with the yaw acceleration p = 5 */
+            run_wheelset(w, N, 6, 4, 4, AE_KALMAN_ARGS, lfilter_form, complex_v);
+        else if (n == 6 && m == 4 && p == 5)
+            run_wheelset(w, N, 6, 4, 5, AE_KALMAN_ARGS, lfilter_form, complex_v);
+        else
+            run_wheelset(w, N, n, m, p, AE_KALMAN_ARGS, lfilter_form, complex_v);
     }
+#undef AE_KALMAN_ARGS
     return 0;
 }
