@@ -179,10 +179,14 @@ class _KernelMatrices:
     def fits(n: int, m: int, p: int) -> bool:
         return max(n, m, p) <= KERNEL_MAX
 
-    def _state_ptrs(self, xi: np.ndarray, x: np.ndarray, u_prev: np.ndarray, has_prev: np.ndarray) -> tuple:
+    def holds(self, xi: np.ndarray, x: np.ndarray, u_prev: np.ndarray, has_prev: np.ndarray) -> bool:
+        """Whether these state arrays are the ones whose pointers are held (those of the last call)."""
         st = self._state
-        if st and st[0] is xi and st[1] is x and st[2] is u_prev and st[3] is has_prev:
-            return st[4]
+        return bool(st) and st[0] is xi and st[1] is x and st[2] is u_prev and st[3] is has_prev
+
+    def _state_ptrs(self, xi: np.ndarray, x: np.ndarray, u_prev: np.ndarray, has_prev: np.ndarray) -> tuple:
+        if self.holds(xi, x, u_prev, has_prev):
+            return self._state[4]
         w, n, m, _ = self.sizes
         for a, shape in ((xi, (w, n)), (x, (w, n)), (u_prev, (w, m)), (has_prev, (w,))):
             if a.shape != shape:
@@ -488,9 +492,10 @@ class StackedConstantGain:
     def _run_kernel(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
         """:meth:`run` as the compiled kernel: the state arrays advance in place (copied first if they
         are not C-contiguous arrays of their dtype, e.g. after an assignment from outside)."""
-        self.xi = _own(self.xi, np.complex128)
-        self.x = _own(self.x, np.float64)
-        self.u_prev = _own(self.u_prev, np.float64)
-        self.has_prev = _own(self.has_prev, np.bool_)
+        if not self._kernel.holds(self.xi, self.x, self.u_prev, self.has_prev):
+            self.xi = _own(self.xi, np.complex128)
+            self.x = _own(self.x, np.float64)
+            self.u_prev = _own(self.u_prev, np.float64)
+            self.has_prev = _own(self.has_prev, np.bool_)
         lfilter_form = first_order_lfilter(u.shape[1], self.LOOP_MAX)
         return self._kernel.run(self.xi, self.x, self.u_prev, self.has_prev, u, z, lfilter_form)
