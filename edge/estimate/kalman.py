@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from edge import kernels
+import edge.kernels as kernels
 from edge.estimate import design_cache
 from edge.estimate.iir import first_order, first_order_lfilter
 from edge.estimate.model import DiscreteModel
