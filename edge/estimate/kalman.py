@@ -247,7 +247,8 @@ class ConstantGainFilter:
     """Steady-state Kalman filter over whole segments (modal form), with its state carried between calls.
 
     ``compiled``: run :meth:`run` as the compiled kernel (True), the numpy code (False), or as
-    ``ADHESION_EDGE_KERNELS`` says (None, :func:`edge.kernels.wanted`); the same numbers to ~1e-15."""
+    ``ADHESION_EDGE_KERNELS`` says (None, :func:`edge.kernels.wanted`); the same formula, agreeing to
+    rounding (the modal form amplifies it to ~1e-12 in some states: docs/kernels-kalman.md)."""
 
     def __init__(
         self, dm: DiscreteModel, K: np.ndarray | None = None, *, compiled: bool | None = None
