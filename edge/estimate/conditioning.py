@@ -60,6 +60,12 @@ Steps, per node (sensor box):
 
 Filters are stateful (``sosfilt`` with carried ``zi``), so processing a record in one call or in any split
 gives the same output. Per-node resets zero that node's filter states.
+
+The stacked path (:meth:`Conditioner.vehicle_axes_stacked`, :meth:`Conditioner.filter`,
+:meth:`Conditioner.wheelsets`, or the three at once, :meth:`Conditioner.signals_stacked`) has a compiled
+kernel (``edge/kernels/src/conditioning.c``, docs/kernels-conditioning.md), chosen once at construction
+(``compiled=``, :func:`edge.kernels.wanted`); the numpy code here is its reference. Both read and write
+the same state arrays in place, so they can alternate between calls.
 """
 
 from __future__ import annotations
@@ -69,6 +75,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import edge.estimate.filterdesign as fd
+import edge.kernels as kernels
 from edge.config import ConditioningConfig, EdgeConfig, NodeConfig
 from edge.estimate.iir import sosfilt, sosfilt_rows
 
@@ -158,7 +165,9 @@ class Conditioner:
         fs: float,
         nodes: list[NodeConfig],
         partners: dict[str, NodeConfig] | None = None,
+        compiled: bool | None = None,
     ) -> None:
+        """``compiled``: the compiled kernel for the stacked path (None: ``ADHESION_EDGE_KERNELS``)."""
         self.cfg = cfg
         self.fs = fs
         self.nodes = list(nodes)
@@ -198,7 +207,84 @@ class Conditioner:
         self.zi_unit = {k: fd.sosfilt_zi(s) for k, s in self.sos.items()}
         self._plans: dict = {}
         self._stack_idx: dict = {}
+        self._init_state()
+        self.compiled = kernels.wanted(compiled)
+        if self.compiled:
+            self._init_kernel()
         self.reset()
+
+    def _init_state(self) -> None:
+        """The carried state, allocated once and always changed in place (the kernel holds pointers).
+
+        W-filters: kind k's state ``self.zi[k]`` (sections, 2, ncol) is a view of a C-contiguous
+        (ncol, sections, 2) block (``self._zc[k]``, the layout scipy's ``_sosfilt`` and the kernel use) of
+        one buffer. Yaw blends: one row of ``self._bstate`` per blended node (low branch's sections,
+        then the high branch's), ``self._bunprimed[i]`` 1 until its first sample primes it."""
+        ncol = self.ncol
+        ns = [self.sos[k].shape[0] for k in KINDS]
+        self._soff = np.concatenate([[0], np.cumsum(ns)]).astype(np.int64)
+        self._sos_all = np.ascontiguousarray(np.concatenate([self.sos[k] for k in KINDS]), dtype=np.float64)
+        self._zunit_all = np.ascontiguousarray(np.concatenate([self.zi_unit[k] for k in KINDS]), dtype=float)
+        self._zbuf = np.zeros(2 * ncol * int(self._soff[-1]))
+        self._zc = {
+            k: self._zbuf[2 * ncol * self._soff[i] : 2 * ncol * self._soff[i + 1]].reshape(ncol, ns[i], 2)
+            for i, k in enumerate(KINDS)
+        }
+        self.zi = {k: z.transpose(1, 2, 0) for k, z in self._zc.items()}
+        self.unprimed = np.ones(ncol, dtype=bool)
+        # blend filters: the yaw-arm set (4.), then the pair set (5.), each (low, high) branch
+        yaw_set = self.blend if self.yaw_arm else (np.zeros((0, 6)), np.zeros((0, 6)))
+        pair_set = self.pair_blend[0] if self.pair_blend is not None else (np.zeros((0, 6)), np.zeros((0, 6)))
+        sets = [*yaw_set, *pair_set]
+        self._bsec = np.array([s.shape[0] for s in sets], dtype=np.int64)
+        self._bsos = np.ascontiguousarray(np.concatenate(sets), dtype=np.float64)
+        units = [self.blend_unit[0] if self.yaw_arm else np.zeros((0, 2))]
+        units.append(self.pair_blend[1][0] if self.pair_blend is not None else np.zeros((0, 2)))
+        self._bunit = np.ascontiguousarray(np.concatenate(units), dtype=np.float64)
+        blended = [*self.yaw_arm, *(self.partners if self.pair_blend is not None else ())]
+        self._blend_index = {name: i for i, name in enumerate(blended)}
+        self._bstride = 2 * max(int(self._bsec[0] + self._bsec[1]), int(self._bsec[2] + self._bsec[3]), 1)
+        self._bstate = np.zeros((len(blended), self._bstride))
+        self._bunprimed = np.ones(len(blended), dtype=np.uint8)
+        self._bviews: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for name, i in self._blend_index.items():
+            nl, nh = (
+                (self._bsec[2], self._bsec[3]) if name in self.partners else (self._bsec[0], self._bsec[1])
+            )
+            row = self._bstate[i]
+            self._bviews[name] = (row[: 2 * nl].reshape(nl, 2), row[2 * nl : 2 * (nl + nh)].reshape(nh, 2))
+
+    def _init_kernel(self) -> None:
+        """ctypes functions and the pointers of the state arrays (which are never reallocated)."""
+        P, I = kernels.F64, kernels.I64
+        self._k_axes = kernels.function("ae_conditioning_axes", [I, I, P, I, I, P, P, P, P, P, P, I, P, P])
+        self._k_filter = kernels.function("ae_conditioning_filter", [I, I, P, I, P, P, P, P, P, P])
+        self._k_wheelsets = kernels.function("ae_conditioning_wheelsets", [I, I, P, I, P, P, P])
+        self._k_stacked = kernels.function(
+            "ae_conditioning_stacked", [I, I, P, I, I, *[P] * 5, I, P, I, *[P] * 5, I, P, P, P, P]
+        )
+        u8 = np.uint8
+        self._p_blend = (
+            kernels.ptr(self._bsec, np.int64),
+            kernels.ptr(self._bsos),
+            kernels.ptr(self._bunit),
+            kernels.ptr(self._bstate),
+            self._bstride,
+            kernels.ptr(self._bunprimed, u8),
+        )
+        self._p_bank = (
+            len(KINDS),
+            kernels.ptr(self._soff, np.int64),
+            kernels.ptr(self._sos_all),
+            kernels.ptr(self._zunit_all),
+            kernels.ptr(self._zbuf),
+            kernels.ptr(self.unprimed, np.bool_),
+        )
+        self._k_plans: dict = {}
+        self._k_pairs: dict = {}
+        self._last_f: tuple | None = None  # (the dict filter() returned, its buffer's pointer, the buffer)
+        self._scratch = np.empty(0)
+        self._p_scratch = kernels.ptr(self._scratch)
 
     def reset(self, names: list[str] | None = None) -> None:
         """Restart the filters of ``names`` (default: all nodes).
@@ -207,12 +293,11 @@ class Conditioner:
         (sensor bias, a tilted box's share of gravity) starts without a transient instead of ringing
         through the integrators for several seconds.
         """
-        if names is None:
-            self.zi = {k: np.zeros((s.shape[0], 2, self.ncol)) for k, s in self.sos.items()}
-            self.unprimed = np.ones(self.ncol, dtype=bool)
-            self.blend_zi: dict[str, tuple[np.ndarray, np.ndarray] | None] = {
-                n: None for n in [*self.yaw_arm, *self.partners]
-            }
+        if names is None:  # in place: the kernel holds the arrays' pointers
+            self._zbuf[:] = 0.0
+            self.unprimed[:] = True
+            self._bstate[:] = 0.0
+            self._bunprimed[:] = 1
             return
         # a partner box restarts the columns of the pair it is fused into
         names = list(dict.fromkeys(self.primary_of.get(n, n) for n in names))
@@ -221,8 +306,8 @@ class Conditioner:
             for zi in self.zi.values():
                 zi[:, :, 2 * j : 2 * j + 2] = 0.0
             self.unprimed[2 * j : 2 * j + 2] = True
-            if name in self.blend_zi:
-                self.blend_zi[name] = None
+            if name in self._blend_index:
+                self._bunprimed[self._blend_index[name]] = 1
 
     def vehicle_axes(self, data: dict[str, np.ndarray]) -> np.ndarray:
         """(N, 2*nodes) raw [a_y, r] per node in vehicle axes (non-finite values replaced by 0)."""
@@ -245,6 +330,8 @@ class Conditioner:
         """:meth:`vehicle_axes` of stacked node data ``x`` (K, N, 6), node ``order[k]`` in row k: the
         boxes with a plain rotation (no pair, no yaw blend) in one stacked matrix product (each slice
         the bits of the per-node product), the others as in :meth:`vehicle_axes`."""
+        if self.compiled:
+            return self._axes_kernel(x, order)
         key = tuple(order)
         plan = self._plans.get(key)
         if plan is None:
@@ -317,16 +404,21 @@ class Conditioner:
         if rate.shape[0] == 0:
             return rate
         (low, high), unit = blend if blend is not None else (self.blend, self.blend_unit)
-        zi = self.blend_zi[name]
-        if zi is None:  # steady state for the first sample (L has unit DC gain, H(s)/s none)
+        i = self._blend_index[name]
+        zi = self._bviews[name]
+        if self._bunprimed[i]:  # steady state for the first sample (L has unit DC gain, H(s)/s none)
             zi = (unit[0] * rate[0], unit[1] * 0.0)
         r_low, z_low = sosfilt(low, rate, zi=zi[0])
         r_high, z_high = sosfilt(high, yaw_acc, zi=zi[1])
-        self.blend_zi[name] = (z_low, z_high)
+        self._bviews[name][0][...] = z_low
+        self._bviews[name][1][...] = z_high
+        self._bunprimed[i] = 0
         return r_low + r_high
 
     def filter(self, raw: np.ndarray) -> dict[str, np.ndarray]:
         """Run the four filters over raw (N, ncol), carrying state."""
+        if self.compiled:
+            return self._filter_kernel(raw)
         out = {}
         if raw.shape[0] and self.unprimed.any():
             cols = np.flatnonzero(self.unprimed)
@@ -338,12 +430,12 @@ class Conditioner:
             xt = np.array(raw.T, order="C")
             for k, sos in self.sos.items():
                 xs = xt.copy()
-                zs = np.array(self.zi[k].transpose(2, 0, 1), order="C")
-                sosfilt_rows(sos, xs, zs)
-                out[k], self.zi[k] = xs.T, zs.transpose(1, 2, 0)
+                sosfilt_rows(sos, xs, self._zc[k])  # the carried state, in place
+                out[k] = xs.T
             return out
         for k, sos in self.sos.items():
-            out[k], self.zi[k] = sosfilt(sos, raw, axis=0, zi=self.zi[k])
+            out[k], zf = sosfilt(sos, raw, axis=0, zi=self.zi[k])
+            self.zi[k][...] = zf
         return out
 
     def wheelsets(self, f: dict[str, np.ndarray], pairs: list[tuple[str, str]]) -> WheelsetSignals:
@@ -358,6 +450,8 @@ class Conditioner:
             xb = np.array([self.lever[b] for _, b in pairs])
             idx = (2 * jw, 2 * jw + 1, 2 * jb, 2 * jb + 1, xw, xb)
             self._stack_idx[key] = idx
+        if self.compiled:
+            return self._wheelsets_kernel(f, pairs)
         aw, rw, ab, rb, xw, xb = idx
         acc, int1, int2, diff = f["acc"], f["int1"], f["int2"], f["diff"]
         acc_rw, int1_rw, acc_rb, int1_rb = acc[:, rw].T, int1[:, rw].T, acc[:, rb].T, int1[:, rb].T
@@ -375,6 +469,136 @@ class Conditioner:
         u[:, :, 2] = int1_rb
         u[:, :, 3] = acc_rb
         return WheelsetSignals(z=z, u=u, vy_w=vy_w, yaw_acc_w=diff[:, rw].T)
+
+    def signals_stacked(
+        self, x: np.ndarray, order: list[str], pairs: list[tuple[str, str]]
+    ) -> WheelsetSignals:
+        """``wheelsets(filter(vehicle_axes_stacked(x, order)), pairs)``: with the kernel, one call."""
+        if not self.compiled:
+            return self.wheelsets(self.filter(self.vehicle_axes_stacked(x, order)), pairs)
+        x, sk, sn, pplan = self._axes_args(x, order)
+        pidx, w = self._pairs_args(pairs)
+        n = x.shape[1]
+        need = n * self.ncol * (1 + len(KINDS))
+        if self._scratch.shape[0] < need:
+            self._scratch = np.empty(max(need, 2 * self._scratch.shape[0]))
+            self._p_scratch = kernels.ptr(self._scratch)
+        buf = np.empty(10 * w * n)
+        rc = self._k_stacked(
+            n, len(self.names), x.ctypes.data, sk, sn, *pplan, *self._p_blend, *self._p_bank, w, *pidx,
+            self._p_scratch, buf.ctypes.data,
+        )  # fmt: skip
+        if rc:
+            raise RuntimeError(f"ae_conditioning_stacked failed ({rc})")
+        self._last_f = None
+        return self._signals_from(buf, w, n)
+
+    # --- the compiled kernel (edge/kernels/src/conditioning.c) ---------------------------------------
+    def _axes_args(self, x: np.ndarray, order: list[str]) -> tuple[np.ndarray, int, int, tuple[int, int]]:
+        """x checked (float64, unit channel stride) with its row and sample strides (in elements), and the
+        pointers of the plan for ``order`` (built once per order)."""
+        key = tuple(order)
+        plan = self._k_plans.get(key)
+        if plan is None:
+            row = {name: k for k, name in enumerate(order)}
+            ip = np.zeros((len(self.names), 4), dtype=np.int64)
+            dp = np.zeros((len(self.names), 19))
+            for j, name in enumerate(self.names):
+                ip[j, 1] = row[name]
+                dp[j, 0:9] = self.R[name].ravel()
+                if name in self.partners:
+                    q = self.partners[name]
+                    ip[j, 0] = 2 if self.pair_blend is None else 3
+                    ip[j, 2] = row[q]
+                    dp[j, 9:18] = self.R[q].ravel()
+                    dp[j, 18] = self.pair_span[name]
+                elif name in self.yaw_arm:
+                    ip[j, 0] = 1
+                    dp[j, 18] = self.yaw_arm[name]
+                ip[j, 3] = self._blend_index.get(name, 0)
+            top = int(ip[:, 1:3].max()) if len(self.names) else -1
+            plan = (ip, dp, (kernels.ptr(ip, np.int64), kernels.ptr(dp)), top)
+            self._k_plans[key] = plan
+        if x.ndim != 3 or x.shape[2] < 6:
+            raise ValueError(f"stacked node data must be (nodes, N, 6), got {x.shape}")
+        if x.shape[0] <= plan[3]:
+            raise IndexError(f"stacked node data has {x.shape[0]} rows, the node order {len(order)}")
+        st = x.strides
+        if x.dtype != np.float64 or st[2] != 8 or st[0] % 8 or st[1] % 8:
+            x = np.ascontiguousarray(x, dtype=np.float64)
+            st = x.strides
+        return x, st[0] // 8, st[1] // 8, plan[2]
+
+    def _pairs_args(self, pairs: list[tuple[str, str]]) -> tuple[tuple[int, int], int]:
+        key = tuple(pairs)
+        got = self._k_pairs.get(key)
+        if got is None:
+            idx = np.array(
+                [
+                    [2 * self.names.index(w), 2 * self.names.index(w) + 1]
+                    + [2 * self.names.index(b), 2 * self.names.index(b) + 1]
+                    for w, b in pairs
+                ],
+                dtype=np.int64,
+            ).reshape(len(pairs), 4)
+            lev = np.array([[self.lever[w], self.lever[b]] for w, b in pairs], dtype=np.float64).reshape(
+                len(pairs), 2
+            )
+            got = (idx, lev, (kernels.ptr(idx, np.int64), kernels.ptr(lev)), len(pairs))
+            self._k_pairs[key] = got
+        return got[2], got[3]
+
+    @staticmethod
+    def _signals_from(buf: np.ndarray, w: int, n: int) -> WheelsetSignals:
+        """z, u, vy_w, yaw_acc_w as views of the kernel's one output buffer (10 w n)."""
+        m = w * n
+        return WheelsetSignals(
+            z=buf[: 4 * m].reshape(w, n, 4),
+            u=buf[4 * m : 8 * m].reshape(w, n, 4),
+            vy_w=buf[8 * m : 9 * m].reshape(w, n),
+            yaw_acc_w=buf[9 * m :].reshape(w, n),
+        )
+
+    def _axes_kernel(self, x: np.ndarray, order: list[str]) -> np.ndarray:
+        x, sk, sn, pplan = self._axes_args(x, order)
+        n = x.shape[1]
+        raw = np.empty((n, self.ncol))
+        rc = self._k_axes(n, len(self.names), x.ctypes.data, sk, sn, *pplan, *self._p_blend, raw.ctypes.data)
+        if rc:
+            raise RuntimeError(f"ae_conditioning_axes failed ({rc})")
+        return raw
+
+    def _filter_kernel(self, raw: np.ndarray) -> dict[str, np.ndarray]:
+        if raw.ndim != 2 or raw.shape[1] != self.ncol:
+            raise ValueError(f"raw must be (N, {self.ncol}), got {raw.shape}")
+        if raw.dtype != np.float64 or not raw.flags.c_contiguous:
+            raw = np.ascontiguousarray(raw, dtype=np.float64)
+        n = raw.shape[0]
+        buf = np.empty((len(KINDS), self.ncol, n))
+        pbuf = buf.ctypes.data
+        rc = self._k_filter(n, self.ncol, raw.ctypes.data, *self._p_bank, pbuf)
+        if rc:
+            raise RuntimeError(f"ae_conditioning_filter failed ({rc})")
+        out = {k: buf[i].T for i, k in enumerate(KINDS)}
+        self._last_f = (out, pbuf, buf)
+        return out
+
+    def _wheelsets_kernel(self, f: dict[str, np.ndarray], pairs: list[tuple[str, str]]) -> WheelsetSignals:
+        last = self._last_f
+        n = f["acc"].shape[0]
+        if last is not None and all(f[k] is v for k, v in last[0].items()):
+            pf = last[1]  # filter()'s own buffer (4, ncol, N)
+        else:
+            if any(f[k].shape != (n, self.ncol) for k in KINDS):
+                raise ValueError(f"filtered signals must be (N, {self.ncol}) each")
+            fb = np.ascontiguousarray(np.stack([f[k].T for k in KINDS]), dtype=np.float64)
+            pf = fb.ctypes.data
+        pidx, w = self._pairs_args(pairs)
+        buf = np.empty(10 * w * n)
+        rc = self._k_wheelsets(n, self.ncol, pf, w, *pidx, buf.ctypes.data)
+        if rc:
+            raise RuntimeError(f"ae_conditioning_wheelsets failed ({rc})")
+        return self._signals_from(buf, w, n)
 
     def wheelset(self, f: dict[str, np.ndarray], ws_node: str, bg_node: str) -> WheelsetSignals:
         """Assemble one wheelset's measurement and input vectors from the filtered node signals."""
