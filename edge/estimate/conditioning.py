@@ -152,6 +152,41 @@ def yaw_blend_sos(crossover_hz: float, fs: float) -> tuple[np.ndarray, np.ndarra
     return fd.zpk2sos(*low), fd.zpk2sos(*high)
 
 
+_ROTATION_SUM: list[tuple[int, int, bool]] = []  # the probe's answer, once per process
+
+
+def rotation_summation() -> tuple[int, int, bool]:
+    """How this process's numpy sums the 3x3 products of :meth:`Conditioner.vehicle_axes_stacked`
+    (BLAS), for a block of one sample (a matrix-vector product) and of more (a matrix product): the
+    summation order of the kernel's ``rot()`` that gives the same bits (0 rounded products in index
+    order, 1 and 2 fused multiply-adds as OpenBLAS's FMA kernels chain them), or 0 when none does
+    (then the kernel's rotations agree to ~1e-16 relative instead of in bits); and whether both were
+    found (the kernel then gives the reference's bits throughout). Found once per process
+    by comparing numpy's products with the kernel's ``ae_conditioning_rotate`` on random data, in the
+    array shapes the reference uses (stacked and per node)."""
+    if not _ROTATION_SUM:
+        fn = kernels.function(
+            "ae_conditioning_rotate", [kernels.I64, kernels.F64, kernels.F64, kernels.I64, kernels.F64]
+        )
+        rng = np.random.default_rng(20261217)
+        answer = []
+        for rows, sizes in ((64, (1,)), (2, (2, 3, 10, 700))):
+            R = np.stack([rotation_matrix(rng.normal(0.0, 30.0, 3)) for _ in range(rows)])
+            ok = {0: True, 1: True, 2: True}
+            for n in sizes:
+                x = rng.normal(size=(rows, n, 6)) * 5.0
+                for got in (x[:, :, 0:3] @ R.transpose(0, 2, 1), (x[0][:, 0:3] @ R[0].T)[None]):
+                    for order in ok:
+                        for k in range(got.shape[0]):
+                            v = np.ascontiguousarray(x[k, :, 0:3])
+                            out = np.empty((n, 3))
+                            fn(n, kernels.ptr(v), kernels.ptr(R[k]), order, kernels.ptr(out))
+                            ok[order] = ok[order] and bool(np.array_equal(out, got[k]))
+            answer.append(next((order for order, good in ok.items() if good), -1))
+        _ROTATION_SUM.append((max(answer[0], 0), max(answer[1], 0), min(answer) >= 0))
+    return _ROTATION_SUM[0]
+
+
 class Conditioner:
     """Stateful conditioning of the nodes of one vehicle (the nodes that feed wheelset estimators).
 
@@ -257,13 +292,14 @@ class Conditioner:
     def _init_kernel(self) -> None:
         """ctypes functions and the pointers of the state arrays (which are never reallocated)."""
         P, I = kernels.F64, kernels.I64
-        self._k_axes = kernels.function("ae_conditioning_axes", [I, I, P, I, I, P, P, P, P, P, P, I, P, P])
+        self._k_axes = kernels.function("ae_conditioning_axes", [I, I, P, I, I, I, P, P, P, P, P, P, I, P, P])
         self._k_filter = kernels.function("ae_conditioning_filter", [I, I, P, I, P, P, P, P, P, P])
         self._k_wheelsets = kernels.function("ae_conditioning_wheelsets", [I, I, P, I, P, P, P])
         self._k_stacked = kernels.function(
-            "ae_conditioning_stacked", [I, I, P, I, I, *[P] * 5, I, P, I, *[P] * 5, I, P, P, P, P]
+            "ae_conditioning_stacked", [I, I, P, I, I, I, *[P] * 6, I, P, I, *[P] * 5, I, *[P] * 4]
         )
         u8 = np.uint8
+        self._fma_sum = rotation_summation()
         self._p_blend = (
             kernels.ptr(self._bsec, np.int64),
             kernels.ptr(self._bsos),
@@ -484,10 +520,10 @@ class Conditioner:
             self._scratch = np.empty(max(need, 2 * self._scratch.shape[0]))
             self._p_scratch = kernels.ptr(self._scratch)
         buf = np.empty(10 * w * n)
+        head = (n, len(self.names), x.ctypes.data, sk, sn, self._fma_sum[n > 1])
         rc = self._k_stacked(
-            n, len(self.names), x.ctypes.data, sk, sn, *pplan, *self._p_blend, *self._p_bank, w, *pidx,
-            self._p_scratch, buf.ctypes.data,
-        )  # fmt: skip
+            *head, *pplan, *self._p_blend, *self._p_bank, w, *pidx, self._p_scratch, buf.ctypes.data
+        )
         if rc:
             raise RuntimeError(f"ae_conditioning_stacked failed ({rc})")
         self._last_f = None
@@ -563,7 +599,17 @@ class Conditioner:
         x, sk, sn, pplan = self._axes_args(x, order)
         n = x.shape[1]
         raw = np.empty((n, self.ncol))
-        rc = self._k_axes(n, len(self.names), x.ctypes.data, sk, sn, *pplan, *self._p_blend, raw.ctypes.data)
+        rc = self._k_axes(
+            n,
+            len(self.names),
+            x.ctypes.data,
+            sk,
+            sn,
+            self._fma_sum[n > 1],
+            *pplan,
+            *self._p_blend,
+            raw.ctypes.data,
+        )
         if rc:
             raise RuntimeError(f"ae_conditioning_axes failed ({rc})")
         return raw

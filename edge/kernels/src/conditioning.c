@@ -9,8 +9,9 @@
  * Every state (filter sections, blend sections, "unprimed" flags) lives in the Conditioner's numpy
  * arrays and is read and written in place, so the numpy reference and these kernels can alternate.
  * The SOS recursion is scipy's _sosfilt (the reference calls that kernel) with the same operation
- * order, so it gives the same bits; the rotations are the numpy reference's 3x3 products as written
- * sums, which BLAS may round differently (fused multiply-add): agreement to ~1e-15 relative there. */
+ * order, so it gives the same bits; the rotations are the numpy reference's 3x3 products, summed in
+ * the order (with or without fused multiply-adds) that the local BLAS is found to use, so they give
+ * its bits too where it uses one of those two orders (else they agree to ~1e-16 relative). */
 #include <math.h>
 #include <stdint.h>
 
@@ -36,24 +37,43 @@ static inline double sos_step(const double *sos, int64_t ns, double *z, double x
 
 static inline double finite_or_zero(double v) { return isfinite(v) ? v : 0.0; }
 
-/* component i of R v for a row-major 3x3 R: the sum in index order, as written out in numpy */
-static inline double rot(const double *R, int i, const double *v) {
-    return v[0] * R[3 * i] + v[1] * R[3 * i + 1] + v[2] * R[3 * i + 2];
+/* Component i of R v for a row-major 3x3 R, summed as this machine's BLAS sums numpy's product:
+ * order 0: rounded products in index order, v0 R0 + v1 R1 + v2 R2 (no fused multiply-add);
+ * order 1: fma(v2, R2, fma(v1, R1, v0 R0)) (OpenBLAS's FMA matrix-product kernels);
+ * order 2: fma(v2, R2, fma(v0, R0, v1 R1)) (OpenBLAS's FMA matrix-vector kernel: a 1-sample block).
+ * Conditioner picks the order that gives its numpy's bits (rotation_summation(), probing with
+ * ae_conditioning_rotate). */
+static inline double rot(const double *R, int i, const double *v, int order) {
+    const double *q = R + 3 * i;
+    if (order == 1) return fma(v[2], q[2], fma(v[1], q[1], v[0] * q[0]));
+    if (order == 2) return fma(v[2], q[2], fma(v[0], q[0], v[1] * q[1]));
+    return v[0] * q[0] + v[1] * q[1] + v[2] * q[2];
+}
+
+/* out (n, 3) = v (n, 3) R^T, each component as rot() sums it in `order`: the probe. */
+int ae_conditioning_rotate(int64_t n, const double *v, const double *R, int64_t order, double *out) {
+    if (order < 0 || order > 2) return 1;
+    for (int64_t i = 0; i < n; i++)
+        for (int c = 0; c < 3; c++) out[3 * i + c] = rot(R, c, v + 3 * i, (int)order);
+    return 0;
 }
 
 /* Raw [a_y, r] per node in vehicle axes, raw (n, 2 nnodes).
  * x: stacked box samples, sample i of row k at x[k sk + i sn + 0..5] (a_x a_y a_z g_x g_y g_z);
+ * fma_sum: the rotations' summation order (rot());
  * plan (nnodes, 4) int64, par (nnodes, 19) float64 as above;
  * bsec[4]: sections of the yaw-arm blend's low and high branch, then of the pair blend's;
  * bsos: those sections' coefficients (sum bsec, 6) in that order; bunit: the low branches' unit-input
  * steady states (bsec[0] + bsec[2], 2) (yaw-arm, then pair); bstate (nblend, bstride) with the low
  * branch's state first, then the high branch's; bunprimed (nblend,): 1 = prime from this call's first
  * sample. */
-int ae_conditioning_axes(int64_t n, int64_t nnodes, const double *x, int64_t sk, int64_t sn,
+int ae_conditioning_axes(int64_t n, int64_t nnodes, const double *x, int64_t sk, int64_t sn, int64_t fma_sum,
                          const int64_t *plan, const double *par, const int64_t *bsec, const double *bsos,
                          const double *bunit, double *bstate, int64_t bstride, uint8_t *bunprimed,
                          double *raw) {
     const int64_t ncol = 2 * nnodes;
+    const int fused = (int)fma_sum;
+    if (fma_sum < 0 || fma_sum > 2) return 1;
     for (int64_t j = 0; j < nnodes; j++) {
         const int64_t *p = plan + AE_PLAN_I * j;
         const int64_t kind = p[0];
@@ -67,16 +87,16 @@ int ae_conditioning_axes(int64_t n, int64_t nnodes, const double *x, int64_t sk,
         if (kind == AE_PLAIN) {
             for (int64_t i = 0; i < n; i++) {
                 const double *v = xr + i * sn;
-                ay_out[i * ncol] = finite_or_zero(rot(R, 1, v));
-                r_out[i * ncol] = finite_or_zero(rot(R, 2, v + 3));
+                ay_out[i * ncol] = finite_or_zero(rot(R, 1, v, fused));
+                r_out[i * ncol] = finite_or_zero(rot(R, 2, v + 3, fused));
             }
             continue;
         }
         if (kind == AE_PAIR) {
             for (int64_t i = 0; i < n; i++) {
                 const double *v = xr + i * sn, *w = xq + i * sn;
-                ay_out[i * ncol] = finite_or_zero(0.5 * (rot(R, 1, v) + rot(Rq, 1, w)));
-                r_out[i * ncol] = finite_or_zero(0.5 * (rot(R, 2, v + 3) + rot(Rq, 2, w + 3)));
+                ay_out[i * ncol] = finite_or_zero(0.5 * (rot(R, 1, v, fused) + rot(Rq, 1, w, fused)));
+                r_out[i * ncol] = finite_or_zero(0.5 * (rot(R, 2, v + 3, fused) + rot(Rq, 2, w + 3, fused)));
             }
             continue;
         }
@@ -95,15 +115,15 @@ int ae_conditioning_axes(int64_t n, int64_t nnodes, const double *x, int64_t sk,
         for (int64_t i = 0; i < n; i++) {
             const double *v = xr + i * sn;
             if (kind == AE_YAW_ARM) {
-                ay = rot(R, 1, v);
-                rate = finite_or_zero(rot(R, 2, v + 3));
-                const double ax = rot(R, 0, v);
+                ay = rot(R, 1, v, fused);
+                rate = finite_or_zero(rot(R, 2, v + 3, fused));
+                const double ax = rot(R, 0, v, fused);
                 yaw_acc = isfinite(ax) ? -ax / arm : 0.0;
             } else {
                 const double *w = xq + i * sn;
-                ay = 0.5 * (rot(R, 1, v) + rot(Rq, 1, w));
-                rate = finite_or_zero(0.5 * (rot(R, 2, v + 3) + rot(Rq, 2, w + 3)));
-                yaw_acc = finite_or_zero(-(rot(R, 0, v) - rot(Rq, 0, w)) / arm);
+                ay = 0.5 * (rot(R, 1, v, fused) + rot(Rq, 1, w, fused));
+                rate = finite_or_zero(0.5 * (rot(R, 2, v + 3, fused) + rot(Rq, 2, w + 3, fused)));
+                yaw_acc = finite_or_zero(-(rot(R, 0, v, fused) - rot(Rq, 0, w, fused)) / arm);
             }
             if (i == 0 && bunprimed[b]) { /* steady state for the first sample */
                 for (int64_t s = 0; s < 2 * nl; s++) zl[s] = ul[s] * rate;
@@ -180,7 +200,7 @@ int ae_conditioning_wheelsets(int64_t n, int64_t ncol, const double *f, int64_t 
 
 /* axes -> filter -> wheelsets in one call; scratch holds raw (n, 2 nnodes) then f (nk, 2 nnodes, n). */
 int ae_conditioning_stacked(int64_t n, int64_t nnodes, const double *x, int64_t sk, int64_t sn,
-                            const int64_t *plan, const double *par, const int64_t *bsec, const double *bsos,
+                            int64_t fma_sum, const int64_t *plan, const double *par, const int64_t *bsec, const double *bsos,
                             const double *bunit, double *bstate, int64_t bstride, uint8_t *bunprimed,
                             int64_t nk, const int64_t *soff, const double *sos, const double *zunit,
                             double *zi, uint8_t *unprimed, int64_t w, const int64_t *idx, const double *lev,
@@ -188,7 +208,7 @@ int ae_conditioning_stacked(int64_t n, int64_t nnodes, const double *x, int64_t 
     const int64_t ncol = 2 * nnodes;
     double *raw = scratch, *f = scratch + n * ncol;
     if (nk != 4) return 1;
-    int rc = ae_conditioning_axes(n, nnodes, x, sk, sn, plan, par, bsec, bsos, bunit, bstate, bstride,
+    int rc = ae_conditioning_axes(n, nnodes, x, sk, sn, fma_sum, plan, par, bsec, bsos, bunit, bstate, bstride,
                                   bunprimed, raw);
     if (rc) return rc;
     rc = ae_conditioning_filter(n, ncol, raw, nk, soff, sos, zunit, zi, unprimed, f);
