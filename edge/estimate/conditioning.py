@@ -318,6 +318,7 @@ class Conditioner:
         )
         self._k_plans: dict = {}
         self._k_pairs: dict = {}
+        self._last_raw: tuple = (None, 0)  # (the raw vehicle_axes_stacked() returned, its pointer)
         self._last_f: tuple | None = None  # (the dict filter() returned, its buffer's pointer, the buffer)
         self._scratch = np.empty(0)
         self._p_scratch = kernels.ptr(self._scratch)
@@ -599,6 +600,8 @@ class Conditioner:
         x, sk, sn, pplan = self._axes_args(x, order)
         n = x.shape[1]
         raw = np.empty((n, self.ncol))
+        praw = raw.ctypes.data
+        self._last_raw = (raw, praw)  # filter() of this raw reuses the pointer
         rc = self._k_axes(
             n,
             len(self.names),
@@ -608,7 +611,7 @@ class Conditioner:
             self._fma_sum[n > 1],
             *pplan,
             *self._p_blend,
-            raw.ctypes.data,
+            praw,
         )
         if rc:
             raise RuntimeError(f"ae_conditioning_axes failed ({rc})")
@@ -617,12 +620,16 @@ class Conditioner:
     def _filter_kernel(self, raw: np.ndarray) -> dict[str, np.ndarray]:
         if raw.ndim != 2 or raw.shape[1] != self.ncol:
             raise ValueError(f"raw must be (N, {self.ncol}), got {raw.shape}")
-        if raw.dtype != np.float64 or not raw.flags.c_contiguous:
-            raw = np.ascontiguousarray(raw, dtype=np.float64)
+        if raw is self._last_raw[0]:
+            praw = self._last_raw[1]
+        else:
+            if raw.dtype != np.float64 or not raw.flags.c_contiguous:
+                raw = np.ascontiguousarray(raw, dtype=np.float64)
+            praw = raw.ctypes.data
         n = raw.shape[0]
         buf = np.empty((len(KINDS), self.ncol, n))
         pbuf = buf.ctypes.data
-        rc = self._k_filter(n, self.ncol, raw.ctypes.data, *self._p_bank, pbuf)
+        rc = self._k_filter(n, self.ncol, praw, *self._p_bank, pbuf)
         if rc:
             raise RuntimeError(f"ae_conditioning_filter failed ({rc})")
         out = {k: buf[i].T for i, k in enumerate(KINDS)}

@@ -23,6 +23,9 @@ from edge.estimate.vehicle import VehicleEstimator, block_from_streams
 from edge.paths import CONFIG_DIR
 from edge.records import AlignedBlock
 
+# the reference's matrix products warn on the NaN and infinite samples fed on purpose
+pytestmark = pytest.mark.filterwarnings("ignore:invalid value encountered in matmul:RuntimeWarning")
+
 RTOL = 1e-12
 LENGTHS = [0, 1, 10, 5700, 10, 1, 0, 10, 10, 1, 5700, 10, 0, 1, 10, 10, 10, 1, 10, 10]
 

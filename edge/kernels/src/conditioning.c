@@ -158,13 +158,17 @@ int ae_conditioning_filter(int64_t n, int64_t ncol, const double *raw, int64_t n
         }
         for (int64_t c = 0; c < ncol; c++) unprimed[c] = 0;
     }
+    /* sample by sample across the columns: each column's recursion is a chain of dependent
+     * operations, and the columns' chains are independent, so interleaving them lets the CPU overlap
+     * them (the arithmetic of each column is unchanged) */
     for (int64_t k = 0; k < nk; k++) {
         const int64_t ns = soff[k + 1] - soff[k];
         const double *sk = sos + 6 * soff[k];
-        for (int64_t c = 0; c < ncol; c++) {
-            double *z = zi + 2 * ncol * soff[k] + 2 * ns * c;
-            double *y = out + (k * ncol + c) * n;
-            for (int64_t i = 0; i < n; i++) y[i] = sos_step(sk, ns, z, raw[i * ncol + c]);
+        double *zk = zi + 2 * ncol * soff[k];
+        double *yk = out + k * ncol * n;
+        for (int64_t i = 0; i < n; i++) {
+            const double *xi = raw + i * ncol;
+            for (int64_t c = 0; c < ncol; c++) yk[c * n + i] = sos_step(sk, ns, zk + 2 * ns * c, xi[c]);
         }
     }
     return 0;
