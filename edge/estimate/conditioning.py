@@ -289,6 +289,17 @@ class Conditioner:
             row = self._bstate[i]
             self._bviews[name] = (row[: 2 * nl].reshape(nl, 2), row[2 * nl : 2 * (nl + nh)].reshape(nh, 2))
 
+    def __getstate__(self) -> dict:
+        """Copies and pickles without the kernel's functions and cached pointers (which would point
+        into the original's arrays); :meth:`__setstate__` takes the copy's own."""
+        drop = ("_k_", "_p_", "_last_")
+        return {k: v for k, v in self.__dict__.items() if not k.startswith(drop) and k != "_scratch"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        if self.compiled:
+            self._init_kernel()
+
     def _init_kernel(self) -> None:
         """ctypes functions and the pointers of the state arrays (which are never reallocated)."""
         P, I = kernels.F64, kernels.I64

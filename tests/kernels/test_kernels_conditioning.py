@@ -233,6 +233,26 @@ def test_whole_reset_and_arrays_not_made_by_the_kernel(compiled: bool) -> None:
     rec.check()
 
 
+def test_a_copy_carries_its_own_state(compiled: bool) -> None:
+    """copy.deepcopy (and pickle) of a kernel conditioner: the copy's kernel works on the copy's arrays."""
+    import copy
+    import pickle
+
+    ref, new, names, pairs = _pair(_config("two-boxes"))
+    blocks = list(_blocks(names, seed=13))[:6]
+    for x, _ in blocks[:3]:
+        for c in (ref, new):
+            c.wheelsets(c.filter(c.vehicle_axes_stacked(x, names)), pairs)
+    twins = [copy.deepcopy(new), pickle.loads(pickle.dumps(new))]
+    rec = Record()
+    for x, _ in blocks[3:]:
+        s0 = ref.signals_stacked(x, names, pairs)
+        for i, c in enumerate([new, *twins]):
+            assert c.compiled
+            _add_signals(rec, f"copy {i} ", s0, c.signals_stacked(x, names, pairs))
+    rec.check()
+
+
 def test_bad_shapes_are_refused_not_read_out_of_bounds(compiled: bool) -> None:
     _, new, names, pairs = _pair(_config("default"))
     with pytest.raises(ValueError, match="nodes, N, 6"):
