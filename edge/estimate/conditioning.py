@@ -261,11 +261,6 @@ class Conditioner:
         self._sos_all = np.ascontiguousarray(np.concatenate([self.sos[k] for k in KINDS]), dtype=np.float64)
         self._zunit_all = np.ascontiguousarray(np.concatenate([self.zi_unit[k] for k in KINDS]), dtype=float)
         self._zbuf = np.zeros(2 * ncol * int(self._soff[-1]))
-        self._zc = {
-            k: self._zbuf[2 * ncol * self._soff[i] : 2 * ncol * self._soff[i + 1]].reshape(ncol, ns[i], 2)
-            for i, k in enumerate(KINDS)
-        }
-        self.zi = {k: z.transpose(1, 2, 0) for k, z in self._zc.items()}
         self.unprimed = np.ones(ncol, dtype=bool)
         # blend filters: the yaw-arm set (4.), then the pair set (5.), each (low, high) branch
         yaw_set = self.blend if self.yaw_arm else (np.zeros((0, 6)), np.zeros((0, 6)))
@@ -281,6 +276,17 @@ class Conditioner:
         self._bstride = 2 * max(int(self._bsec[0] + self._bsec[1]), int(self._bsec[2] + self._bsec[3]), 1)
         self._bstate = np.zeros((len(blended), self._bstride))
         self._bunprimed = np.ones(len(blended), dtype=np.uint8)
+        self._state_views()
+
+    def _state_views(self) -> None:
+        """The per-kind and per-node views of the state buffers (rebuilt for a copy, whose arrays
+        would otherwise no longer share memory)."""
+        ncol, ns = self.ncol, np.diff(self._soff)
+        self._zc = {
+            k: self._zbuf[2 * ncol * self._soff[i] : 2 * ncol * self._soff[i + 1]].reshape(ncol, ns[i], 2)
+            for i, k in enumerate(KINDS)
+        }
+        self.zi = {k: z.transpose(1, 2, 0) for k, z in self._zc.items()}
         self._bviews: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         for name, i in self._blend_index.items():
             nl, nh = (
@@ -293,10 +299,12 @@ class Conditioner:
         """Copies and pickles without the kernel's functions and cached pointers (which would point
         into the original's arrays); :meth:`__setstate__` takes the copy's own."""
         drop = ("_k_", "_p_", "_last_")
-        return {k: v for k, v in self.__dict__.items() if not k.startswith(drop) and k != "_scratch"}
+        views = ("_scratch", "_zc", "zi", "_bviews")
+        return {k: v for k, v in self.__dict__.items() if not k.startswith(drop) and k not in views}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
+        self._state_views()
         if self.compiled:
             self._init_kernel()
 

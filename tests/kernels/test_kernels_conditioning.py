@@ -234,7 +234,8 @@ def test_whole_reset_and_arrays_not_made_by_the_kernel(compiled: bool) -> None:
 
 
 def test_a_copy_carries_its_own_state(compiled: bool) -> None:
-    """copy.deepcopy (and pickle) of a kernel conditioner: the copy's kernel works on the copy's arrays."""
+    """copy.deepcopy and pickle of a kernel conditioner (the copy's kernel works on the copy's arrays)
+    and of a reference one (its state views share the copy's buffers), with a node reset between."""
     import copy
     import pickle
 
@@ -243,12 +244,14 @@ def test_a_copy_carries_its_own_state(compiled: bool) -> None:
     for x, _ in blocks[:3]:
         for c in (ref, new):
             c.wheelsets(c.filter(c.vehicle_axes_stacked(x, names)), pairs)
-    twins = [copy.deepcopy(new), pickle.loads(pickle.dumps(new))]
+    twins = [copy.deepcopy(new), pickle.loads(pickle.dumps(new)), copy.deepcopy(ref)]
     rec = Record()
-    for x, _ in blocks[3:]:
+    for b, (x, _) in enumerate(blocks[3:]):
+        if b == 1:  # a node reset reaches the state the kernel reads
+            for c in (ref, new, *twins):
+                c.reset([names[0], "WS2"])
         s0 = ref.signals_stacked(x, names, pairs)
         for i, c in enumerate([new, *twins]):
-            assert c.compiled
             _add_signals(rec, f"copy {i} ", s0, c.signals_stacked(x, names, pairs))
     rec.check()
 
