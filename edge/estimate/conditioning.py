@@ -158,8 +158,9 @@ _ROTATION_SUM: list[tuple[int, int, bool]] = []  # the probe's answer, once per 
 def rotation_summation() -> tuple[int, int, bool]:
     """How this process's numpy sums the 3x3 products of :meth:`Conditioner.vehicle_axes_stacked`
     (BLAS), for a block of one sample (a matrix-vector product) and of more (a matrix product): the
-    summation order of the kernel's ``rot()`` that gives the same bits (0 rounded products in index
-    order, 1 and 2 fused multiply-adds as OpenBLAS's FMA kernels chain them), or 0 when none does
+    summation order of the kernel's ``rot()`` that gives the same bits, signed zeros included (0
+    rounded products in index order, 1 and 2 fused multiply-adds as OpenBLAS's FMA kernels chain
+    them), or 0 when none does
     (then the kernel's rotations agree to ~1e-16 relative instead of in bits); and whether both were
     found (the kernel then gives the reference's bits throughout). Found once per process
     by comparing numpy's products with the kernel's ``ae_conditioning_rotate`` on random data, in the
@@ -175,13 +176,18 @@ def rotation_summation() -> tuple[int, int, bool]:
             ok = {0: True, 1: True, 2: True}
             for n in sizes:
                 x = rng.normal(size=(rows, n, 6)) * 5.0
+                x[rng.random(x.shape) < 0.2] = 0.0  # zeros and signed zeros: the sign of a zero result
+                x[rng.random(x.shape) < 0.1] = -0.0
                 for got in (x[:, :, 0:3] @ R.transpose(0, 2, 1), (x[0][:, 0:3] @ R[0].T)[None]):
                     for order in ok:
                         for k in range(got.shape[0]):
                             v = np.ascontiguousarray(x[k, :, 0:3])
                             out = np.empty((n, 3))
                             fn(n, kernels.ptr(v), kernels.ptr(R[k]), order, kernels.ptr(out))
-                            ok[order] = ok[order] and bool(np.array_equal(out, got[k]))
+                            same = np.array_equal(
+                                out.view(np.uint64), np.ascontiguousarray(got[k]).view(np.uint64)
+                            )
+                            ok[order] = ok[order] and bool(same)
             answer.append(next((order for order, good in ok.items() if good), -1))
         _ROTATION_SUM.append((max(answer[0], 0), max(answer[1], 0), min(answer) >= 0))
     return _ROTATION_SUM[0]
@@ -268,8 +274,11 @@ class Conditioner:
         sets = [*yaw_set, *pair_set]
         self._bsec = np.array([s.shape[0] for s in sets], dtype=np.int64)
         self._bsos = np.ascontiguousarray(np.concatenate(sets), dtype=np.float64)
-        units = [self.blend_unit[0] if self.yaw_arm else np.zeros((0, 2))]
-        units.append(self.pair_blend[1][0] if self.pair_blend is not None else np.zeros((0, 2)))
+        none = (np.zeros((0, 2)), np.zeros((0, 2)))
+        units = [
+            *(self.blend_unit if self.yaw_arm else none),
+            *(self.pair_blend[1] if self.pair_blend else none),
+        ]
         self._bunit = np.ascontiguousarray(np.concatenate(units), dtype=np.float64)
         blended = [*self.yaw_arm, *(self.partners if self.pair_blend is not None else ())]
         self._blend_index = {name: i for i, name in enumerate(blended)}

@@ -44,6 +44,11 @@ def _close(ref: np.ndarray, new: np.ndarray, what: str) -> None:
     assert float(np.max(err)) <= RTOL, f"{what}: {float(np.max(err)):.3e} relative"
 
 
+def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
+    a, b = np.ascontiguousarray(a, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64)
+    return a.shape == b.shape and bool(np.array_equal(a.view(np.uint64), b.view(np.uint64)))
+
+
 def _close_state(ref: np.ndarray, new: np.ndarray, what: str) -> None:
     """A carried state (its entries span magnitudes: sections of integrators) to RTOL of its largest."""
     assert ref.shape == new.shape, what
@@ -158,7 +163,8 @@ def test_each_stage_matches_the_reference_over_successive_blocks(compiled: bool,
 @pytest.mark.parametrize("which", ["misaligned", "two-boxes"])
 def test_the_same_bits_where_the_probe_found_numpys_summation(compiled: bool, which: str) -> None:
     """With the summation order of this machine's BLAS found (rotation_summation), every output and
-    state is the reference's, bit for bit (the SOS bank is scipy's _sosfilt operation for operation)."""
+    state is the reference's, bit for bit, signed zeros included (the SOS bank is scipy's _sosfilt
+    operation for operation)."""
     if not rotation_summation()[2]:
         pytest.skip("this numpy's BLAS sums the 3x3 products in neither order the kernel knows")
     ref, new, names, pairs = _pair(_config(which))
@@ -167,15 +173,15 @@ def test_the_same_bits_where_the_probe_found_numpys_summation(compiled: bool, wh
             ref.reset(resets)
             new.reset(resets)
         r0, r1 = ref.vehicle_axes_stacked(x, names), new.vehicle_axes_stacked(x, names)
-        assert np.array_equal(r0, r1), b
+        assert _same_bits(r0, r1), b
         f0, f1 = ref.filter(r0), new.filter(r1)
         s0, s1 = ref.wheelsets(f0, pairs), new.wheelsets(f1, pairs)
         for k in KINDS:
-            assert np.array_equal(f0[k], f1[k]), (b, k)
+            assert _same_bits(f0[k], f1[k]), (b, k)
         for field in ("z", "u", "vy_w", "yaw_acc_w"):
-            assert np.array_equal(getattr(s0, field), getattr(s1, field)), (b, field)
+            assert _same_bits(getattr(s0, field), getattr(s1, field)), (b, field)
         for (what, a), (_, c) in zip(_states(ref), _states(new), strict=True):
-            assert np.array_equal(a, c), (b, what)
+            assert _same_bits(a, c), (b, what)
 
 
 def test_the_sos_bank_gives_scipys_bits(compiled: bool) -> None:

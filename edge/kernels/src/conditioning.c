@@ -37,17 +37,23 @@ static inline double sos_step(const double *sos, int64_t ns, double *z, double x
 
 static inline double finite_or_zero(double v) { return isfinite(v) ? v : 0.0; }
 
-/* Component i of R v for a row-major 3x3 R, summed as this machine's BLAS sums numpy's product:
- * order 0: rounded products in index order, v0 R0 + v1 R1 + v2 R2 (no fused multiply-add);
- * order 1: fma(v2, R2, fma(v1, R1, v0 R0)) (OpenBLAS's FMA matrix-product kernels);
- * order 2: fma(v2, R2, fma(v0, R0, v1 R1)) (OpenBLAS's FMA matrix-vector kernel: a 1-sample block).
+/* Component i of R v for a row-major 3x3 R, summed as this machine's BLAS sums numpy's product, each
+ * from an accumulator that starts at +0.0 as the BLAS loops start theirs (which decides the sign of a
+ * zero result):
+ * order 0: rounded products in index order, ((0 + v0 R0) + v1 R1) + v2 R2 (no fused multiply-add);
+ * order 1: fma(v2, R2, fma(v1, R1, fma(v0, R0, 0))) (OpenBLAS's FMA matrix-product kernels);
+ * order 2: fma(v2, R2, fma(v0, R0, fma(v1, R1, 0))) (its FMA matrix-vector kernel: 1-sample blocks).
  * Conditioner picks the order that gives its numpy's bits (rotation_summation(), probing with
  * ae_conditioning_rotate). */
 static inline double rot(const double *R, int i, const double *v, int order) {
     const double *q = R + 3 * i;
-    if (order == 1) return fma(v[2], q[2], fma(v[1], q[1], v[0] * q[0]));
-    if (order == 2) return fma(v[2], q[2], fma(v[0], q[0], v[1] * q[1]));
-    return v[0] * q[0] + v[1] * q[1] + v[2] * q[2];
+    if (order == 1) return fma(v[2], q[2], fma(v[1], q[1], fma(v[0], q[0], 0.0)));
+    if (order == 2) return fma(v[2], q[2], fma(v[0], q[0], fma(v[1], q[1], 0.0)));
+    double acc = 0.0;
+    acc += v[0] * q[0];
+    acc += v[1] * q[1];
+    acc += v[2] * q[2];
+    return acc;
 }
 
 /* out (n, 3) = v (n, 3) R^T, each component as rot() sums it in `order`: the probe. */
@@ -63,8 +69,8 @@ int ae_conditioning_rotate(int64_t n, const double *v, const double *R, int64_t 
  * fma_sum: the rotations' summation order (rot());
  * plan (nnodes, 4) int64, par (nnodes, 19) float64 as above;
  * bsec[4]: sections of the yaw-arm blend's low and high branch, then of the pair blend's;
- * bsos: those sections' coefficients (sum bsec, 6) in that order; bunit: the low branches' unit-input
- * steady states (bsec[0] + bsec[2], 2) (yaw-arm, then pair); bstate (nblend, bstride) with the low
+ * bsos: those sections' coefficients (sum bsec, 6) in that order; bunit: their unit-input steady
+ * states (sum bsec, 2) in the same order; bstate (nblend, bstride) with the low
  * branch's state first, then the high branch's; bunprimed (nblend,): 1 = prime from this call's first
  * sample. */
 int ae_conditioning_axes(int64_t n, int64_t nnodes, const double *x, int64_t sk, int64_t sn, int64_t fma_sum,
@@ -107,7 +113,8 @@ int ae_conditioning_axes(int64_t n, int64_t nnodes, const double *x, int64_t sk,
         const int64_t nl = bsec[2 * pairset], nh = bsec[2 * pairset + 1];
         const double *sl = bsos + 6 * (pairset ? bsec[0] + bsec[1] : 0);
         const double *sh = sl + 6 * nl;
-        const double *ul = bunit + 2 * (pairset ? bsec[0] : 0);
+        const double *ul = bunit + 2 * (pairset ? bsec[0] + bsec[1] : 0);
+        const double *uh = ul + 2 * nl;
         const int64_t b = p[3];
         double *zl = bstate + b * bstride;
         double *zh = zl + 2 * nl;
@@ -125,9 +132,9 @@ int ae_conditioning_axes(int64_t n, int64_t nnodes, const double *x, int64_t sk,
                 rate = finite_or_zero(0.5 * (rot(R, 2, v + 3, fused) + rot(Rq, 2, w + 3, fused)));
                 yaw_acc = finite_or_zero(-(rot(R, 0, v, fused) - rot(Rq, 0, w, fused)) / arm);
             }
-            if (i == 0 && bunprimed[b]) { /* steady state for the first sample */
+            if (i == 0 && bunprimed[b]) { /* steady state for the first sample (H(s)/s: no DC gain) */
                 for (int64_t s = 0; s < 2 * nl; s++) zl[s] = ul[s] * rate;
-                for (int64_t s = 0; s < 2 * nh; s++) zh[s] = 0.0;
+                for (int64_t s = 0; s < 2 * nh; s++) zh[s] = uh[s] * 0.0; /* the reference's signed zeros */
                 bunprimed[b] = 0;
             }
             const double r_low = sos_step(sl, nl, zl, rate);
