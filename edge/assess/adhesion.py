@@ -26,6 +26,11 @@ two wheelsets pooled. Speed comes from GNSS (``block.speed``) or the fallback
 and has no mu.
 
 Everything is stateful and chunk-invariant (filter states and window tails carried between calls).
+
+Compiled kernels (``edge/kernels/src/assess.c``, docs/kernels-assess.md): :class:`StackedAssessor`,
+:class:`StackedMovingMean` and :class:`Classifier` take ``compiled`` (None: ``ADHESION_EDGE_KERNELS``) and
+then run each call as one C call on their own state arrays, with the numpy code here as the reference
+(it runs where an argument is outside what the kernel takes, e.g. another dtype).
 """
 
 from __future__ import annotations
@@ -34,7 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from edge.assess.calibration import Lookup
+import edge.kernels as kernels
+from edge.assess.calibration import Lookup, assess_kernel, contiguous, kernel_table_ok, kptr, libm_agrees
 from edge.config import AssessmentConfig
 from edge.estimate.filterdesign import butter_bandpass_sos
 from edge.estimate.iir import lfilter, sosfilt
@@ -51,6 +57,36 @@ def window_of(cfg: AssessmentConfig) -> tuple[float, str]:
     if cfg.method == "paper":
         return PAPER_WINDOW, "boxcar"
     return cfg.window, cfg.window_kind
+
+
+def _row_index(rows, count: int, every: np.ndarray) -> np.ndarray | None:
+    """``rows`` (None, a slice, an index or boolean array) as int64 indices for a kernel; None if it is
+    something else (then the numpy reference handles it)."""
+    if rows is None:
+        return every
+    if isinstance(rows, slice):
+        return every[rows]
+    r = np.asarray(rows)
+    if r.dtype == np.bool_:
+        return np.flatnonzero(r) if r.shape == (count,) else None
+    if r.ndim != 1 or r.dtype.kind not in "iu":
+        return None
+    return r if r.dtype == np.int64 and r.flags.c_contiguous else np.ascontiguousarray(r, dtype=np.int64)
+
+
+class _StatePointers:
+    """Data pointers of an object's state arrays, taken once: valid while the object (not a copy of it)
+    holds the same arrays, which both paths only update in place."""
+
+    __slots__ = ("owner", "arrays", "ptrs")
+
+    def __init__(self, owner: object, arrays: tuple[np.ndarray, ...]) -> None:
+        self.owner = id(owner)
+        self.arrays = arrays
+        self.ptrs = tuple(kptr(a) for a in arrays)
+
+    def valid(self, owner: object, arrays: tuple[np.ndarray, ...]) -> bool:
+        return self.owner == id(owner) and all(a is b for a, b in zip(self.arrays, arrays, strict=True))
 
 
 class MovingMean:
@@ -90,6 +126,8 @@ class MovingMean:
         xw = x * w_in[:, None]
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.kind == "ewm":
+                if n == 0:  # lfilter's kernel returns an uninitialised final state for an empty input
+                    return np.empty((0, self.ncols)), counts
                 a = self.alpha
                 y, self.zi = lfilter([a], [1.0, a - 1.0], xw, axis=0, zi=self.zi)
                 w, self.zw = lfilter([a], [1.0, a - 1.0], w_in, zi=self.zw)  # bias correction
@@ -192,7 +230,9 @@ class Assessor:
 class Classifier:
     """Measure -> mu, class and confidence, with the calibrated look-up (shared by all wheelsets)."""
 
-    def __init__(self, cfg: AssessmentConfig, fs: float, lookup: Lookup | None) -> None:
+    def __init__(
+        self, cfg: AssessmentConfig, fs: float, lookup: Lookup | None, compiled: bool | None = None
+    ) -> None:
         self.cfg = cfg
         self.lookup = lookup
         lo, hi = cfg.band_hz
@@ -206,6 +246,20 @@ class Classifier:
         self.very_low = classes["very_low"] if classes else cfg.classes.very_low
         # assessment.min_creepage_rms: the mu an unsaturated wet reading is reported as (the lowest level)
         self.unsaturated_mu = min(p[1] for p in lookup.points) if lookup is not None else None
+        # the kernels compare against thresholds: used only where this libm gives numpy's bits
+        self.compiled = kernels.wanted(compiled) and libm_agrees()
+        self._measure_par = (
+            np.array([cfg.method == "paper", cfg.dry_baseline is not None], dtype=np.int64),
+            np.array(
+                [
+                    self.n_eff,
+                    self.n_eff_fast,
+                    float(cfg.saturation_weight),
+                    1.0 if cfg.dry_baseline is None else float(cfg.dry_baseline),
+                ]
+            ),
+        )
+        self._kc: tuple | None = None  # (lookup, pointers of the classify parameters and tables)
 
     def _slope(self, mm: np.ndarray, n_eff: float) -> tuple[np.ndarray, np.ndarray]:
         k2 = -mm[..., 2] / mm[..., 3]  # least-squares slope (weights xi^2)
@@ -222,9 +276,27 @@ class Classifier:
         k4 = np.maximum(k4, 1e-3 * np.abs(k2))
         return np.sign(k2) * np.abs(k2) ** (1.0 - beta) * k4**beta, spread
 
+    def _measure_compiled(self, mm) -> tuple[np.ndarray, np.ndarray] | None:
+        if not isinstance(mm, np.ndarray) or mm.dtype != np.float64 or mm.ndim < 1:
+            return None
+        ncol = mm.shape[-1]
+        if ncol not in (NCOL, 2 * NCOL):
+            return None
+        mm = contiguous(mm)
+        measure, spread = np.empty(mm.shape[:-1]), np.empty(mm.shape[:-1])
+        ip, dp = self._measure_par
+        assess_kernel("ae_assess_measure")(
+            measure.size, ncol, kptr(mm), kptr(ip), kptr(dp), kptr(measure), kptr(spread)
+        )
+        return measure, spread
+
     def measure(self, mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The method's measure and its relative spread from windowed moments (N, NCOL or 2 NCOL), or
         stacked (W, N, NCOL or 2 NCOL) for W wheelsets (the same per-element arithmetic)."""
+        if self.compiled:
+            res = self._measure_compiled(mm)
+            if res is not None:
+                return res
         n = mm.shape[:-1]
         with np.errstate(divide="ignore", invalid="ignore"):
             if self.cfg.method == "paper":
@@ -259,6 +331,10 @@ class Classifier:
         the tick's mu alone, so it carries no state between blocks.
 
         Stacked wheelsets: (W, N) arrays in, (W, N) arrays out."""
+        if self.compiled:
+            res = self._classify_compiled(measure, spread, count, quality, creepage_rms)
+            if res is not None:
+                return res
         n = measure.shape
         q = np.asarray(quality, dtype=np.int64).copy()
         if self.lookup is None:
@@ -297,9 +373,88 @@ class Classifier:
             conf = np.where(count < self.window_len, conf * count / self.window_len, conf)
             # a low-excitation reading is a safe-side guess between low and very low, not a finding
             conf = np.where(weak, np.minimum(conf, 0.5), conf)
-        return AssessmentOutput(
-            measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q
+        return AssessmentOutput(measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q)
+
+    def _classify_tables(self) -> tuple | None:
+        """(arrays kept alive, pointers: parameters with the floor on, with it off, then the doubles and
+        tables) of the classify kernel; None where this look-up is not one the kernel reproduces.
+        Rebuilt when ``lookup`` is another object."""
+        lk = self.lookup
+        if self._kc is not None and self._kc[0] is lk and self._kc[1] == id(self):
+            return self._kc[2]
+        tables = [] if lk is None else [lk._log_table] + ([lk._upper_table._log_table] if lk.upper else [])
+        kept = None
+        if all(kernel_table_ok(t[1]) for t in tables):
+            a = self.cfg
+            floor = a.min_creepage_rms if a.method == "creep_slope" else None
+            ip = np.array(
+                [
+                    lk is not None,
+                    len(tables) > 1,
+                    lk is not None and floor is not None,
+                    tables[0][1].size if tables else 0,
+                    tables[1][1].size if len(tables) > 1 else 0,
+                    int(Quality.UNCALIBRATED),
+                    int(Quality.LOW_EXCITATION),
+                    int(Quality.LOW_SPEED),
+                ],
+                dtype=np.int64,
+            )
+            ip_off = ip.copy()
+            ip_off[2] = 0  # no creepage RMS given: the floor does not apply
+            dp = np.array(
+                [
+                    self.low,
+                    self.very_low,
+                    np.log(self.low),
+                    np.log(self.very_low),
+                    np.nan if floor is None else float(floor),
+                    np.nan if self.unsaturated_mu is None else self.unsaturated_mu,
+                    float(self.window_len),
+                    tables[0][0] if tables else 1.0,
+                    tables[1][0] if len(tables) > 1 else 1.0,
+                    lk.log_fallback if lk is not None else 0.0,
+                ]
+            )
+            arrays = [ip, ip_off, dp]
+            for i in range(2):
+                arrays += [tables[i][1], tables[i][2], tables[i][3]] if i < len(tables) else [None] * 3
+            kept = (arrays, tuple(None if x is None else kptr(x) for x in arrays), bool(ip[2]))
+        self._kc = (lk, id(self), kept)
+        return kept
+
+    def _classify_compiled(self, measure, spread, count, quality, creepage_rms) -> AssessmentOutput | None:
+        """classify() as one kernel call; None where the arguments are outside what the kernel takes."""
+        kept = self._classify_tables()
+        if kept is None or not isinstance(measure, np.ndarray) or measure.dtype != np.float64:
+            return None
+        _, (ip_on, ip_off, *rest), floor_on = kept
+        shape = measure.shape
+        spread_a, count_a, q_in = np.asarray(spread), np.asarray(count), np.asarray(quality)
+        if spread_a.shape != shape or count_a.shape != shape or q_in.shape != shape:
+            return None
+        if spread_a.dtype != np.float64 or count_a.dtype.kind not in "iuf" or q_in.dtype.kind not in "iu":
+            return None
+        crms = None
+        if floor_on and creepage_rms is not None:
+            crms = np.asarray(creepage_rms)
+            if crms.shape != shape or crms.dtype != np.float64:
+                return None
+            crms = contiguous(crms)
+        ins = (
+            contiguous(measure),
+            contiguous(spread_a),
+            contiguous(count_a) if count_a.dtype == np.float64 else count_a.astype(np.float64),
+            contiguous(q_in) if q_in.dtype == np.int64 else q_in.astype(np.int64),
         )
+        mu, cls = np.empty(shape), np.empty(shape, dtype=np.int8)
+        conf, q = np.empty(shape), np.empty(shape, dtype=np.int64)
+        assess_kernel("ae_assess_classify")(
+            measure.size, *(kptr(a) for a in ins), None if crms is None else kptr(crms),
+            ip_off if crms is None else ip_on, *rest,
+            kptr(mu), kptr(cls.view(np.uint8)), kptr(conf), kptr(q),
+        )  # fmt: skip
+        return AssessmentOutput(measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q)
 
 
 class StackedMovingMean:
@@ -309,7 +464,7 @@ class StackedMovingMean:
     zero weight) in front of a wheelset restarted less than L-1 ticks ago, so the cumulative sum starts
     at the same row as MovingMean's and adds only exact zeros before it."""
 
-    def __init__(self, length: int, ncols: int, kind: str, count: int) -> None:
+    def __init__(self, length: int, ncols: int, kind: str, count: int, compiled: bool | None = None) -> None:
         MovingMean(length, ncols, kind)  # the same argument checks
         self.length = int(length)
         self.ncols = ncols
@@ -322,6 +477,11 @@ class StackedMovingMean:
         self.count = np.zeros(count)
         self.zi = np.zeros((1, count, ncols))
         self.zw = np.zeros((1, count))
+        self._every = np.arange(count, dtype=np.int64)
+        self._ipar = np.array([1 if kind == "ewm" else 0, self.length], dtype=np.int64)
+        self._dpar = np.array([a, a - 1.0])  # alpha, a[1] of the filter, as the reference's lfilter gets them
+        self.compiled = kernels.wanted(compiled)
+        self._kp: _StatePointers | None = None
 
     def reset(self, rows=None) -> None:
         sel = slice(None) if rows is None else rows
@@ -330,9 +490,40 @@ class StackedMovingMean:
         self.zi[:, sel] = 0.0
         self.zw[:, sel] = 0.0
 
+    def state(self) -> tuple[np.ndarray, ...]:
+        """The arrays the kernels read and update: parameters, tail, count, zi, zw."""
+        return (self._ipar, self._dpar, self.tail, self.count, self.zi, self.zw)
+
+    def state_pointers(self) -> tuple[int, ...]:
+        arrays = self.state()
+        if self._kp is None or not self._kp.valid(self, arrays):
+            self._kp = _StatePointers(self, arrays)
+        return self._kp.ptrs
+
+    def _call_compiled(self, x, w_in, rows) -> tuple[np.ndarray, np.ndarray] | None:
+        r = _row_index(rows, self.w, self._every)
+        if r is None or not isinstance(x, np.ndarray) or x.ndim != 3 or x.dtype != np.float64:
+            return None
+        n, w, c = x.shape
+        w_in = np.asarray(w_in)
+        if c != self.ncols or r.shape[0] != w or w_in.shape != (n, w) or w_in.dtype != np.float64:
+            return None
+        x, w_in = contiguous(x), contiguous(w_in)
+        out, cnt, rowbuf = np.empty((n, w, c)), np.empty((n, w)), np.empty(w, dtype=np.int64)
+        ip, dp, tail, count, zi, zw = self.state_pointers()
+        rc = assess_kernel("ae_assess_window")(
+            w, n, self.w, c, kptr(r), kptr(rowbuf), ip, dp, tail, count, zi, zw,
+            kptr(x), kptr(w_in), kptr(out), kptr(cnt),
+        )  # fmt: skip
+        return None if rc else (out, cnt)  # rc: rows out of range or repeated (state untouched)
+
     def __call__(self, x: np.ndarray, w_in: np.ndarray, rows=None) -> tuple[np.ndarray, np.ndarray]:
         """Means (N, W', C) (NaN while no sample has weight) and counts (N, W') of the rows ``rows``
         (default: all W)."""
+        if self.compiled:
+            res = self._call_compiled(x, w_in, rows)
+            if res is not None:
+                return res
         sel = slice(None) if rows is None else rows
         n, w = x.shape[0], x.shape[1]
         counts = self.count[sel] + np.cumsum(w_in, axis=0)
@@ -341,6 +532,8 @@ class StackedMovingMean:
         xw = x * w_in[:, :, None]
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.kind == "ewm":
+                if n == 0:  # lfilter's kernel returns an uninitialised final state for an empty input
+                    return np.empty((0, w, self.ncols)), counts
                 wc = w * self.ncols
                 # the weights filtered as w more columns of the same call (each column on its own)
                 cols = np.concatenate([xw.reshape(n, wc), w_in], axis=1)
@@ -365,7 +558,7 @@ class StackedAssessor:
     band-pass and windows with the same arithmetic per wheelset, one filter call over all wheelsets'
     columns. ``rows`` (an index array) runs a subset, e.g. one wheelset after a divergence reset."""
 
-    def __init__(self, cfg: AssessmentConfig, fs: float, count: int) -> None:
+    def __init__(self, cfg: AssessmentConfig, fs: float, count: int, compiled: bool | None = None) -> None:
         proto = Assessor(cfg, fs)
         self.cfg = cfg
         self.sos = proto.sos
@@ -374,12 +567,41 @@ class StackedAssessor:
         self.fast_len = proto.fast_len
         self.settle_len = proto.settle_len
         self.w = count
-        self.mean = StackedMovingMean(self.window_len, NCOL, self.window_kind, count)
+        self.compiled = kernels.wanted(compiled)
+        self.mean = StackedMovingMean(self.window_len, NCOL, self.window_kind, count, compiled=self.compiled)
         self.fast = (
-            None if self.fast_len is None else StackedMovingMean(self.fast_len, NCOL, self.window_kind, count)
+            None
+            if self.fast_len is None
+            else StackedMovingMean(self.fast_len, NCOL, self.window_kind, count, compiled=self.compiled)
         )
         self.zi = np.zeros((self.sos.shape[0], 2, count, 4))
         self.seen = np.zeros(count, dtype=np.int64)
+        self._every = np.arange(count, dtype=np.int64)
+        f = self.fast
+        self._ipar = np.array(
+            [
+                self.sos.shape[0],
+                self.settle_len,
+                1 if cfg.method == "paper" else 0,
+                int(Quality.NO_SPEED),
+                int(Quality.LOW_SPEED),
+                int(Quality.WARMUP),
+                *self.mean._ipar,
+                *(f._ipar if f is not None else (-1, 1)),
+            ],
+            dtype=np.int64,
+        )
+        self._dpar = np.array(
+            [
+                float(cfg.speed_fallback),
+                float(cfg.min_speed),
+                float(self.window_len),
+                *self.mean._dpar,
+                *(f._dpar if f is not None else (0.0, 0.0)),
+            ]
+        )
+        self._sos = np.ascontiguousarray(self.sos, dtype=np.float64)
+        self._kp: _StatePointers | None = None
 
     def reset(self, rows=None) -> None:
         sel = slice(None) if rows is None else rows
@@ -388,6 +610,44 @@ class StackedAssessor:
         self.mean.reset(rows)
         if self.fast is not None:
             self.fast.reset(rows)
+
+    def _state_pointers(self) -> tuple[int, ...]:
+        arrays = (self._ipar, self._dpar, self._sos, self.zi, self.seen)
+        if self._kp is None or not self._kp.valid(self, arrays):
+            self._kp = _StatePointers(self, arrays)
+        mean = self.mean.state_pointers()[2:]
+        fast = self.fast.state_pointers()[2:] if self.fast is not None else (None,) * 4
+        return (*self._kp.ptrs, *mean, *fast)
+
+    def _moments_compiled(self, F, M, vy_w, psi_w, yaw_acc, speed, rows) -> Moments | None:
+        """moments() as one kernel call; None where the arguments are outside what the kernel takes."""
+        r = _row_index(rows, self.w, self._every)
+        ins = (F, M, vy_w, psi_w, yaw_acc)
+        if r is None or not all(isinstance(a, np.ndarray) and a.dtype == np.float64 for a in ins):
+            return None
+        if F.ndim != 2:
+            return None
+        w, n = F.shape
+        vel_in = np.asarray(speed)
+        if r.shape[0] != w or vel_in.shape != (n,) or vel_in.dtype != np.float64:
+            return None
+        if any(a.shape != (w, n) for a in ins[1:]):
+            return None
+        ins = tuple(contiguous(a) for a in ins)
+        vel_in = contiguous(vel_in)
+        ncol = NCOL if self.fast is None else 2 * NCOL
+        Fb, Mb, counts = np.empty((w, n)), np.empty((w, n)), np.empty((w, n))
+        mm, q, vel = np.empty((w, n, ncol)), np.empty((w, n), dtype=np.int64), np.empty(n)
+        rowbuf, prods = np.empty(w, dtype=np.int64), np.empty(n * (NCOL + 1))
+        ip, dp, sos, zi, seen, *win = self._state_pointers()
+        rc = assess_kernel("ae_assess_moments")(
+            w, n, self.w, kptr(r), kptr(rowbuf), ip, dp, *(kptr(a) for a in ins), kptr(vel_in),
+            sos, zi, seen, *win, kptr(Fb), kptr(Mb), kptr(mm), ncol, kptr(counts), kptr(q), kptr(vel),
+            kptr(prods),
+        )  # fmt: skip
+        if rc:  # rows out of range or repeated: nothing was touched, the reference says what is wrong
+            return None
+        return Moments(lateral_force=Fb, yaw_moment=Mb, mm=mm, count=counts, quality=q, speed=vel)
 
     def moments(
         self,
@@ -401,6 +661,10 @@ class StackedAssessor:
     ) -> Moments:
         """:meth:`Assessor.moments` of the wheelsets ``rows`` (default all): F, M, vy_w, psi_w, yaw_acc
         (W', N), speed (N,); the Moments' arrays are (W', N) (``mm`` (W', N, cols), ``speed`` (N,))."""
+        if self.compiled:
+            res = self._moments_compiled(F, M, vy_w, psi_w, yaw_acc, speed, rows)
+            if res is not None:
+                return res
         acfg = self.cfg
         sel = slice(None) if rows is None else rows
         w, n = F.shape

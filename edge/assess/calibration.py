@@ -21,20 +21,85 @@ adhesion levels and saves the result; the estimator loads it with :func:`load_lo
 
 from __future__ import annotations
 
+import ctypes
 import logging
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
+import edge.kernels as kernels
 from edge.config import EdgeConfig
 from edge.errors import ConfigError
 
 log = logging.getLogger(__name__)
 
 METHODS = ("paper", "creep_slope")
+
+# ---- compiled kernels of the assessment (edge/kernels/src/assess.c), shared with edge.assess.adhesion
+_F, _I, _D = kernels.F64, kernels.I64, kernels.DBL
+_SIGNATURES = {
+    "ae_assess_libm": [_I, _F, _D, _F, _F, _F, _F],
+    "ae_assess_lookup": [_I, _F, _I, _D, _F, _F, _F, _F],
+    "ae_assess_log_slope": [_I, _F, _I, _F, _F, _D, _F],
+    "ae_assess_window": [_I, _I, _I, _I, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F],
+    "ae_assess_moments": [_I, _I, _I, _F, _F, _F, _F]
+    + [_F] * 6
+    + [_F, _F, _F]
+    + [_F] * 8
+    + [_F, _F, _F, _I]
+    + [_F, _F, _F, _F],
+    "ae_assess_measure": [_I, _I, _F, _F, _F, _F, _F],
+    "ae_assess_classify": [_I] + [_F] * 17,
+}
+_addr, _byte_at = ctypes.addressof, ctypes.c_byte.from_buffer
+
+
+@cache
+def assess_kernel(name: str):
+    """The compiled kernel ``name`` of edge/kernels/src/assess.c with its ctypes signature."""
+    return kernels.function(name, _SIGNATURES[name])
+
+
+def kptr(a: np.ndarray) -> int:
+    """The data pointer of ``a``, which must be C-contiguous (of the dtype the caller checked): the writable
+    buffer request refuses a non-contiguous array and costs a third of ``ndarray.ctypes``; a read-only or
+    empty array goes through :func:`edge.kernels.ptr` (which refuses a non-contiguous one)."""
+    try:
+        return _addr(_byte_at(a))
+    except (TypeError, ValueError, BufferError):
+        return kernels.ptr(a, a.dtype.type)
+
+
+def contiguous(a: np.ndarray) -> np.ndarray:
+    return a if a.flags.c_contiguous else np.ascontiguousarray(a)
+
+
+@cache
+def libm_agrees() -> bool:
+    """Whether this C library's log, exp and pow (with numpy's power special cases) give numpy's bits and
+    the kernels' Cephes erf gives scipy.special.erf's, on a fixed sample: the look-up and class kernels
+    compare against thresholds, so they are used only where they compute exactly what numpy does
+    (numpy's own SIMD log/exp on AVX-512 machines round differently from libm in the last bit)."""
+    from edge.estimate.scipy_kernels import erf
+
+    fn = assess_kernel("ae_assess_libm")
+    x = np.concatenate(
+        [np.exp(np.linspace(-45.0, 45.0, 1501)), np.linspace(-40.0, 40.0, 1501), [0.0, 1.0, np.inf, np.nan]]
+    )
+    for e in (0.75, 0.25, 0.5, 0.3, 2.0, -1.0, 1.0, 0.0):
+        out = [np.empty_like(x) for _ in range(4)]
+        fn(x.size, kptr(x), e, *(kptr(o) for o in out))
+        with np.errstate(all="ignore"):
+            ref = (np.log(x), np.exp(x), x**e, erf(x))
+        for name, a, b in zip(("log", "exp", "pow", "erf"), out, ref, strict=True):
+            if not np.array_equal(a, b, equal_nan=True):
+                log.warning("compiled assessment kernels not used: libm %s differs from numpy's", name)
+                return False
+    return True
 
 
 @dataclass(frozen=True)
@@ -45,6 +110,8 @@ class Lookup:
     provenance: dict[str, Any] = field(default_factory=dict)
     # the highest mu the calibration laws allow at a measure (same form as points); None: one law
     upper: tuple[tuple[float, float], ...] | None = None
+    # the compiled kernels for __call__ / log_slope (None: ADHESION_EDGE_KERNELS); not part of the table
+    compiled: bool | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         if self.method not in METHODS:
@@ -71,8 +138,12 @@ class Lookup:
         # the table in log units, built once: the estimator looks it up several times per call
         lm, lu = np.log(meas), np.log(mus)
         object.__setattr__(self, "_log_table", (meas[0], lm, lu, np.diff(lu) / np.diff(lm)))
+        # the kernel reproduces np.interp for a strictly increasing table (equal logs of two distinct
+        # measures would make np.interp's answer depend on its search path)
+        use = kernels.wanted(self.compiled) and kernel_table_ok(lm) and libm_agrees()
+        object.__setattr__(self, "_kernel", use)
         if self.upper is not None:
-            up = Lookup(self.method, self.upper)  # validated like points; kept for upper_mu
+            up = Lookup(self.method, self.upper, compiled=self.compiled)  # validated like points (upper_mu)
             object.__setattr__(self, "upper", up.points)
             object.__setattr__(self, "_upper_table", up)
 
@@ -83,6 +154,11 @@ class Lookup:
         if self.upper is None:
             return lo
         return np.fmax(self._upper_table(measure), lo)
+
+    @property
+    def log_fallback(self) -> float:
+        """log of the stand-in log_slope takes for a measure that is not finite and positive."""
+        return float(np.log(np.exp(self._log_table[1][0]) * 0.5))
 
     @property
     def measures(self) -> np.ndarray:
@@ -99,6 +175,13 @@ class Lookup:
         any other measure below it (for ``creep_slope``, a force that does not follow the creepage at all).
         """
         x = np.asarray(measure, dtype=float)
+        if self._kernel:
+            xc, out = contiguous(x), np.empty(x.shape)
+            m0, lm, lu, slopes = self._log_table
+            assess_kernel("ae_assess_lookup")(
+                xc.size, kptr(xc), lm.size, m0, kptr(lm), kptr(lu), kptr(slopes), kptr(out)
+            )
+            return out
         ok = np.isfinite(x)
         out = np.full(x.shape, np.nan)
         m0, lm, lu, _ = self._log_table
@@ -115,6 +198,12 @@ class Lookup:
         """d log(mu) / d log(measure) of the table at ``measure`` (0 outside the calibrated range)."""
         x = np.asarray(measure, dtype=float)
         _, lm, _, slopes = self._log_table
+        if self._kernel:
+            xc, out = contiguous(x), np.empty(x.shape)
+            assess_kernel("ae_assess_log_slope")(
+                xc.size, kptr(xc), lm.size, kptr(lm), kptr(slopes), self.log_fallback, kptr(out)
+            )
+            return out
         lx = np.log(np.where(np.isfinite(x) & (x > 0), x, np.exp(lm[0]) * 0.5))
         idx = np.clip(np.searchsorted(lm, lx) - 1, 0, len(slopes) - 1)
         inside = (lx >= lm[0]) & (lx <= lm[-1])
@@ -175,6 +264,11 @@ class Lookup:
         from edge.config import read_yaml
 
         return cls.from_dict(read_yaml(path), file=str(path))
+
+
+def kernel_table_ok(lm: np.ndarray) -> bool:
+    """A log table the compiled look-up reproduces exactly: strictly increasing."""
+    return bool(np.all(np.diff(lm) > 0))
 
 
 def _isotonic(y: np.ndarray, w: np.ndarray) -> np.ndarray:
