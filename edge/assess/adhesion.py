@@ -40,7 +40,16 @@ from dataclasses import dataclass
 import numpy as np
 
 import edge.kernels as kernels
-from edge.assess.calibration import Lookup, assess_kernel, contiguous, kernel_table_ok, kptr, libm_agrees
+from edge.assess.calibration import (
+    Lookup,
+    PointerTable,
+    assess_kernel,
+    contiguous,
+    kernel_table_ok,
+    kptr,
+    kptr_in,
+    libm_agrees,
+)
 from edge.config import AssessmentConfig
 from edge.estimate.filterdesign import butter_bandpass_sos
 from edge.estimate.iir import lfilter, sosfilt
@@ -72,21 +81,6 @@ def _row_index(rows, count: int, every: np.ndarray) -> np.ndarray | None:
     if r.ndim != 1 or r.dtype.kind not in "iu":
         return None
     return r if r.dtype == np.int64 and r.flags.c_contiguous else np.ascontiguousarray(r, dtype=np.int64)
-
-
-class _StatePointers:
-    """Data pointers of an object's state arrays, taken once: valid while the object (not a copy of it)
-    holds the same arrays, which both paths only update in place."""
-
-    __slots__ = ("owner", "arrays", "ptrs")
-
-    def __init__(self, owner: object, arrays: tuple[np.ndarray, ...]) -> None:
-        self.owner = id(owner)
-        self.arrays = arrays
-        self.ptrs = tuple(kptr(a) for a in arrays)
-
-    def valid(self, owner: object, arrays: tuple[np.ndarray, ...]) -> bool:
-        return self.owner == id(owner) and all(a is b for a, b in zip(self.arrays, arrays, strict=True))
 
 
 class MovingMean:
@@ -416,10 +410,12 @@ class Classifier:
                     lk.log_fallback if lk is not None else 0.0,
                 ]
             )
-            arrays = [ip, ip_off, dp]
+            arrays = [dp]
             for i in range(2):
                 arrays += [tables[i][1], tables[i][2], tables[i][3]] if i < len(tables) else [None] * 3
-            kept = (arrays, tuple(None if x is None else kptr(x) for x in arrays), bool(ip[2]))
+            ptrs = [0 if x is None else kptr(x) for x in arrays]
+            on, off = (np.array([kptr(i), *ptrs], dtype=np.int64) for i in (ip, ip_off))
+            kept = ((ip, ip_off, arrays, on, off), kptr(on), kptr(off), bool(ip[2]))
         self._kc = (lk, id(self), kept)
         return kept
 
@@ -428,7 +424,7 @@ class Classifier:
         kept = self._classify_tables()
         if kept is None or not isinstance(measure, np.ndarray) or measure.dtype != np.float64:
             return None
-        _, (ip_on, ip_off, *rest), floor_on = kept
+        _, table_on, table_off, floor_on = kept
         shape = measure.shape
         spread_a, count_a, q_in = np.asarray(spread), np.asarray(count), np.asarray(quality)
         if spread_a.shape != shape or count_a.shape != shape or q_in.shape != shape:
@@ -442,18 +438,19 @@ class Classifier:
                 return None
             crms = contiguous(crms)
         ins = (
-            contiguous(measure),
-            contiguous(spread_a),
-            contiguous(count_a) if count_a.dtype == np.float64 else count_a.astype(np.float64),
-            contiguous(q_in) if q_in.dtype == np.int64 else q_in.astype(np.int64),
+            measure,
+            spread_a,
+            count_a if count_a.dtype == np.float64 else count_a.astype(np.float64),
+            q_in if q_in.dtype == np.int64 else q_in.astype(np.int64),
         )
-        mu, cls = np.empty(shape), np.empty(shape, dtype=np.int8)
-        conf, q = np.empty(shape), np.empty(shape, dtype=np.int64)
+        k = measure.size
+        out, q, cls = np.empty(2 * k), np.empty(shape, dtype=np.int64), np.empty(shape, dtype=np.int8)
+        keep: list = []
         assess_kernel("ae_assess_classify")(
-            measure.size, *(kptr(a) for a in ins), None if crms is None else kptr(crms),
-            ip_off if crms is None else ip_on, *rest,
-            kptr(mu), kptr(cls.view(np.uint8)), kptr(conf), kptr(q),
+            k, *(kptr_in(a, keep) for a in ins), None if crms is None else kptr(crms),
+            table_off if crms is None else table_on, kptr(out), kptr(q), kptr(cls.view(np.uint8)),
         )  # fmt: skip
+        mu, conf = out[:k].reshape(shape), out[k:].reshape(shape)
         return AssessmentOutput(measure=measure, spread=spread, mu=mu, cls=cls, confidence=conf, quality=q)
 
 
@@ -481,7 +478,6 @@ class StackedMovingMean:
         self._ipar = np.array([1 if kind == "ewm" else 0, self.length], dtype=np.int64)
         self._dpar = np.array([a, a - 1.0])  # alpha, a[1] of the filter, as the reference's lfilter gets them
         self.compiled = kernels.wanted(compiled)
-        self._kp: _StatePointers | None = None
 
     def reset(self, rows=None) -> None:
         sel = slice(None) if rows is None else rows
@@ -491,14 +487,8 @@ class StackedMovingMean:
         self.zw[:, sel] = 0.0
 
     def state(self) -> tuple[np.ndarray, ...]:
-        """The arrays the kernels read and update: parameters, tail, count, zi, zw."""
-        return (self._ipar, self._dpar, self.tail, self.count, self.zi, self.zw)
-
-    def state_pointers(self) -> tuple[int, ...]:
-        arrays = self.state()
-        if self._kp is None or not self._kp.valid(self, arrays):
-            self._kp = _StatePointers(self, arrays)
-        return self._kp.ptrs
+        """The arrays the kernels update: tail, count, zi, zw."""
+        return (self.tail, self.count, self.zi, self.zw)
 
     def _call_compiled(self, x, w_in, rows) -> tuple[np.ndarray, np.ndarray] | None:
         r = _row_index(rows, self.w, self._every)
@@ -510,10 +500,9 @@ class StackedMovingMean:
             return None
         x, w_in = contiguous(x), contiguous(w_in)
         out, cnt, rowbuf = np.empty((n, w, c)), np.empty((n, w)), np.empty(w, dtype=np.int64)
-        ip, dp, tail, count, zi, zw = self.state_pointers()
         rc = assess_kernel("ae_assess_window")(
-            w, n, self.w, c, kptr(r), kptr(rowbuf), ip, dp, tail, count, zi, zw,
-            kptr(x), kptr(w_in), kptr(out), kptr(cnt),
+            w, n, self.w, c, kptr(r), kptr(rowbuf), kptr(self._ipar), kptr(self._dpar),
+            *(kptr(a) for a in self.state()), kptr(x), kptr(w_in), kptr(out), kptr(cnt),
         )  # fmt: skip
         return None if rc else (out, cnt)  # rc: rows out of range or repeated (state untouched)
 
@@ -588,6 +577,8 @@ class StackedAssessor:
                 int(Quality.WARMUP),
                 *self.mean._ipar,
                 *(f._ipar if f is not None else (-1, 1)),
+                count,
+                NCOL if f is None else 2 * NCOL,
             ],
             dtype=np.int64,
         )
@@ -601,7 +592,7 @@ class StackedAssessor:
             ]
         )
         self._sos = np.ascontiguousarray(self.sos, dtype=np.float64)
-        self._kp: _StatePointers | None = None
+        self._pointers = PointerTable()
 
     def reset(self, rows=None) -> None:
         sel = slice(None) if rows is None else rows
@@ -611,13 +602,12 @@ class StackedAssessor:
         if self.fast is not None:
             self.fast.reset(rows)
 
-    def _state_pointers(self) -> tuple[int, ...]:
-        arrays = (self._ipar, self._dpar, self._sos, self.zi, self.seen)
-        if self._kp is None or not self._kp.valid(self, arrays):
-            self._kp = _StatePointers(self, arrays)
-        mean = self.mean.state_pointers()[2:]
-        fast = self.fast.state_pointers()[2:] if self.fast is not None else (None,) * 4
-        return (*self._kp.ptrs, *mean, *fast)
+    def _state_table(self) -> int:
+        """The pointer of the kernel's table of state pointers (see ae_assess_moments)."""
+        f = self.fast
+        arrays = (self._ipar, self._dpar, self._sos, self.zi, self.seen, *self.mean.state())
+        arrays += f.state() if f is not None else (None,) * 4
+        return self._pointers.ptr(self, arrays)
 
     def _moments_compiled(self, F, M, vy_w, psi_w, yaw_acc, speed, rows) -> Moments | None:
         """moments() as one kernel call; None where the arguments are outside what the kernel takes."""
@@ -633,21 +623,26 @@ class StackedAssessor:
             return None
         if any(a.shape != (w, n) for a in ins[1:]):
             return None
-        ins = tuple(contiguous(a) for a in ins)
-        vel_in = contiguous(vel_in)
         ncol = NCOL if self.fast is None else 2 * NCOL
-        Fb, Mb, counts = np.empty((w, n)), np.empty((w, n)), np.empty((w, n))
-        mm, q, vel = np.empty((w, n, ncol)), np.empty((w, n), dtype=np.int64), np.empty(n)
-        rowbuf, prods = np.empty(w, dtype=np.int64), np.empty(n * (NCOL + 1))
-        ip, dp, sos, zi, seen, *win = self._state_pointers()
+        wn = w * n
+        out = np.empty(wn * (3 + ncol) + n * (NCOL + 2))  # Fb, Mb, counts, mm, vel, then scratch
+        iout = np.empty(wn + w, dtype=np.int64)  # quality, then scratch
+        keep: list = []
         rc = assess_kernel("ae_assess_moments")(
-            w, n, self.w, kptr(r), kptr(rowbuf), ip, dp, *(kptr(a) for a in ins), kptr(vel_in),
-            sos, zi, seen, *win, kptr(Fb), kptr(Mb), kptr(mm), ncol, kptr(counts), kptr(q), kptr(vel),
-            kptr(prods),
+            w, n, kptr(r), self._state_table(), *(kptr_in(a, keep) for a in ins), kptr_in(vel_in, keep),
+            kptr(out), kptr(iout),
         )  # fmt: skip
         if rc:  # rows out of range or repeated: nothing was touched, the reference says what is wrong
             return None
-        return Moments(lateral_force=Fb, yaw_moment=Mb, mm=mm, count=counts, quality=q, speed=vel)
+        o = 3 * wn + wn * ncol
+        return Moments(
+            lateral_force=out[:wn].reshape(w, n),
+            yaw_moment=out[wn : 2 * wn].reshape(w, n),
+            mm=out[3 * wn : o].reshape(w, n, ncol),
+            count=out[2 * wn : 3 * wn].reshape(w, n),
+            quality=iout[:wn].reshape(w, n),
+            speed=out[o : o + n],
+        )
 
     def moments(
         self,

@@ -25,6 +25,7 @@ import ctypes
 import logging
 from dataclasses import dataclass, field
 from functools import cache
+from operator import is_ as _is
 from pathlib import Path
 from typing import Any
 
@@ -46,14 +47,9 @@ _SIGNATURES = {
     "ae_assess_lookup": [_I, _F, _I, _D, _F, _F, _F, _F],
     "ae_assess_log_slope": [_I, _F, _I, _F, _F, _D, _F],
     "ae_assess_window": [_I, _I, _I, _I, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F, _F],
-    "ae_assess_moments": [_I, _I, _I, _F, _F, _F, _F]
-    + [_F] * 6
-    + [_F, _F, _F]
-    + [_F] * 8
-    + [_F, _F, _F, _I]
-    + [_F, _F, _F, _F],
+    "ae_assess_moments": [_I, _I] + [_F] * 10,
     "ae_assess_measure": [_I, _I, _F, _F, _F, _F, _F],
-    "ae_assess_classify": [_I] + [_F] * 17,
+    "ae_assess_classify": [_I] + [_F] * 9,
 }
 _addr, _byte_at = ctypes.addressof, ctypes.c_byte.from_buffer
 
@@ -76,6 +72,40 @@ def kptr(a: np.ndarray) -> int:
 
 def contiguous(a: np.ndarray) -> np.ndarray:
     return a if a.flags.c_contiguous else np.ascontiguousarray(a)
+
+
+def kptr_in(a: np.ndarray, keep: list) -> int:
+    """:func:`kptr` of an input array, copied to a C-contiguous one first if it is not (the copy goes
+    into ``keep``, which the caller holds until the kernel has returned)."""
+    try:
+        return _addr(_byte_at(a))
+    except (TypeError, ValueError, BufferError):
+        if not a.flags.c_contiguous:
+            a = np.ascontiguousarray(a)
+            keep.append(a)
+        return kernels.ptr(a, a.dtype.type)
+
+
+class PointerTable:
+    """The data pointers of an object's state arrays in an int64 array, handed to a kernel as one
+    argument. Valid while the owner (not a copy of it: ``id``) holds the same array objects, which
+    both paths only update in place; :meth:`ptr` rebuilds it otherwise."""
+
+    __slots__ = ("owner", "arrays", "table", "table_ptr")
+
+    def __init__(self) -> None:
+        self.owner = -1
+        self.arrays: tuple = ()
+        self.table = np.zeros(0, dtype=np.int64)
+        self.table_ptr = 0
+
+    def ptr(self, owner: object, arrays: tuple) -> int:
+        if self.owner == id(owner) and len(arrays) == len(self.arrays) and all(map(_is, arrays, self.arrays)):
+            return self.table_ptr
+        self.owner, self.arrays = id(owner), arrays
+        self.table = np.array([0 if a is None else kptr(a) for a in arrays], dtype=np.int64)
+        self.table_ptr = kptr(self.table)
+        return self.table_ptr
 
 
 @cache

@@ -329,19 +329,33 @@ int ae_assess_window(int64_t w, int64_t n, int64_t W, int64_t C, const int64_t *
 
 #define NCOL 7
 
-/* ipar: [nsec, settle_len, paper (0/1), NO_SPEED, LOW_SPEED, WARMUP,
- *        kind0, L0, kind1 (-1: no fast window), L1]
+/* The caller's arrays behind a kernel's table of pointers (int64 entries: one argument instead of many,
+ * as each ctypes argument costs as much as the arithmetic of a tick-sized block). */
+#define AT(T, tab, i) ((T *)(intptr_t)(tab)[i])
+
+/* state (pointers): [0] ipar int64, [1] dpar, [2] sos (S, 6), [3] zi (S, 2, W, 4), [4] seen (W,) int64,
+ *   [5..8] the slow window's tail (L-1, W, NCOL+1), count (W,), zi (1, W, NCOL), zw (1, W),
+ *   [9..12] the fast window's (0 without one);
+ * ipar: [nsec, settle_len, paper (0/1), NO_SPEED, LOW_SPEED, WARMUP, kind0, L0, kind1 (-1: no fast
+ *        window), L1, W, ncol_out]
  * dpar: [speed_fallback, min_speed, window_len (WARMUP below it), alpha0, alpha0 - 1, alpha1, alpha1 - 1]
- * inputs F, M, vy, psi, ya (w, n), speed (n,); state sos (S, 6), zi (S, 2, W, 4), seen (W,), and per
- * window tail (L-1, W, NCOL+1), count (W,), zi (1, W, NCOL), zw (1, W);
- * outputs Fb, Mb (w, n), mm (w, n, ncol_out), counts (w, n), q (w, n), vel (n,);
- * scratch rowbuf (w,) int64, prods (n * (NCOL + 1)). */
-int ae_assess_moments(int64_t w, int64_t n, int64_t W, const int64_t *rows, int64_t *rowbuf, const int64_t *ipar,
-                      const double *dpar, const double *F, const double *M, const double *vy, const double *psi,
-                      const double *ya, const double *speed, const double *sos, double *zi, int64_t *seen,
-                      double *tail0, double *count0, double *zi0, double *zw0, double *tail1, double *count1,
-                      double *zi1, double *zw1, double *Fb, double *Mb, double *mm, int64_t ncol_out,
-                      double *counts, int64_t *q, double *vel, double *prods) {
+ * inputs F, M, vy, psi, ya (w, n), speed (n,); rows (w,) into 0..W-1;
+ * out: Fb (w, n), Mb (w, n), counts (w, n), mm (w, n, ncol_out), vel (n,), then scratch n (NCOL + 1);
+ * iout: q (w, n), then scratch (w,). */
+int ae_assess_moments(int64_t w, int64_t n, const int64_t *rows, const int64_t *state, const double *F,
+                      const double *M, const double *vy, const double *psi, const double *ya, const double *speed,
+                      double *out, int64_t *iout) {
+    const int64_t *ipar = AT(const int64_t, state, 0);
+    const double *dpar = AT(const double, state, 1), *sos = AT(const double, state, 2);
+    double *zi = AT(double, state, 3);
+    int64_t *seen = AT(int64_t, state, 4);
+    double *tail0 = AT(double, state, 5), *count0 = AT(double, state, 6), *zi0 = AT(double, state, 7);
+    double *zw0 = AT(double, state, 8), *tail1 = AT(double, state, 9), *count1 = AT(double, state, 10);
+    double *zi1 = AT(double, state, 11), *zw1 = AT(double, state, 12);
+    const int64_t W = ipar[10], ncol_out = ipar[11];
+    double *Fb = out, *Mb = out + w * n, *counts = out + 2 * w * n, *mm = out + 3 * w * n;
+    double *vel = mm + w * n * ncol_out, *prods = vel + n;
+    int64_t *q = iout, *rowbuf = iout + w * n;
     const int64_t S = ipar[0], settle = ipar[1], paper = ipar[2];
     const int64_t Q_NO_SPEED = ipar[3], Q_LOW_SPEED = ipar[4], Q_WARMUP = ipar[5];
     const int64_t kind1 = ipar[8];
@@ -461,15 +475,21 @@ int ae_assess_measure(int64_t K, int64_t ncol, const double *mm, const int64_t *
 
 /* ---------------------------------------------------------------- Classifier.classify */
 
-/* ipar: [has_lookup, has_upper, floor on (0/1), p, p_upper, UNCALIBRATED, LOW_EXCITATION, LOW_SPEED]
+/* tables (pointers): [0] ipar int64, [1] dpar, [2..4] lm, lu, slopes (Lookup._log_table), [5..7] the
+ * upper table's (0 without one);
+ * ipar: [has_lookup, has_upper, floor on (0/1), p, p_upper, UNCALIBRATED, LOW_EXCITATION, LOW_SPEED]
  * dpar: [low, very_low, log(low), log(very_low), floor, unsaturated_mu, window_len, m0, m0_upper, lx_fb]
- * tables lm, lu, slopes (and the upper table's) as Lookup._log_table; crms may be NULL (floor off).
- * Outputs mu, cls (uint8: 0 dry, 1 low, 2 very low, 3 unknown), conf, q_out. */
+ * crms may be NULL (floor off). out: mu (K,), then conf (K,); q_out (K,); cls (uint8: 0 dry, 1 low,
+ * 2 very low, 3 unknown). */
 int ae_assess_classify(int64_t K, const double *measure, const double *spread, const double *count,
-                       const int64_t *quality, const double *crms, const int64_t *ipar, const double *dpar,
-                       const double *lm, const double *lu, const double *slopes, const double *lm_u,
-                       const double *lu_u, const double *slopes_u, double *mu_out, uint8_t *cls, double *conf_out,
-                       int64_t *q_out) {
+                       const int64_t *quality, const double *crms, const int64_t *tables, double *out,
+                       int64_t *q_out, uint8_t *cls) {
+    const int64_t *ipar = AT(const int64_t, tables, 0);
+    const double *dpar = AT(const double, tables, 1);
+    const double *lm = AT(const double, tables, 2), *lu = AT(const double, tables, 3);
+    const double *slopes = AT(const double, tables, 4), *lm_u = AT(const double, tables, 5);
+    const double *lu_u = AT(const double, tables, 6), *slopes_u = AT(const double, tables, 7);
+    double *mu_out = out, *conf_out = out + K;
     const int64_t has_lookup = ipar[0], has_upper = ipar[1], floor_on = ipar[2];
     const int64_t Q_UNCAL = ipar[5], Q_LOW_EXC = ipar[6], Q_LOW_SPEED = ipar[7];
     const double low = dpar[0], very_low = dpar[1], log_low = dpar[2], log_vlow = dpar[3];
