@@ -20,6 +20,9 @@ from edge.assess.adhesion import Classifier, StackedAssessor, StackedMovingMean
 from edge.assess.calibration import Lookup, load_lookup
 from edge.config import load_config
 
+# the reference's numpy arithmetic on the NaN / infinite inputs warns; the values are what is compared
+pytestmark = pytest.mark.filterwarnings("ignore::RuntimeWarning")
+
 ROOT = Path(__file__).resolve().parents[2]
 CFG = load_config()
 FS = 1.0 / CFG.align.step
