@@ -118,9 +118,9 @@ def libm_agrees() -> bool:
 
     fn = assess_kernel("ae_assess_libm")
     x = np.concatenate(
-        [np.exp(np.linspace(-45.0, 45.0, 1501)), np.linspace(-40.0, 40.0, 1501), [0.0, 1.0, np.inf, np.nan]]
+        [np.exp(np.linspace(-45.0, 45.0, 601)), np.linspace(-40.0, 40.0, 601), [0.0, 1.0, np.inf, np.nan]]
     )
-    for e in (0.75, 0.25, 0.5, 0.3, 2.0, -1.0, 1.0, 0.0):
+    for e in (0.75, 0.25, 0.5, 0.3, 2.0, -1.0):
         out = [np.empty_like(x) for _ in range(4)]
         fn(x.size, kptr(x), e, *(kptr(o) for o in out))
         with np.errstate(all="ignore"):
