@@ -53,25 +53,37 @@ def close(a, b, what: str, rtol: float = 1e-12) -> None:
     assert not bad.any(), f"{what}: {int(bad.sum())} values differ, e.g. {fa[bad][:3]} vs {fb[bad][:3]}"
 
 
-def inputs(rng, w: int, n: int, *, nan: bool = False):
-    """Forces and motions of w wheelsets over n ticks (scales of the real signals), speed (n,)."""
+# per row: creep slope as a fraction of the configured dry slope (one row per class of the shipped
+# table), creepage amplitude (row 2 below min_creepage_rms: LOW_EXCITATION), moment amplitude (paper)
+SLOPE = (0.35, 0.6, 0.745, 0.95)
+XI_AMP = (1e-3, 1e-3, 5e-5, 1e-3)
+M_AMP = (4e3, 9e3, 1.3e4, 2e4)
+
+
+def inputs(rng, w: int, n: int, *, nan: bool = False, rows=None):
+    """Forces and motions of w wheelsets over n ticks (scales of the real signals), speed (n,): the force
+    follows the creepage with a per-row slope, so the measures span the look-up's classes."""
+    rows = np.arange(w) if rows is None else rows
     t = np.arange(n) / FS
-    base = np.sin(2 * np.pi * 3.0 * t)[None, :]
-    F = 2e4 * base + 5e3 * rng.standard_normal((w, n))
-    xi = 1e-3 * base + 3e-4 * rng.standard_normal((w, n))
+    base = np.sin(2 * np.pi * 3.0 * t)[None, :] + 0.5 * np.sin(2 * np.pi * 4.3 * t + 1.0)[None, :]
+    amp = np.array([XI_AMP[r % 4] for r in rows])[:, None]
+    xi = amp * (base + 0.3 * rng.standard_normal((w, n)))
     speed = np.full(n, 40.0) + rng.standard_normal(n)
-    vy = 40.0 * xi + 1e-3 * rng.standard_normal((w, n))
-    psi = 1e-4 * rng.standard_normal((w, n))
-    M = 3e3 * base + 1e3 * rng.standard_normal((w, n))
-    ya = 0.5 * rng.standard_normal((w, n))
     if n:
         speed[rng.random(n) < 0.1] = np.nan  # no GNSS speed: the fallback, NO_SPEED
         speed[rng.random(n) < 0.05] = 3.0  # LOW_SPEED
+    vel = np.maximum(np.where(np.isfinite(speed), speed, CFG.assessment.speed_fallback), 1.0)
+    psi = 1e-4 * rng.standard_normal((w, n))
+    vy = (xi + psi) * vel
+    k = np.array([SLOPE[r % 4] for r in rows])[:, None] * (CFG.assessment.dry_baseline or 1e7)
+    F = -k * xi + 50.0 * rng.standard_normal((w, n))
+    M = np.array([M_AMP[r % 4] for r in rows])[:, None] * base + 500.0 * rng.standard_normal((w, n))
+    ya = 0.5 * rng.standard_normal((w, n))
     if nan and n:  # into the last rows (the ones reset later), so the others stay finite
-        k = rng.integers(0, n)
-        F[w - 1, k] = np.nan
-        ya[w - 1, (k + 1) % n] = np.inf
-        psi[w - 1, k] = -np.inf
+        j = rng.integers(0, n)
+        F[w - 1, j] = np.nan
+        ya[w - 1, (j + 1) % n] = np.inf
+        psi[w - 1, j] = -np.inf
     return F, M, vy, psi, ya, speed
 
 
@@ -113,7 +125,7 @@ def run_blocks(acfg, rng, *, alternate: bool = False):
         elif i == 9:
             rows = np.array([1])
         w = W if rows is None else len(rows)
-        args = inputs(rng, w, n, nan=i in (2, 9))
+        args = inputs(rng, w, n, nan=i in (2, 9), rows=rows)
         if alternate:
             ker.compiled = i % 2 == 0  # the kernel and the numpy code take turns on the same state
             ker.mean.compiled = ker.compiled
@@ -214,7 +226,7 @@ def test_measure_and_classify_match_reference(compiled, lk_name, name):
     ker = Classifier(acfg, FS, lk, compiled=True)
     assert ker.compiled and not ref.compiled
     rng = np.random.default_rng(5)
-    classes = set()
+    classes, bits = set(), 0
     for i, m_ref, _ in run_blocks(acfg, rng):
         mm = m_ref.mm
         mr, sr = ref.measure(mm)
@@ -230,7 +242,18 @@ def test_measure_and_classify_match_reference(compiled, lk_name, name):
             for f in ("mu", "cls", "confidence", "quality"):
                 close(getattr(b, f), getattr(a, f), f"block {i} {f}")
             classes |= set(a.cls.ravel().tolist())
-    assert 3 in classes and (lk is None or len(classes) >= 2)
+            bits |= int(np.bitwise_or.reduce(a.quality.ravel())) if a.quality.size else 0
+    # the inputs reach every class (with a table for the measure: an absolute slope reads dry) and the
+    # flags classify sets
+    if lk is None:
+        assert classes == {3}
+    elif acfg.method == "paper" or acfg.dry_baseline is not None:
+        assert classes == {0, 1, 2, 3}
+    else:
+        assert classes == {0, 3}
+    assert bits & (32 if lk is None else 16)  # UNCALIBRATED / LOW_SPEED
+    if lk is not None and acfg.method == "creep_slope" and acfg.dry_baseline is not None:
+        assert bits & 256  # LOW_EXCITATION (wet and below min_creepage_rms)
 
 
 @pytest.mark.parametrize("lk_name", ["shipped", "one-law", "paper"])
