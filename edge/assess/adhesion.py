@@ -611,17 +611,19 @@ class StackedAssessor:
 
     def _moments_compiled(self, F, M, vy_w, psi_w, yaw_acc, speed, rows) -> Moments | None:
         """moments() as one kernel call; None where the arguments are outside what the kernel takes."""
-        r = _row_index(rows, self.w, self._every)
-        ins = (F, M, vy_w, psi_w, yaw_acc)
-        if r is None or not all(isinstance(a, np.ndarray) and a.dtype == np.float64 for a in ins):
+        r = self._every if rows is None else _row_index(rows, self.w, self._every)
+        f64 = np.float64
+        try:  # float64 (W', N) arrays, all of one shape
+            shape = F.shape
+            same = F.dtype == M.dtype == vy_w.dtype == psi_w.dtype == yaw_acc.dtype == f64
+            same = same and shape == M.shape == vy_w.shape == psi_w.shape == yaw_acc.shape
+        except AttributeError:
             return None
-        if F.ndim != 2:
+        if r is None or not same or len(shape) != 2:
             return None
-        w, n = F.shape
+        w, n = shape
         vel_in = np.asarray(speed)
-        if r.shape[0] != w or vel_in.shape != (n,) or vel_in.dtype != np.float64:
-            return None
-        if any(a.shape != (w, n) for a in ins[1:]):
+        if r.shape[0] != w or vel_in.shape != (n,) or vel_in.dtype != f64:
             return None
         ncol = NCOL if self.fast is None else 2 * NCOL
         wn = w * n
@@ -629,8 +631,8 @@ class StackedAssessor:
         iout = np.empty(wn + w, dtype=np.int64)  # quality, then scratch
         keep: list = []
         rc = assess_kernel("ae_assess_moments")(
-            w, n, kptr(r), self._state_table(), *(kptr_in(a, keep) for a in ins), kptr_in(vel_in, keep),
-            kptr(out), kptr(iout),
+            w, n, kptr(r), self._state_table(), kptr_in(F, keep), kptr_in(M, keep), kptr_in(vy_w, keep),
+            kptr_in(psi_w, keep), kptr_in(yaw_acc, keep), kptr_in(vel_in, keep), kptr(out), kptr(iout),
         )  # fmt: skip
         if rc:  # rows out of range or repeated: nothing was touched, the reference says what is wrong
             return None

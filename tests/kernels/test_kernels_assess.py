@@ -124,6 +124,8 @@ def run_blocks(acfg, rng, *, alternate: bool = False):
             rows = np.array([2, 0])
         elif i == 9:
             rows = np.array([1])
+        elif i == 10:
+            rows = np.array([-1, 1])  # counted from the end, as numpy indexes
         w = W if rows is None else len(rows)
         args = inputs(rng, w, n, nan=i in (2, 9), rows=rows)
         if alternate:
