@@ -88,6 +88,8 @@ SERIES_KEYS = (
 class VehicleEstimator:
     """Pure numerics: knows nothing of CAN or Zenoh."""
 
+    POOL_ROWS = 1024  # ticks of pooling history appended before the kept rows are moved to the front
+
     def __init__(
         self,
         cfg: EdgeConfig,
@@ -203,7 +205,26 @@ class VehicleEstimator:
             gap = np.array(
                 [[self._gaps[(ws_list[i], w)] for w in src] for i, src in zip(rows, srcs, strict=True)]
             )
-            self._pool_groups.append((np.array(rows, dtype=np.int64), sp, gap))
+            self._pool_groups.append((np.array(rows, dtype=np.int64), sp, gap, gap > 0.0))
+        # the boxes of wheelset i (its box, its bogie's, its partner or its own box again) as node rows
+        self._ws_nodes = np.stack([self._row_w, self._row_b, self._row_p], axis=1)
+        self._force_cols = slice(I_F, I_M + 1) if I_M == I_F + 1 else [I_F, I_M]
+        only = self._kgroups[0] if len(self._kgroups) == 1 else None
+        self._kg_all = (only[1], only[2]) if only is not None and only[1] is not None else None
+        # what one segment's _run_stacked returns per wheelset (RMS and creepage only for the series)
+        self._part_keys = (
+            "lateral_force",
+            "yaw_moment",
+            "lateral_force_band",
+            "yaw_moment_band",
+            "mm",
+            "count",
+            "quality",
+            "yaw_accel",
+            "speed",
+        ) + (("lateral_force_rms", "yaw_moment_rms", "creepage") if self.keep_series else ())
+        self._ar_f = np.arange(64, dtype=float)
+        self._ar_i = np.arange(64, dtype=np.int64)
 
     def _measure_sources(self) -> dict[int, tuple[int, ...]]:
         """Which wheelsets' moments make up each wheelset's measure (``assessment.combine``)."""
@@ -250,7 +271,8 @@ class VehicleEstimator:
         self._sa.reset()
         self._reset_age = np.full(w, np.inf)  # ticks since the last reset (inf: never)
         self._start_age = np.zeros(w, dtype=np.int64)
-        self._pool_buf: np.ndarray | None = None
+        self._pbuf: np.ndarray | None = None  # pooling history (see _pool_write)
+        self._pend = 0
 
     # ------------------------------------------------------------------------------------------
     @property
@@ -569,19 +591,22 @@ class VehicleEstimator:
     # --- the stacked path: all wheelsets at once ------------------------------------------------
     def _process_stacked(self, block: AlignedBlock, n: int) -> list[AdhesionEstimate]:
         """All wheelsets at once: one conditioning call per segment, one stacked constant-gain run, one
-        band-pass and window update over all wheelsets' columns, one pooling, one classifier call."""
+        band-pass and window update over all wheelsets' columns, one pooling, one classifier call.
+
+        Without ``keep_series`` the measure, mu, class and confidence (pure per-tick functions of the
+        pooled moments) are computed at the output ticks only; every stateful stage runs every tick."""
         t = np.asarray(block.t, dtype=float)
-        data, bad, held, restart = self._node_masks_stacked(block, n)
+        data, restart, wsm = self._node_masks_stacked(block, n)
         speed = self._speed(block, n)
         names = self.node_names
-        ws_restart = restart[self._row_w] | restart[self._row_b] | restart[self._row_p]
+        ws_restart = wsm[2]
         any_restart = restart.any(axis=0)
-        cuts = [0, *np.flatnonzero(any_restart[1:]) + 1, n] if any_restart[1:].any() else [0, n]
+        cuts = [0, *(np.flatnonzero(any_restart[1:]) + 1).tolist(), n] if any_restart[1:].any() else [0, n]
         segs = []
         for s_, e in zip(cuts[:-1], cuts[1:], strict=True):
             if any_restart[s_]:
                 self.conditioner.reset([k for j, k in enumerate(names) if restart[j, s_]])
-            raw = self.conditioner.vehicle_axes_stacked(data[:, s_:e], names)
+            raw = self.conditioner.vehicle_axes_stacked(data if e - s_ == n else data[:, s_:e], names)
             filt = self.conditioner.filter(raw)
             sig = self.conditioner.wheelsets(filt, self._pair_list)
             segs.append(self._run_stacked(ws_restart[:, s_], sig, speed[s_:e]))
@@ -590,48 +615,81 @@ class VehicleEstimator:
         else:
             parts = {k: np.concatenate([g[k] for g in segs], axis=0 if k == "speed" else 1) for k in segs[0]}
         # MISSING where either box of a wheelset had no usable sample, HELD where either was held
-        badw = bad[self._row_w] | bad[self._row_b] | bad[self._row_p]
-        heldw = held[self._row_w] | held[self._row_b] | held[self._row_p]
+        badw, heldw = wsm[0], wsm[1]
         q = parts["quality"]
-        q[badw] |= int(Quality.MISSING)
-        q[heldw] |= int(Quality.HELD)
+        if badw.any():
+            q[badw] |= int(Quality.MISSING)
+        if heldw.any():
+            q[heldw] |= int(Quality.HELD)
         parts["bad"] = badw
-        res = self._assess_stacked(parts, block, t, n)
-        return self._emit_stacked(res, t)
+        idx = self._emit_ticks(t)
+        if self.keep_series:
+            return self._emit_stacked(self._assess_stacked(parts, block, t, n, None), t, idx, False)
+        if idx.size == 0:  # no output instant in this block: only the pooling history moves on
+            if self._pool_sources:
+                self._pool_write(parts, block, n)
+            return []
+        sub = idx.size < n
+        res = self._assess_stacked(parts, block, t, n, idx if sub else None)
+        return self._emit_stacked(res, t, idx, sub)
+
+    def _emit_ticks(self, t: np.ndarray) -> np.ndarray:
+        """Indices of the ticks whose absolute index is a multiple of the stride (the output instants)."""
+        return np.flatnonzero(np.rint(t / self.dt).astype(np.int64) % self.stride == 0)
 
     def _node_masks_stacked(self, block: AlignedBlock, n: int):
-        """(nodes, N, 6) data (bad samples zeroed), (nodes, N) bad, held and restart masks."""
+        """(nodes, N, 6) data (bad samples zeroed), (nodes, N) restart mask, and (3, W, N) per wheelset:
+        bad (either box), held (either box), restart (either box)."""
         names = self.node_names
-        blk_reset = block.reset if block.reset.shape[0] == n else np.zeros(n, dtype=bool)
-        xs = []
-        for name in names:
-            x = block.data.get(name)
-            xs.append(np.full((n, 6), np.nan) if x is None else x)
-        x = np.stack(xs)
-        b = ~np.all(np.isfinite(x), axis=2)
+        k = len(names)
+        xs = [block.data.get(name) for name in names]
+        if any(x is None for x in xs):
+            xs = [np.full((n, 6), np.nan) if x is None else x for x in xs]
+        x = np.concatenate(xs).reshape(k, n, 6)
         quals = [block.quality.get(name) for name in names]
-        if all(qq is not None for qq in quals):
-            qa = np.stack([np.asarray(qq) for qq in quals]).astype(np.int64)
-        else:
-            qa = np.stack(
-                [
-                    np.zeros(n, dtype=np.int64) if qq is None else np.asarray(qq).astype(np.int64)
-                    for qq in quals
-                ]
-            )
+        if any(qq is None for qq in quals):
+            quals = [np.zeros(n, dtype=np.int64) if qq is None else qq for qq in quals]
+        qa = np.concatenate(quals).reshape(k, n)
+        if qa.dtype.kind not in "iu":
+            qa = qa.astype(np.int64)
+        m3 = np.empty((3, k, n), dtype=bool)  # bad, held, restart per node
+        b, held, r = m3[0], m3[1], m3[2]
+        np.logical_not(np.isfinite(x).all(axis=2), out=b)
         b |= (qa & int(Quality.MISSING)) != 0
-        held = (qa & int(Quality.HELD)) != 0
-        prev = np.concatenate([self._node_bad_rows[:, None], b[:, :-1]], axis=1)
-        r = (prev & ~b) | blk_reset[None, :]
+        np.not_equal(qa & int(Quality.HELD), 0, out=held)
+        # a node restarts at its first good tick after a bad one, and every node at a block reset
+        np.logical_not(b, out=r)
+        r[:, 1:] &= b[:, :-1]
+        r[:, 0] &= self._node_bad_rows
+        if block.reset.shape[0] == n:
+            r |= np.asarray(block.reset, dtype=bool)
         self._node_bad_rows = b[:, -1].copy()
-        return np.where(b[:, :, None], 0.0, x), b, held, r
+        if b.any():
+            x[b] = 0.0
+        return x, r, m3[:, self._ws_nodes].any(axis=2)
 
     def _run_stacked(self, restart: np.ndarray, sig, speed: np.ndarray) -> dict[str, np.ndarray]:
         """Kalman filter + windowed moments of all wheelsets over one segment (see _run_wheelset);
         a wheelset whose filter diverges here, or with a time-varying filter, takes _run_one."""
         w, n = sig.vy_w.shape
-        for i in np.flatnonzero(restart).tolist():
-            self._reset_row(i)
+        if restart.any():
+            for i in np.flatnonzero(restart).tolist():
+                self._reset_row(i)
+        if self._kg_all is not None:
+            # the usual case: one constant-gain group of all wheelsets; on a divergence the state goes
+            # back to before this segment and the general path below takes it (the same run again)
+            kg, acc = self._kg_all
+            z = np.concatenate([sig.z, sig.yaw_acc_w[:, :, None]], axis=2) if acc else sig.z
+            saved = (kg.xi.copy(), kg.x.copy(), kg.u_prev.copy(), kg.has_prev.copy())
+            x = kg.run(sig.u, z)
+            if (np.abs(x[:, :, self._force_cols]) <= self.cfg.estimator.divergence_limit).all():
+                return self._moments_rows(slice(None), x, sig.vy_w, sig.z, sig.yaw_acc_w, speed, n)
+            for dst, src in zip((kg.xi, kg.x, kg.u_prev, kg.has_prev), saved, strict=True):
+                np.copyto(dst, src)
+        return self._run_stacked_general(sig, speed, w, n)
+
+    def _run_stacked_general(self, sig, speed: np.ndarray, w: int, n: int) -> dict[str, np.ndarray]:
+        """_run_stacked with several Kalman groups, time-varying filters or a divergence."""
         x = np.empty((w, n, 6))
         single: list[int] = []
         saved = []
@@ -663,10 +721,12 @@ class VehicleEstimator:
         if ok is None or ok:
             out = self._moments_rows(sel, x[sel], sig.vy_w[sel], sig.z[sel], sig.yaw_acc_w[sel], speed, n)
         if single:
+            keys = self._part_keys
             full: dict[str, np.ndarray] = {}
             for i in single:
                 one = self._run_one(i, sig, speed)
-                for k, v in one.items():
+                for k in keys:
+                    v = one[k]
                     if k not in full:
                         full[k] = v if k == "speed" else np.empty((w, *v.shape), dtype=v.dtype)
                     if k != "speed":
@@ -692,7 +752,8 @@ class VehicleEstimator:
         self._start_age[i] = 0
 
     def _moments_rows(self, sel, x, vy_w, z, yaw_acc_w, speed, n) -> dict[str, np.ndarray]:
-        """Windowed moments and flags of the rows ``sel`` whose filters did not diverge (stacked)."""
+        """Windowed moments and flags of the rows ``sel`` whose filters did not diverge (stacked); the
+        RMS and creepage series only with ``keep_series`` (the estimates take their RMS from ``mm``)."""
         mom = self._sa.moments(
             x[:, :, I_F],
             x[:, :, I_M],
@@ -703,26 +764,36 @@ class VehicleEstimator:
             rows=None if isinstance(sel, slice) else sel,
         )
         q = mom.quality
-        age = self._reset_age[sel][:, None] + np.arange(n, dtype=float)
-        q[age < self.window_len] |= int(Quality.RESET)
-        last = age[:, -1]
-        self._reset_age[sel] = np.where(np.isfinite(last), np.floor(last) + 1.0, np.inf)
+        ra = self._reset_age[sel]
+        if (ra < self.window_len).any():  # a restart within the last window: RESET while age < window
+            age = ra[:, None] + self._ticks_f(n)
+            q[age < self.window_len] |= int(Quality.RESET)
+        # ages are whole ticks (or inf): floor(age[-1]) + 1 = age + n exactly
+        self._reset_age[sel] = ra + n
         self._start_age[sel] += n
         mm = mom.mm
-        return {
+        out = {
             "lateral_force": x[:, :, I_F],
             "yaw_moment": x[:, :, I_M],
             "lateral_force_band": mom.lateral_force,
             "yaw_moment_band": mom.yaw_moment,
-            "lateral_force_rms": np.sqrt(mm[:, :, 0]),
-            "yaw_moment_rms": np.sqrt(mm[:, :, 1]),
             "mm": mm,
             "count": mom.count,
             "quality": q,
-            "creepage": vy_w / np.maximum(mom.speed, 1.0) - z[:, :, 3],
             "yaw_accel": yaw_acc_w,
             "speed": mom.speed,
         }
+        if self.keep_series:
+            out["lateral_force_rms"] = np.sqrt(mm[:, :, 0])
+            out["yaw_moment_rms"] = np.sqrt(mm[:, :, 1])
+            out["creepage"] = vy_w / np.maximum(mom.speed, 1.0) - z[:, :, 3]
+        return out
+
+    def _ticks_f(self, n: int) -> np.ndarray:
+        """0.0 .. n-1 (float), cached."""
+        if self._ar_f.shape[0] < n:
+            self._ar_f = np.arange(max(n, 2 * self._ar_f.shape[0]), dtype=float)
+        return self._ar_f[:n]
 
     def _run_one(self, i: int, sig, speed: np.ndarray) -> dict[str, np.ndarray]:
         """One wheelset row over one segment with the divergence guard (the reference's
@@ -824,83 +895,76 @@ class VehicleEstimator:
             "speed": res["speed"],
         }
 
-    def _pool_buffer(self, parts: dict, block: AlignedBlock, n: int) -> np.ndarray | None:
-        """(sources, kept + N, cols + 3) rows [moments, use, count, RESET bit] of the pooled sources, the
-        last ``_pool_keep`` ticks of earlier blocks first (see _pool_rows)."""
-        if not self._pool_sources:
-            return None
+    def _pool_write(self, parts: dict, block: AlignedBlock, n: int) -> int:
+        """Append this block's rows of the pooled sources to the history ``_pbuf`` (sources, capacity,
+        cols + 3): [moments, use, count, RESET bit] with every column zero where the source is not in
+        use (so a pooled read is a plain sum / max / or over the sources; the same values as the
+        reference's products with the use flag). Rows [pend - keep, pend) are the last ``_pool_keep``
+        ticks before this block (zero rows before the first tick and before a reset). Returns the row
+        of this block's first tick."""
+        keep = self._pool_keep
+        mm = parts["mm"]
+        c = mm.shape[2]
+        buf = self._pbuf
+        if buf is None or buf.shape[2] != c + 3 or keep + n > buf.shape[1]:
+            grown = np.zeros((len(self._pool_sources), keep + max(n, self.POOL_ROWS), c + 3))
+            if buf is not None and buf.shape[2] == c + 3:
+                grown[:, :keep] = buf[:, self._pend - keep : self._pend]
+            self._pbuf = buf = grown
+            self._pend = keep
+        elif self._pend + n > buf.shape[1]:  # full: the kept rows to the front
+            buf[:, :keep] = buf[:, self._pend - keep : self._pend]
+            self._pend = keep
+        p0 = self._pend
+        new = buf[:, p0 : p0 + n]
         p = self._pool_src_rows
-        mm = parts["mm"][p]
-        ok = ~parts["bad"][p] & np.all(np.isfinite(mm), axis=2)
-        rows = np.concatenate(
-            [
-                np.nan_to_num(mm),
-                ok[:, :, None],
-                parts["count"][p][:, :, None],
-                (parts["quality"][p] & int(Quality.RESET))[:, :, None],
-            ],
-            axis=2,
-        ).astype(float)
-        tail = self._pool_buf
-        buf = rows if tail is None or tail.shape[2] != rows.shape[2] else np.concatenate([tail, rows], axis=1)
-        blk_reset = block.reset if block.reset.shape[0] == n else np.zeros(n, dtype=bool)
-        if blk_reset.any():
-            r_last = int(np.flatnonzero(blk_reset)[-1])
-            buf[:, : buf.shape[1] - n + r_last, -3] = 0.0  # nothing from before a reset
-        self._pool_buf = buf[:, -self._pool_keep :] if self._pool_keep else buf[:, :0]
-        return buf
+        mmp = mm[p]
+        use = np.isfinite(mmp).all(axis=2)
+        use &= ~parts["bad"][p]
+        new[:, :, :c] = 0.0
+        np.copyto(new[:, :, :c], mmp, where=use[:, :, None])
+        new[:, :, c] = use
+        np.multiply(parts["count"][p], use, out=new[:, :, c + 1])
+        np.multiply(parts["quality"][p] & int(Quality.RESET), use, out=new[:, :, c + 2])
+        if block.reset.shape[0] == n and block.reset.any():
+            r_last = int(np.flatnonzero(block.reset)[-1])
+            buf[:, p0 - keep : p0 + r_last] = 0.0  # nothing from before a reset (long gap, time backwards)
+        self._pend = p0 + n
+        return p0
 
     def _assess_stacked(
-        self, parts: dict, block: AlignedBlock, t: np.ndarray, n: int
+        self, parts: dict, block: AlignedBlock, t: np.ndarray, n: int, idx: np.ndarray | None
     ) -> dict[str, np.ndarray]:
-        """Pooled moments, measure, mu, class and confidence of all wheelsets (see _assess)."""
-        w = len(self.pairs)
-        q = parts["quality"].copy()
-        badw = parts["bad"].copy()
-        buf = self._pool_buffer(parts, block, n)
-        mm_all = parts["mm"]
-        count_all = parts["count"]
-        if self._own_rows and not self._pool_groups:
-            mm, count, n_used = mm_all, count_all, np.ones((w, n))
-        else:
-            mm = mm_all.copy()
-            count = count_all.copy()
-            n_used = np.ones((w, n))
-            v = np.maximum(np.asarray(parts["speed"], dtype=float), self._v_min)
-            m = buf.shape[1] - n
-            ar = np.arange(n)
-            for rows, sp, gap in self._pool_groups:
-                g = gap[:, :, None]
-                d = np.minimum(np.rint(g / v / self.dt).astype(np.int64), self._pool_keep)
-                idx = m + ar - np.where(g > 0.0, d, 0)
-                r = buf[sp[:, :, None], np.maximum(idx, 0)]  # (W', S, N, cols + 3)
-                r[..., -3] = np.where(idx < 0, 0.0, r[..., -3])  # before the kept history: no data
-                use = r[..., -3]
-                acc = 0
-                for s_ in range(sp.shape[1]):
-                    acc = acc + r[:, s_, :, :-3] * r[:, s_, :, -3:-2]
-                cnt = np.max(np.where(use > 0, r[..., -2], 0), axis=1)
-                used = use.sum(axis=1)
-                badw[rows] |= used == 0
-                reset_any = np.zeros((len(rows), n), dtype=np.int64)
-                for s_ in range(sp.shape[1]):
-                    reset_any |= np.where(use[:, s_] > 0, r[:, s_, :, -1].astype(np.int64), 0)
-                qg = q[rows] | reset_any
-                qg[cnt < self.window_len] |= int(Quality.WARMUP)
-                q[rows] = qg
-                mm[rows] = acc
-                count[rows] = cnt
-                n_used[rows] = used
+        """Pooled moments, measure, mu, class and confidence of all wheelsets (see _assess), at the ticks
+        ``idx`` (None: every tick); the pooling history is written for every tick."""
+        p0 = self._pool_write(parts, block, n) if self._pool_sources else 0
+        sub = idx is not None
+        q = parts["quality"][:, idx] if sub else parts["quality"]
+        badw = parts["bad"][:, idx] if sub else parts["bad"]
+        mm = parts["mm"][:, idx] if sub else parts["mm"]
+        count = parts["count"][:, idx] if sub else parts["count"]
+        if self._pool_groups:
+            ticks = idx if sub else self._ticks_i(n)
+            mm, count, n_used = self._pool_read(parts["speed"][ticks], p0 + ticks, q, badw, mm, count)
+            xi_rms = np.sqrt(mm[:, :, 3] / np.maximum(n_used, 1.0))
+        else:  # every wheelset on its own moments: one source in use (x / 1.0 is x)
+            xi_rms = np.sqrt(mm[:, :, 3])
         measure, spread = self.classifier.measure(mm)
-        xi_rms = np.sqrt(mm[:, :, 3] / np.maximum(n_used, 1.0))
         res = self.classifier.classify(measure, spread, count, q, creepage_rms=xi_rms)
         r = dict(parts)
         r["measure"] = res.measure
-        r["mu"] = np.where(badw, np.nan, res.mu)
-        r["cls"] = np.where(badw, 3, res.cls)
-        r["confidence"] = np.where(badw, 0.0, res.confidence)
+        if badw.any():
+            r["mu"] = np.where(badw, np.nan, res.mu)
+            r["cls"] = np.where(badw, 3, res.cls)
+            r["confidence"] = np.where(badw, 0.0, res.confidence)
+        else:
+            r["mu"], r["cls"], r["confidence"] = res.mu, res.cls, res.confidence
         r["quality"] = res.quality
         r["creepage_rms"] = xi_rms
+        if sub:
+            for k in ("lateral_force_band", "yaw_moment_band", "mm"):
+                r[k] = parts[k][:, idx]
+            r["speed"] = parts["speed"][idx]
         if self.keep_series:
             for i, ws in enumerate(self.wheelsets):
                 one = {k: r[k][i] for k in SERIES_KEYS if k not in ("t", "speed")}
@@ -909,21 +973,66 @@ class VehicleEstimator:
                 self._chunks[ws].append(one)
         return r
 
-    def _emit_stacked(self, r: dict[str, np.ndarray], t: np.ndarray) -> list[AdhesionEstimate]:
-        """One estimate per wheelset at each tick whose absolute index is a multiple of the stride."""
-        k_abs = np.rint(t / self.dt).astype(np.int64)
-        idx = np.flatnonzero(k_abs % self.stride == 0)
+    def _ticks_i(self, n: int) -> np.ndarray:
+        """0 .. n-1 (int64), cached."""
+        if self._ar_i.shape[0] < n:
+            self._ar_i = np.arange(max(n, 2 * self._ar_i.shape[0]), dtype=np.int64)
+        return self._ar_i[:n]
+
+    def _pool_read(self, speed, rows_at, q, badw, mm_own, count_own):
+        """The pooled moments, counts and sources in use of every wheelset at the ticks whose history rows
+        are ``rows_at`` (speed at those ticks); ORs the pooled sources' RESET and WARMUP into ``q`` and
+        marks ``badw`` where no source has data (both in place). Wheelsets measured on their own moments
+        keep ``mm_own`` / ``count_own``."""
+        buf = self._pbuf
+        cap, c3 = buf.shape[1], buf.shape[2]
+        c = c3 - 3
+        flat = buf.reshape(-1, c3)
+        v = np.maximum(speed, self._v_min)
+        keep = self._pool_keep
+        out = None
+        for rows, sp, gap, ahead in self._pool_groups:
+            # a source ahead is read as it was when it ran over this rail: gap / speed ticks before
+            d = np.minimum(np.rint(gap[:, :, None] / v / self.dt).astype(np.int64), keep)
+            at = (sp * cap)[:, :, None] + rows_at - np.where(ahead[:, :, None], d, 0)
+            r = flat[at]  # (W', S, N', cols + 3)
+            acc = 0.0 + r[:, 0, :, :c]
+            used = r[:, 0, :, c].copy()
+            cnt = r[:, 0, :, c + 1].copy()
+            rbits = r[:, 0, :, c + 2].astype(np.int64)
+            for s_ in range(1, sp.shape[1]):
+                acc += r[:, s_, :, :c]
+                used += r[:, s_, :, c]
+                np.maximum(cnt, r[:, s_, :, c + 1], out=cnt)
+                rbits |= r[:, s_, :, c + 2].astype(np.int64)
+            rbits[cnt < self.window_len] |= int(Quality.WARMUP)
+            if out is None and len(rows) == q.shape[0]:  # one group of all wheelsets (the usual case)
+                q |= rbits
+                badw |= used == 0
+                return acc, cnt, used
+            if out is None:
+                out = (mm_own.copy(), count_own.copy(), np.ones(q.shape))
+            q[rows] |= rbits
+            badw[rows] |= used == 0
+            out[0][rows], out[1][rows], out[2][rows] = acc, cnt, used
+        return out
+
+    def _emit_stacked(
+        self, r: dict[str, np.ndarray], t: np.ndarray, idx: np.ndarray, sub: bool
+    ) -> list[AdhesionEstimate]:
+        """One estimate per wheelset at each tick ``idx`` (``sub``: ``r`` holds those ticks only)."""
         if idx.size == 0:
             return []
-        cols = {k: r[k][:, idx].tolist() for k in _EMIT_KEYS if k != "speed"}
-        speed = r["speed"][idx].tolist()
-        lf, ym, lfr, ymr = (
-            cols["lateral_force_band"],
-            cols["yaw_moment_band"],
-            cols["lateral_force_rms"],
-            cols["yaw_moment_rms"],
-        )
-        me, mu, cl, co, qu = cols["measure"], cols["mu"], cols["cls"], cols["confidence"], cols["quality"]
+        at = slice(None) if sub else idx
+        lf = r["lateral_force_band"][:, at].tolist()
+        ym = r["yaw_moment_band"][:, at].tolist()
+        if "lateral_force_rms" in r:
+            lfr, ymr = r["lateral_force_rms"][:, at].tolist(), r["yaw_moment_rms"][:, at].tolist()
+        else:
+            mm = r["mm"][:, at]
+            lfr, ymr = np.sqrt(mm[:, :, 0]).tolist(), np.sqrt(mm[:, :, 1]).tolist()
+        me, mu, cl, co, qu = (r[k][:, at].tolist() for k in ("measure", "mu", "cls", "confidence", "quality"))
+        speed = r["speed"][at].tolist()
         out: list[AdhesionEstimate] = []
         wss = self.wheelsets
         for j, ti in enumerate(t[idx].tolist()):
