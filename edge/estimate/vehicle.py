@@ -43,6 +43,7 @@ import logging
 
 import numpy as np
 
+import edge.kernels as kernels
 from edge.assess.adhesion import CLASS_CODES, Assessor, Classifier, StackedAssessor
 from edge.assess.calibration import Lookup, load_lookup
 from edge.config import EdgeConfig
@@ -97,9 +98,12 @@ class VehicleEstimator:
         keep_series: bool = False,
         lookup: Lookup | None = None,
         stacked: bool = True,
+        compiled: bool | None = None,
     ) -> None:
         """``stacked=False``: the per-wheelset reference path (one filter and assessor object per
-        wheelset, as before the stacked path); the same estimates, several times the CPU per call."""
+        wheelset, as before the stacked path); the same estimates, several times the CPU per call.
+        ``compiled``: the stacked path's pooling by the compiled kernel (edge/kernels/src/vehicle.c)
+        instead of its numpy reference (None: ``ADHESION_EDGE_KERNELS``, see :func:`kernels.wanted`)."""
         self.cfg = cfg
         self.stacked = stacked
         self.dt = cfg.align.step
@@ -161,6 +165,7 @@ class VehicleEstimator:
         }
         self._v_min = max(cfg.assessment.min_speed, 1.0)  # m/s: the slowest speed a delay is computed for
         self._pool_keep = int(np.ceil(max([0.0, *self._gaps.values()]) / self._v_min / self.dt))
+        self._compiled = kernels.wanted(compiled)  # decided once (see edge.kernels)
         self._init_stacked()
         self.reset()
 
@@ -223,8 +228,32 @@ class VehicleEstimator:
             "yaw_accel",
             "speed",
         ) + (("lateral_force_rms", "yaw_moment_rms", "creepage") if self.keep_series else ())
+        if self._compiled:
+            self._init_kernels()
         self._ar_f = np.arange(64, dtype=float)
         self._ar_i = np.arange(64, dtype=np.int64)
+
+    def _init_kernels(self) -> None:
+        """The pooling kernels and their fixed tables: every wheelset with pooled sources as one row
+        (its row, its sources' positions in the history (-1: none), their gaps)."""
+        F64, I64, DBL = kernels.F64, kernels.I64, kernels.DBL
+        self._k_write = kernels.function("ae_vehicle_pool_write", [I64] * 7 + [F64] * 5 + [I64, F64])
+        self._k_read = kernels.function(
+            "ae_vehicle_pool_read", [I64] * 6 + [F64] * 5 + [DBL] * 3 + [I64] + [F64] * 6
+        )
+        smax = max((sp.shape[1] for _, sp, _, _ in self._pool_groups), default=0)
+        p = sum(len(rows) for rows, _, _, _ in self._pool_groups)
+        self._k_prow = np.empty(p, dtype=np.int64)
+        self._k_psrc = np.full((p, smax), -1, dtype=np.int64)
+        self._k_pgap = np.zeros((p, smax))
+        j = 0
+        for rows, sp, gap, _ in self._pool_groups:
+            g = len(rows)
+            self._k_prow[j : j + g] = rows
+            self._k_psrc[j : j + g, : sp.shape[1]] = sp
+            self._k_pgap[j : j + g, : sp.shape[1]] = gap
+            j += g
+        self._k_src = np.ascontiguousarray(self._pool_src_rows, dtype=np.int64)
 
     def _measure_sources(self) -> dict[int, tuple[int, ...]]:
         """Which wheelsets' moments make up each wheelset's measure (``assessment.combine``)."""
@@ -916,6 +945,26 @@ class VehicleEstimator:
             buf[:, :keep] = buf[:, self._pend - keep : self._pend]
             self._pend = keep
         p0 = self._pend
+        self._pend = p0 + n
+        r_last = (
+            int(np.flatnonzero(block.reset)[-1]) if block.reset.shape[0] == n and block.reset.any() else -1
+        )
+        if self._compiled:
+            ptr = kernels.ptr
+            # contiguous copies where needed, held in names until the call returns (a pointer does
+            # not keep its array alive)
+            mm_c = np.ascontiguousarray(mm, dtype=float)
+            bad_c = np.ascontiguousarray(parts["bad"], dtype=bool)
+            count_c = np.ascontiguousarray(parts["count"], dtype=float)
+            qual_c = np.ascontiguousarray(parts["quality"], dtype=np.int64)
+            rc = self._k_write(
+                len(self._pool_sources), n, c, buf.shape[1], p0, keep, r_last,
+                ptr(mm_c), ptr(bad_c, np.bool_), ptr(count_c), ptr(qual_c, np.int64),
+                ptr(self._k_src, np.int64), int(Quality.RESET), ptr(buf),
+            )  # fmt: skip
+            if rc:
+                raise RuntimeError(f"ae_vehicle_pool_write returned {rc}")
+            return p0
         new = buf[:, p0 : p0 + n]
         p = self._pool_src_rows
         mmp = mm[p]
@@ -926,10 +975,8 @@ class VehicleEstimator:
         new[:, :, c] = use
         np.multiply(parts["count"][p], use, out=new[:, :, c + 1])
         np.multiply(parts["quality"][p] & int(Quality.RESET), use, out=new[:, :, c + 2])
-        if block.reset.shape[0] == n and block.reset.any():
-            r_last = int(np.flatnonzero(block.reset)[-1])
+        if r_last >= 0:
             buf[:, p0 - keep : p0 + r_last] = 0.0  # nothing from before a reset (long gap, time backwards)
-        self._pend = p0 + n
         return p0
 
     def _assess_stacked(
@@ -987,9 +1034,28 @@ class VehicleEstimator:
         buf = self._pbuf
         cap, c3 = buf.shape[1], buf.shape[2]
         c = c3 - 3
+        keep = self._pool_keep
+        if self._compiled and q.flags.c_contiguous and badw.flags.c_contiguous and q.dtype == np.int64:
+            w, m = q.shape
+            if len(self._k_prow) == w:
+                out = (np.empty((w, m, c)), np.empty((w, m)), np.empty((w, m)))
+            else:
+                out = (np.array(mm_own, dtype=float), np.array(count_own, dtype=float), np.ones((w, m)))
+            ptr = kernels.ptr
+            at_c = np.ascontiguousarray(rows_at, dtype=np.int64)
+            speed_c = np.ascontiguousarray(speed, dtype=float)
+            rc = self._k_read(
+                len(self._k_prow), self._k_psrc.shape[1], m, c, cap, keep,
+                ptr(self._k_prow, np.int64), ptr(self._k_psrc, np.int64), ptr(self._k_pgap),
+                ptr(at_c, np.int64), ptr(speed_c), self._v_min, self.dt, float(self.window_len),
+                int(Quality.WARMUP), ptr(buf), ptr(out[0]), ptr(out[1]), ptr(out[2]),
+                ptr(q, np.int64), ptr(badw, np.bool_),
+            )  # fmt: skip
+            if rc:
+                raise RuntimeError(f"ae_vehicle_pool_read returned {rc}")
+            return out
         flat = buf.reshape(-1, c3)
         v = np.maximum(speed, self._v_min)
-        keep = self._pool_keep
         out = None
         for rows, sp, gap, ahead in self._pool_groups:
             # a source ahead is read as it was when it ran over this rail: gap / speed ticks before
