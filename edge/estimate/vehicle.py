@@ -241,6 +241,10 @@ class VehicleEstimator:
         self._k_read = kernels.function(
             "ae_vehicle_pool_read", [I64] * 6 + [F64] * 5 + [DBL] * 3 + [I64] + [F64] * 6
         )
+        self._k_masks = kernels.function(
+            "ae_vehicle_node_masks", [I64] * 3 + [F64] * 5 + [I64] * 2 + [F64] * 4
+        )
+        self._k_ws_nodes = np.ascontiguousarray(self._ws_nodes, dtype=np.int64)
         smax = max((sp.shape[1] for _, sp, _, _ in self._pool_groups), default=0)
         p = sum(len(rows) for rows, _, _, _ in self._pool_groups)
         self._k_prow = np.empty(p, dtype=np.int64)
@@ -678,6 +682,8 @@ class VehicleEstimator:
         quals = [block.quality.get(name) for name in names]
         if any(qq is None for qq in quals):
             quals = [np.zeros(n, dtype=np.int64) if qq is None else qq for qq in quals]
+        if self._compiled and x.dtype == np.float64:
+            return self._node_masks_kernel(block, x, quals, n)
         qa = np.concatenate(quals).reshape(k, n)
         if qa.dtype.kind not in "iu":
             qa = qa.astype(np.int64)
@@ -696,6 +702,26 @@ class VehicleEstimator:
         if b.any():
             x[b] = 0.0
         return x, r, m3[:, self._ws_nodes].any(axis=2)
+
+    def _node_masks_kernel(self, block: AlignedBlock, x: np.ndarray, quals: list, n: int):
+        """_node_masks_stacked by the compiled kernel (the same masks, x zeroed in place)."""
+        k, w = x.shape[0], len(self.pairs)
+        qa = np.concatenate(quals, dtype=np.int64, casting="unsafe")  # the reference's astype(int64)
+        m3 = np.empty((3, k, n), dtype=bool)
+        wsm = np.empty((3, w, n), dtype=bool)
+        prev = self._node_bad_rows.copy()  # a new array each call, as the reference keeps b[:, -1]
+        reset = np.ascontiguousarray(block.reset, dtype=bool) if block.reset.shape[0] == n else None
+        ptr = kernels.ptr
+        rc = self._k_masks(
+            k, n, w, ptr(x), ptr(qa, np.int64), ptr(prev, np.bool_),
+            None if reset is None else ptr(reset, np.bool_), ptr(self._k_ws_nodes, np.int64),
+            int(Quality.MISSING), int(Quality.HELD), ptr(m3[0], np.bool_), ptr(m3[1], np.bool_),
+            ptr(m3[2], np.bool_), ptr(wsm, np.bool_),
+        )  # fmt: skip
+        if rc:
+            raise RuntimeError(f"ae_vehicle_node_masks returned {rc}")
+        self._node_bad_rows = prev
+        return x, m3[2], wsm
 
     def _run_stacked(self, restart: np.ndarray, sig, speed: np.ndarray) -> dict[str, np.ndarray]:
         """Kalman filter + windowed moments of all wheelsets over one segment (see _run_wheelset);
@@ -1040,7 +1066,11 @@ class VehicleEstimator:
             if len(self._k_prow) == w:
                 out = (np.empty((w, m, c)), np.empty((w, m)), np.empty((w, m)))
             else:
-                out = (np.array(mm_own, dtype=float), np.array(count_own, dtype=float), np.ones((w, m)))
+                out = (
+                    np.array(mm_own, float, order="C"),
+                    np.array(count_own, float, order="C"),
+                    np.ones((w, m)),
+                )
             ptr = kernels.ptr
             at_c = np.ascontiguousarray(rows_at, dtype=np.int64)
             speed_c = np.ascontiguousarray(speed, dtype=float)

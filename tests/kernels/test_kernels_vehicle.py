@@ -212,3 +212,45 @@ def test_pool_kernels_on_random_moments(cfg, compiled):
         np.testing.assert_array_equal(ests[0]._pbuf[:, : ests[0]._pend], ests[1]._pbuf[:, : ests[1]._pend])
         for a, b in zip(*got, strict=True):
             np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("qdtype", [np.uint8, np.int64])
+def test_node_masks_kernel_on_random_blocks(cfg, compiled, qdtype):
+    """_node_masks_stacked alone over successive blocks: NaN and inf samples, MISSING and HELD bits,
+    block resets, a node absent from some blocks, 1-tick blocks (the restart at a block's first tick
+    reads the previous block's last)."""
+    rng = np.random.default_rng(4)
+    ests = [VehicleEstimator(cfg, compiled=flag) for flag in (False, True)]
+    names = ests[0].node_names
+    bits = np.array([0, 0, 0, int(Quality.HELD), int(Quality.MISSING), 3], dtype=qdtype)
+    for call in range(80):
+        n = int(rng.choice([1, 2, 10, 40]))
+        data = {k: rng.normal(size=(n, 6)) for k in names}
+        for v in data.values():
+            v[rng.random((n, 6)) < 0.03] = rng.choice([np.nan, np.inf, -np.inf])
+        quality = {k: rng.choice(bits, size=n) for k in names}
+        if call % 7 == 3:
+            gone = names[int(rng.integers(0, len(names)))]
+            del data[gone], quality[gone]
+        reset = rng.random(n) < 0.05
+        blk = AlignedBlock(
+            t=np.arange(n) * 0.005, data=data, quality=quality, speed=np.full(n, 20.0), reset=reset
+        )
+        (x0, r0, w0), (x1, r1, w1) = (est._node_masks_stacked(blk, n) for est in ests)
+        np.testing.assert_array_equal(x0, x1)
+        np.testing.assert_array_equal(r0, r1)
+        np.testing.assert_array_equal(w0, w1)
+        np.testing.assert_array_equal(ests[0]._node_bad_rows, ests[1]._node_bad_rows)
+    assert ests[1]._compiled and not ests[0]._compiled
+
+
+@pytest.mark.parametrize("combine", ["bogie", "trailing", "own"])
+def test_pooling_kernel_for_each_combine(cfg, sim_run, compiled, combine):
+    # own and pooled wheelsets side by side ("trailing"), sources on both bogies ("bogie")
+    c = dataclasses.replace(cfg, assessment=dataclasses.replace(cfg.assessment, combine=combine))
+    blk = _faulty(c, sim_run)
+    for keep_series in (False, True):
+        blocks = _split(blk, _cuts(len(blk), 11, sizes=(1, 10, 10, 40, 400)))
+        _, ref = _run(c, blocks, keep_series=keep_series, compiled=False)
+        _, new = _run(c, blocks, keep_series=keep_series, compiled=True)
+        _same(ref, new)

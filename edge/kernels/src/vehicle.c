@@ -103,3 +103,47 @@ int ae_vehicle_pool_read(int64_t p_count, int64_t smax, int64_t m, int64_t c, in
     }
     return 0;
 }
+
+/* The input masks of one block (VehicleEstimator._node_masks_stacked): x (K, n, 6) the nodes' samples
+ * (bad ticks zeroed in place), quality (K, n) their Quality bits. A tick is bad where any of its six
+ * values is not finite or its quality has missing_bit; a node restarts at its first good tick after a
+ * bad one (prev_bad (K,): bad at the last tick of the previous block, updated) and every node at a
+ * block reset (blk_reset (n,) uint8, or NULL). ws_nodes (W, 3): the node rows of each wheelset's boxes.
+ * Out: restart (K, n) uint8; ws (3, W, n) uint8: bad, held (held_bit), restart of either box. */
+int ae_vehicle_node_masks(int64_t k_count, int64_t n, int64_t w_count, double *x, const int64_t *quality,
+                          uint8_t *prev_bad, const uint8_t *blk_reset, const int64_t *ws_nodes,
+                          int64_t missing_bit, int64_t held_bit, uint8_t *bad, uint8_t *held,
+                          uint8_t *restart, uint8_t *ws)
+{
+    if (k_count < 0 || n < 1 || w_count < 0)
+        return 1;
+    for (int64_t k = 0; k < k_count; k++) {
+        uint8_t prev = prev_bad[k];
+        for (int64_t t = 0; t < n; t++) {
+            double *v = x + (k * n + t) * 6;
+            const int64_t qb = quality[k * n + t];
+            uint8_t b = (qb & missing_bit) != 0;
+            for (int j = 0; j < 6; j++)
+                b |= !isfinite(v[j]);
+            if (b)
+                for (int j = 0; j < 6; j++)
+                    v[j] = 0.0;
+            bad[k * n + t] = b;
+            held[k * n + t] = (qb & held_bit) != 0;
+            restart[k * n + t] = (uint8_t)((prev && !b) || (blk_reset != NULL && blk_reset[t]));
+            prev = b;
+        }
+        prev_bad[k] = prev;
+    }
+    const uint8_t *planes[3] = {bad, held, restart};
+    for (int p = 0; p < 3; p++)
+        for (int64_t i = 0; i < w_count; i++) {
+            const uint8_t *a = planes[p] + ws_nodes[i * 3] * n;
+            const uint8_t *b = planes[p] + ws_nodes[i * 3 + 1] * n;
+            const uint8_t *c = planes[p] + ws_nodes[i * 3 + 2] * n;
+            uint8_t *o = ws + (p * w_count + i) * n;
+            for (int64_t t = 0; t < n; t++)
+                o[t] = a[t] | b[t] | c[t];
+        }
+    return 0;
+}
