@@ -258,6 +258,11 @@ class VehicleEstimator:
             self._k_pgap[j : j + g, : sp.shape[1]] = gap
             j += g
         self._k_src = np.ascontiguousarray(self._pool_src_rows, dtype=np.int64)
+        ptr = kernels.ptr
+        self._k_static = (ptr(self._k_prow, np.int64), ptr(self._k_psrc, np.int64), ptr(self._k_pgap))
+        self._k_src_p = ptr(self._k_src, np.int64)
+        self._k_ws_nodes_p = ptr(self._k_ws_nodes, np.int64)
+        self._k_bufs: dict[tuple, tuple[np.ndarray, int]] = {}
 
     def _measure_sources(self) -> dict[int, tuple[int, ...]]:
         """Which wheelsets' moments make up each wheelset's measure (``assessment.combine``)."""
@@ -297,6 +302,7 @@ class VehicleEstimator:
         # the stacked path's state (row i: wheelset self.wheelsets[i])
         w = len(self.pairs)
         self._node_bad_rows = np.zeros(len(self.node_names), dtype=bool)
+        self._k_prev_p = self._node_bad_rows.ctypes.data
         for rows, kg, _ in self._kgroups:
             if kg is not None:
                 for j in range(len(rows)):
@@ -698,7 +704,7 @@ class VehicleEstimator:
         r[:, 0] &= self._node_bad_rows
         if block.reset.shape[0] == n:
             r |= np.asarray(block.reset, dtype=bool)
-        self._node_bad_rows = b[:, -1].copy()
+        self._node_bad_rows[:] = b[:, -1]  # in place: the kernel holds its address
         if b.any():
             x[b] = 0.0
         return x, r, m3[:, self._ws_nodes].any(axis=2)
@@ -706,22 +712,35 @@ class VehicleEstimator:
     def _node_masks_kernel(self, block: AlignedBlock, x: np.ndarray, quals: list, n: int):
         """_node_masks_stacked by the compiled kernel (the same masks, x zeroed in place)."""
         k, w = x.shape[0], len(self.pairs)
-        qa = np.concatenate(quals, dtype=np.int64, casting="unsafe")  # the reference's astype(int64)
-        m3 = np.empty((3, k, n), dtype=bool)
-        wsm = np.empty((3, w, n), dtype=bool)
-        prev = self._node_bad_rows.copy()  # a new array each call, as the reference keeps b[:, -1]
-        reset = np.ascontiguousarray(block.reset, dtype=bool) if block.reset.shape[0] == n else None
-        ptr = kernels.ptr
+        qa, qa_p = self._kbuf("quality", (k * n,), np.int64)
+        np.concatenate(quals, out=qa, casting="unsafe")  # the reference's astype(int64)
+        reset_p = None
+        if block.reset.shape[0] == n:
+            rb, reset_p = self._kbuf("reset", (n,), np.bool_)
+            np.copyto(rb, block.reset, casting="unsafe")
+        # the node masks (bad, held, restart) and the wheelset masks in one new array
+        kn = k * n
+        masks = np.empty(3 * kn + 3 * w * n, dtype=bool)
+        base = masks.ctypes.data  # bool: one byte per element
         rc = self._k_masks(
-            k, n, w, ptr(x), ptr(qa, np.int64), ptr(prev, np.bool_),
-            None if reset is None else ptr(reset, np.bool_), ptr(self._k_ws_nodes, np.int64),
-            int(Quality.MISSING), int(Quality.HELD), ptr(m3[0], np.bool_), ptr(m3[1], np.bool_),
-            ptr(m3[2], np.bool_), ptr(wsm, np.bool_),
+            k, n, w, x.ctypes.data, qa_p, self._k_prev_p, reset_p, self._k_ws_nodes_p,
+            int(Quality.MISSING), int(Quality.HELD), base, base + kn, base + 2 * kn, base + 3 * kn,
         )  # fmt: skip
         if rc:
             raise RuntimeError(f"ae_vehicle_node_masks returned {rc}")
-        self._node_bad_rows = prev
-        return x, m3[2], wsm
+        return x, masks[2 * kn : 3 * kn].reshape(k, n), masks[3 * kn :].reshape(3, w, n)
+
+    def _kbuf(self, name: str, shape: tuple, dtype) -> tuple[np.ndarray, int]:
+        """A work array of the compiled path kept between calls, (array, address): inputs copied in for
+        a kernel to read (never returned), so their addresses are taken once per shape."""
+        key = (name, shape)
+        got = self._k_bufs.get(key)
+        if got is None:
+            if len(self._k_bufs) > 64:  # many block sizes (batch replay): start afresh
+                self._k_bufs.clear()
+            a = np.empty(shape, dtype)
+            got = self._k_bufs[key] = (a, a.ctypes.data)
+        return got
 
     def _run_stacked(self, restart: np.ndarray, sig, speed: np.ndarray) -> dict[str, np.ndarray]:
         """Kalman filter + windowed moments of all wheelsets over one segment (see _run_wheelset);
@@ -966,6 +985,7 @@ class VehicleEstimator:
             if buf is not None and buf.shape[2] == c + 3:
                 grown[:, :keep] = buf[:, self._pend - keep : self._pend]
             self._pbuf = buf = grown
+            self._pbuf_p = grown.ctypes.data
             self._pend = keep
         elif self._pend + n > buf.shape[1]:  # full: the kept rows to the front
             buf[:, :keep] = buf[:, self._pend - keep : self._pend]
@@ -976,17 +996,20 @@ class VehicleEstimator:
             int(np.flatnonzero(block.reset)[-1]) if block.reset.shape[0] == n and block.reset.any() else -1
         )
         if self._compiled:
-            ptr = kernels.ptr
-            # contiguous copies where needed, held in names until the call returns (a pointer does
-            # not keep its array alive)
-            mm_c = np.ascontiguousarray(mm, dtype=float)
-            bad_c = np.ascontiguousarray(parts["bad"], dtype=bool)
-            count_c = np.ascontiguousarray(parts["count"], dtype=float)
-            qual_c = np.ascontiguousarray(parts["quality"], dtype=np.int64)
+            # the inputs copied into the kernel's work arrays (C-contiguous, their addresses known)
+            addr = []
+            for name, dtype in (
+                ("mm", np.float64),
+                ("bad", np.bool_),
+                ("count", np.float64),
+                ("quality", np.int64),
+            ):
+                a, a_p = self._kbuf(name, parts[name].shape, dtype)
+                np.copyto(a, parts[name], casting="unsafe")
+                addr.append(a_p)
             rc = self._k_write(
-                len(self._pool_sources), n, c, buf.shape[1], p0, keep, r_last,
-                ptr(mm_c), ptr(bad_c, np.bool_), ptr(count_c), ptr(qual_c, np.int64),
-                ptr(self._k_src, np.int64), int(Quality.RESET), ptr(buf),
+                len(self._pool_sources), n, c, buf.shape[1], p0, keep, r_last, *addr, self._k_src_p,
+                int(Quality.RESET), self._pbuf_p,
             )  # fmt: skip
             if rc:
                 raise RuntimeError(f"ae_vehicle_pool_write returned {rc}")
@@ -1061,25 +1084,36 @@ class VehicleEstimator:
         cap, c3 = buf.shape[1], buf.shape[2]
         c = c3 - 3
         keep = self._pool_keep
-        if self._compiled and q.flags.c_contiguous and badw.flags.c_contiguous and q.dtype == np.int64:
+        if (
+            self._compiled
+            and q.flags.c_contiguous
+            and badw.flags.c_contiguous
+            and q.dtype == np.int64
+            and badw.dtype == np.bool_
+        ):
             w, m = q.shape
-            if len(self._k_prow) == w:
-                out = (np.empty((w, m, c)), np.empty((w, m)), np.empty((w, m)))
+            wm = w * m
+            if len(self._k_prow) == w:  # every wheelset pooled: the three outputs in one new array
+                block = np.empty(wm * (c + 2))
+                base = block.ctypes.data
+                out = (block[: wm * c].reshape(w, m, c), block[wm * c : wm * (c + 1)].reshape(w, m))
+                out = (*out, block[wm * (c + 1) :].reshape(w, m))
+                out_p = (base, base + 8 * wm * c, base + 8 * wm * (c + 1))
             else:
                 out = (
                     np.array(mm_own, float, order="C"),
                     np.array(count_own, float, order="C"),
                     np.ones((w, m)),
                 )
-            ptr = kernels.ptr
-            at_c = np.ascontiguousarray(rows_at, dtype=np.int64)
-            speed_c = np.ascontiguousarray(speed, dtype=float)
+                out_p = tuple(a.ctypes.data for a in out)
+            at_b, at_p = self._kbuf("at", (m,), np.int64)
+            np.copyto(at_b, rows_at, casting="unsafe")
+            v_b, v_p = self._kbuf("speed", (m,), np.float64)
+            np.copyto(v_b, speed, casting="unsafe")
             rc = self._k_read(
-                len(self._k_prow), self._k_psrc.shape[1], m, c, cap, keep,
-                ptr(self._k_prow, np.int64), ptr(self._k_psrc, np.int64), ptr(self._k_pgap),
-                ptr(at_c, np.int64), ptr(speed_c), self._v_min, self.dt, float(self.window_len),
-                int(Quality.WARMUP), ptr(buf), ptr(out[0]), ptr(out[1]), ptr(out[2]),
-                ptr(q, np.int64), ptr(badw, np.bool_),
+                len(self._k_prow), self._k_psrc.shape[1], m, c, cap, keep, *self._k_static, at_p, v_p,
+                self._v_min, self.dt, float(self.window_len), int(Quality.WARMUP), self._pbuf_p, *out_p,
+                q.ctypes.data, badw.ctypes.data,
             )  # fmt: skip
             if rc:
                 raise RuntimeError(f"ae_vehicle_pool_read returned {rc}")
