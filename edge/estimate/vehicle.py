@@ -102,8 +102,9 @@ class VehicleEstimator:
     ) -> None:
         """``stacked=False``: the per-wheelset reference path (one filter and assessor object per
         wheelset, as before the stacked path); the same estimates, several times the CPU per call.
-        ``compiled``: the stacked path's pooling by the compiled kernel (edge/kernels/src/vehicle.c)
-        instead of its numpy reference (None: ``ADHESION_EDGE_KERNELS``, see :func:`kernels.wanted`)."""
+        ``compiled``: the stacked path's input masks and pooling by the compiled kernels
+        (edge/kernels/src/vehicle.c) instead of their numpy reference (None: ``ADHESION_EDGE_KERNELS``,
+        see :func:`kernels.wanted`)."""
         self.cfg = cfg
         self.stacked = stacked
         self.dt = cfg.align.step
@@ -216,6 +217,8 @@ class VehicleEstimator:
         self._force_cols = slice(I_F, I_M + 1) if I_M == I_F + 1 else [I_F, I_M]
         only = self._kgroups[0] if len(self._kgroups) == 1 else None
         self._kg_all = (only[1], only[2]) if only is not None and only[1] is not None else None
+        # |x| <= limit is the reference's "finite and not beyond the limit" only for a finite limit
+        self._kg_all = self._kg_all if np.isfinite(self.cfg.estimator.divergence_limit) else None
         # what one segment's _run_stacked returns per wheelset (RMS and creepage only for the series)
         self._part_keys = (
             "lateral_force",
