@@ -254,3 +254,12 @@ def test_pooling_kernel_for_each_combine(cfg, sim_run, compiled, combine):
         _, ref = _run(c, blocks, keep_series=keep_series, compiled=False)
         _, new = _run(c, blocks, keep_series=keep_series, compiled=True)
         _same(ref, new)
+
+
+def test_the_environment_decides_once_at_construction(cfg, compiled, monkeypatch):
+    monkeypatch.setenv("ADHESION_EDGE_KERNELS", "python")
+    est = VehicleEstimator(cfg)
+    assert not est._compiled
+    monkeypatch.setenv("ADHESION_EDGE_KERNELS", "compiled")
+    assert not est._compiled and VehicleEstimator(cfg)._compiled
+    assert not VehicleEstimator(cfg, compiled=False)._compiled  # the argument overrides the environment
