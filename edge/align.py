@@ -35,7 +35,9 @@ from typing import Any
 
 import numpy as np
 
+from edge import kernels
 from edge.config import EdgeConfig
+from edge.decode.plausibility import fast_ptr
 from edge.records import CHANNELS, AlignedBlock, DecodedFrame, GnssFix, Quality
 
 HELD = int(Quality.HELD)
@@ -531,11 +533,18 @@ class ChunkAligner:
     are found for every series with one ``searchsorted`` on integer keys (series, first tick at or
     after the sample), exact by construction; the interpolation is :func:`_apply`'s arithmetic."""
 
-    def __init__(self, cfg: EdgeConfig) -> None:
+    def __init__(self, cfg: EdgeConfig, compiled: bool | None = None) -> None:
         self.p = _Params(cfg)
         self.series = _Series(self.p)
         self.counters = new_counters()
         self.seg: _OpenSegment | None = None
+        # the stacked merge and ticks by the compiled kernels (edge/kernels/src/align.c; None: the
+        # environment's choice); the numpy code stays the reference, with the same bits
+        self.compiled = kernels.wanted(compiled)
+        if self.compiled:
+            F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
+            self._k_append = kernels.function("ae_align_append", [I, F, F, F, I, F, F, F, I, F, I] + [F] * 5)
+            self._k_emit = kernels.function("ae_align_emit", [I, F, F, F, I, F, F, I, I] + [F] * 5)
 
     def stats(self) -> dict[str, int]:
         return dict(self.counters)
@@ -669,6 +678,9 @@ class ChunkAligner:
 
     def _append_stacked(self, seg: _OpenSegment, seg_ts, seg_nodes, seg_vals) -> None:
         """New samples of every node channel (arrival order) merged into the carried ones at once."""
+        if self.compiled:
+            self._append_compiled(seg, seg_ts, seg_nodes, seg_vals)
+            return
         sr = self.series
         sid_tab = sr.sid[seg_nodes]  # (m, 6); GNSS items: the last row, no series
         have = (sid_tab >= 0) & ~np.isnan(seg_vals)
@@ -684,6 +696,44 @@ class ChunkAligner:
             if back.any():
                 s, v, sid = self._monotone(seg, seg_ts[r], seg_vals[r, c], sid_tab[r, c], n_old)
             seg.s, seg.v, seg.sid = s, v, sid
+
+    def _append_compiled(self, seg: _OpenSegment, seg_ts, seg_nodes, seg_vals) -> None:
+        """:meth:`_append_stacked` by the kernel ``ae_align_append`` (a counting sort by series); a
+        sample back in time on its series goes the reference's way (:meth:`_monotone`)."""
+        sr = self.series
+        a, i64 = fast_ptr, np.int64
+        m = seg_ts.shape[0]
+        if m == 0:
+            return
+        if not hasattr(self, "_k_append_fixed"):
+            self._k_scratch = (np.empty(sr.n + 1, dtype=i64), np.zeros(2, dtype=i64))
+            self._k_append_fixed = (
+                len(self.p.nodes), a(sr.sid, i64), sr.n, a(self._k_scratch[0], i64), a(self._k_scratch[1], i64)
+            )
+        ts = np.ascontiguousarray(seg_ts, dtype=float)
+        nodes = np.ascontiguousarray(seg_nodes, dtype=i64)
+        vals = np.ascontiguousarray(seg_vals, dtype=float)
+        n_old = seg.s.shape[0]
+        room = n_old + 6 * m
+        out_s, out_v, out_sid = np.empty(room), np.empty(room), np.empty(room, dtype=i64)
+        s_old = np.ascontiguousarray(seg.s, dtype=float)
+        v_old = np.ascontiguousarray(seg.v, dtype=float)
+        sid_old = np.ascontiguousarray(seg.sid, dtype=i64)
+        nl, p_sid, nq, p_count, p_out = self._k_append_fixed
+        self._k_append(
+            n_old, a(s_old), a(v_old), a(sid_old, i64), m, a(ts), a(nodes, i64), a(vals),
+            nl, p_sid, nq, p_count, a(out_s), a(out_v), a(out_sid, i64), p_out,
+        )
+        res = self._k_scratch[1]
+        total, back = int(res[0]), bool(res[1])
+        if total == n_old:
+            return  # no new sample
+        if back:
+            sid_tab = sr.sid[seg_nodes]
+            r, c = np.nonzero((sid_tab >= 0) & ~np.isnan(seg_vals))
+            seg.s, seg.v, seg.sid = self._monotone(seg, seg_ts[r], seg_vals[r, c], sid_tab[r, c], n_old)
+            return
+        seg.s, seg.v, seg.sid = out_s[:total], out_v[:total], out_sid[:total]
 
     def _monotone(self, seg: _OpenSegment, ns: np.ndarray, nv: np.ndarray, nsid: np.ndarray, n_old: int):
         """The rare case of a sample older than one before it on its channel: series by series with
@@ -760,8 +810,52 @@ class ChunkAligner:
             spd[fresh] = sv[jj][fresh]
         return spd
 
+    def _emit_compiled(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
+        """:meth:`_emit_stacked` by the kernel ``ae_align_emit`` (edge/kernels/src/align.c): each
+        series walked once along the ticks, with the same comparisons and arithmetic."""
+        p = self.p
+        sr = self.series
+        a, i64, u8 = fast_ptr, np.int64, np.uint8
+        k = np.arange(seg.k_next, k_end + 1, dtype=i64)
+        t = k * p.dt
+        nt = t.shape[0]
+        nn = len(p.nodes)
+        S = np.ascontiguousarray(seg.s, dtype=float)  # noqa: N806 - the reference's names
+        V = np.ascontiguousarray(seg.v, dtype=float)  # noqa: N806
+        SID = np.ascontiguousarray(seg.sid, dtype=i64)  # noqa: N806
+        ns = S.shape[0]
+        arr = np.zeros((nn, nt, 6))
+        q = np.zeros((nn, nt), dtype=u8)
+        keep = np.empty(ns, dtype=bool)
+        if not hasattr(self, "_k_emit_fixed"):
+            self._k_emit_arrays = (np.array([p.dt, p.latency, p.hold]), np.zeros(1, dtype=i64))
+            self._k_emit_fixed = (sr.n, a(sr.node_a, i64), a(sr.chan_a, i64))
+            self._k_emit_prm = a(self._k_emit_arrays[0])
+            self._k_emit_res = a(self._k_emit_arrays[1], i64)
+        res = self._k_emit_arrays[1]
+        self._k_emit(
+            ns, a(S), a(V), a(SID, i64), *self._k_emit_fixed, seg.k_next, k_end, self._k_emit_prm,
+            a(arr), a(q, u8), a(keep, np.bool_), self._k_emit_res,
+        )
+        data = {name: arr[i] for i, name in enumerate(p.nodes)}
+        quality = {name: q[i] for i, name in enumerate(p.nodes)}
+        ss, sv = seg.speed
+        spd = self._speed_at(ss, sv, t)
+        reset = k == seg.k_first
+        self.counters["ticks"] += nt
+        self.counters["resets"] += int(reset.sum())
+        out.append(AlignedBlock(t=t, data=data, quality=quality, speed=spd, reset=reset))
+        seg.k_next = k_end + 1
+        if int(res[0]) < ns:
+            seg.s, seg.v, seg.sid = S[keep], V[keep], SID[keep]
+        if ss.shape[0] > 1:
+            seg.speed = _keep_from(ss, sv, (k_end + 1) * p.dt)
+
     def _emit_stacked(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
         """Ticks ``seg.k_next .. k_end`` for every node channel at once."""
+        if self.compiled:
+            self._emit_compiled(out, seg, k_end)
+            return
         p = self.p
         sr = self.series
         k = np.arange(seg.k_next, k_end + 1, dtype=np.int64)

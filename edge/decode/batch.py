@@ -38,9 +38,11 @@ from typing import Any
 
 import numpy as np
 
+from edge import kernels
 from edge.config import EdgeConfig
 from edge.decode.frame import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec, _IdState
 from edge.decode.integrity import COUNTER_MODULO, CRC8_INIT, CRC8_TABLE, CRC8_XOROUT
+from edge.decode.plausibility import fast_ptr
 from edge.errors import SourceError
 from edge.records import CHANNELS, DecodedFrame, Frame, GnssFix
 from edge.sources.bus import read_log
@@ -624,11 +626,17 @@ class DecodedArrays:
 
 
 class BatchDecoder:
-    """Decode :class:`FrameArrays` in bulk; counts land in ``self.ref`` (a :class:`FrameDecoder`)."""
+    """Decode :class:`FrameArrays` in bulk; counts land in ``self.ref`` (a :class:`FrameDecoder`).
 
-    def __init__(self, cfg: EdgeConfig, ref: FrameDecoder | None = None) -> None:
+    ``compiled``: the id lookup with its CRC, the stacked sample decoding and the plausibility gate
+    (``self.ref.gate``, set to the same choice) by the compiled kernels of ``edge.kernels`` (None:
+    the environment's choice); the numpy code stays the reference, with the same results."""
+
+    def __init__(self, cfg: EdgeConfig, ref: FrameDecoder | None = None, compiled: bool | None = None) -> None:
         self.cfg = cfg
         self.ref = ref or FrameDecoder(cfg)
+        self.compiled = kernels.wanted(compiled)
+        self.ref.gate.compiled = self.compiled
         self.node_index = {n.name: i for i, n in enumerate(cfg.nodes)}
         self.vector_keys = {k for k, s in self.ref.specs.items() if _vectorisable(s)}
         # per-spec tables, looked up per frame with one searchsorted (a chunk's cost must not grow
@@ -649,6 +657,10 @@ class BatchDecoder:
             k: _SamplePlan(sp) for k, sp in specs.items() if k in self.vector_keys and sp.kind == "sample"
         }
         self._stack = _StackedTables(self, [specs[k] for k in self._keys.tolist()])
+        if self.compiled:
+            F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
+            self._k_lookup = kernels.function("ae_decode_lookup", [I, F, F, F, I, I] + [F] * 5 + [I] + [F] * 5)
+            self._k_samples = kernels.function("ae_decode_samples", [I, F, F, I] + [F] * 30)
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()
@@ -784,6 +796,9 @@ class BatchDecoder:
             self._node_code = np.zeros(n, dtype=np.int64)
             self._crc_ok = np.ones(n, dtype=bool)
             return
+        if self.compiled:
+            self._lookup_compiled(fa)
+            return
         pos = np.minimum(np.searchsorted(keys, fa.key), keys.shape[0] - 1)
         known = keys[pos] == fa.key
         self._pos, self._known = pos, known
@@ -798,6 +813,30 @@ class BatchDecoder:
             for col in range(1, 7):
                 crc = CRC8_TABLE[crc ^ payload[:, col]]
             self._crc_ok[has] = (crc ^ np.uint8(CRC8_XOROUT)) == payload[:, 7]
+
+    def _lookup_compiled(self, fa: FrameArrays) -> None:
+        """:meth:`_lookup` by the kernel ``ae_decode_lookup`` (edge/kernels/src/decode.c)."""
+        n = len(fa)
+        a, i64, u8 = fast_ptr, np.int64, np.uint8
+        if not hasattr(self, "_k_lookup_fixed"):
+            self._k_lookup_fixed = (
+                self._keys.shape[0], a(self._keys, i64), a(self._spec_len, i64), a(self._spec_node, i64),
+                a(self._spec_crc0, i64), kernels.ptr(CRC8_TABLE, u8), CRC8_XOROUT,
+            )
+        key = np.ascontiguousarray(fa.key, dtype=i64)
+        length = np.ascontiguousarray(fa.length, dtype=i64)
+        data = np.ascontiguousarray(fa.data, dtype=u8)
+        pos = np.empty(n, dtype=i64)
+        known = np.empty(n, dtype=bool)
+        known_len = np.empty(n, dtype=bool)
+        node_code = np.empty(n, dtype=i64)
+        crc_ok = np.empty(n, dtype=bool)
+        self._k_lookup(
+            n, a(key, i64), a(length, i64), a(data, u8), data.shape[1], *self._k_lookup_fixed,
+            a(pos, i64), a(known, np.bool_), a(known_len, np.bool_), a(node_code, i64), a(crc_ok, np.bool_),
+        )
+        self._pos, self._known, self._known_len = pos, known, known_len
+        self._node_code, self._crc_ok = node_code, crc_ok
 
     def _timeline(self, fa: FrameArrays, usable_idx: np.ndarray) -> None:
         """The per-frame decoder's frame-time guard over the frames that reach it (known id, right
@@ -1349,6 +1388,8 @@ class _StackedTables:
         m = t.shape[0]
         if m == 0:
             return None
+        if self.dec.compiled:
+            return self._samples_compiled(idx, t, words, p)
         ref = self.ref
         raw = ((words[:, None] >> self.shift[p]) & self.mask[p]).astype(np.int64)
         if self.any_signed:
@@ -1396,4 +1437,72 @@ class _StackedTables:
         if hc.any():
             c = _payload_field(words, p, self.c_shift, self.c_mask, self.c_signed_half, self.c_full)
             self.dec._counter_pieces.append((idx[hc], c[hc]))
+        return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
+
+    def _kernel_tables(self) -> None:
+        """The stacked tables' addresses as the kernel ``ae_decode_samples`` takes them (taken once),
+        and its count arrays (zeroed at each call)."""
+        u8, i64, u64 = np.uint8, np.int64, np.uint64
+        a = fast_ptr
+        self._k_keep = (self.signed.astype(u8), self.valid.astype(u8), self.has_s.astype(u8), self.has_c.astype(u8))
+        signed, valid, has_s, has_c = self._k_keep
+        self._k_tabs = (
+            self.width, a(self.shift, u64), a(self.mask, u64), a(signed, u8), a(self.half, i64),
+            a(self.full, i64), a(self.scale), a(self.offset), a(self.lo), a(self.hi), a(self.si),
+            a(self.col, i64), a(valid, u8), a(has_s, u8), a(self.s_shift, u64), a(self.s_mask, u64),
+            a(self.s_signed_half, i64), a(self.s_full, i64), a(has_c, u8), a(self.c_shift, u64),
+            a(self.c_mask, u64), a(self.c_signed_half, i64), a(self.c_full, i64),
+        )
+        nspec, w = len(self.specs), self.width
+        self._k_counts = (
+            np.zeros(nspec * w, dtype=i64), np.zeros(nspec * w, dtype=i64), np.zeros(nspec, dtype=i64),
+        )
+        self._k_out = np.zeros(1, dtype=i64)
+        self._k_count_ptrs = tuple(a(x, i64) for x in self._k_counts)
+        self._k_out_ptr = a(self._k_out, i64)
+
+    def _samples_compiled(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> tuple:
+        """:meth:`_samples` by the kernel ``ae_decode_samples`` (edge/kernels/src/decode.c): the same
+        extraction, arithmetic and counts, one pass over the frames."""
+        if not hasattr(self, "_k_tabs"):
+            self._kernel_tables()
+        ref = self.ref
+        m = t.shape[0]
+        w = self.width
+        a, i64, u64 = fast_ptr, np.int64, np.uint64
+        words = np.ascontiguousarray(words, dtype=u64)
+        p = np.ascontiguousarray(p, dtype=i64)
+        vals = np.empty((m, 6))
+        any_ok = np.empty(m, dtype=bool)
+        status = np.empty(m, dtype=i64)
+        counter = np.empty(m, dtype=i64)
+        per_nan, per_rng, acc = self._k_counts
+        for x in self._k_counts:
+            x.fill(0)
+        self.dec._k_samples(
+            m, a(words, u64), a(p, i64), *self._k_tabs, a(vals), a(any_ok, np.bool_), *self._k_count_ptrs,
+            a(status, i64), a(counter, i64), self._k_out_ptr,
+        )
+        if self._k_out[0]:
+            per_nan_l, per_rng_l = per_nan.tolist(), per_rng.tolist()
+            for i in self.order:
+                if not self.sample[i]:
+                    continue
+                sp = self.specs[i]
+                for j, ch in enumerate(sp.channels):
+                    nn, nr = per_nan_l[i * w + j], per_rng_l[i * w + j]
+                    if nn:
+                        ref.count(sp.node, "nan", nn, detail=f"({sp.message.name}.{ch.signal.name})")
+                    if nr:
+                        ref.count(sp.node, "out_of_range", nr, detail=f"({sp.message.name}.{ch.signal.name})")
+        acc_l = acc.tolist()
+        for i in self.order:
+            if acc_l[i]:
+                ref.count(self.specs[i].node, "accepted", acc_l[i])
+        if not any_ok.all():
+            idx, t, p, vals = idx[any_ok], t[any_ok], p[any_ok], vals[any_ok]
+            status, counter = status[any_ok], counter[any_ok]
+        # 0 / -1 where a row has no status / counter: what the scatter in BatchDecoder.decode fills in
+        self.dec._status_pieces.append((idx, status))
+        self.dec._counter_pieces.append((idx, counter))
         return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)

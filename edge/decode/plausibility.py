@@ -40,12 +40,14 @@ timeline drops the candidate, so one stray timestamp is one rejected frame and n
 
 from __future__ import annotations
 
+import ctypes
 import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from edge import kernels
 from edge.config import EdgeConfig
 from edge.decode.integrity import COUNTER_MODULO
 from edge.records import CHANNELS, DecodedFrame
@@ -60,6 +62,20 @@ GYRO = (3, 4, 5)
 CountFn = Callable[..., None]  # count(node, reason, n)
 _NO_YAW = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
 STACKED_MAX_ITEMS = 8192  # check_arrays: every node at once up to this many items, node by node above
+_DTYPES = {t: np.dtype(t) for t in (np.float64, np.int64, np.uint64, np.uint8, np.bool_)}
+
+
+def fast_ptr(a: np.ndarray, dtype: type | np.dtype = np.float64) -> int:
+    """:func:`edge.kernels.ptr` (the data pointer of a C-contiguous array of ``dtype``), taken through
+    the buffer protocol: ~0.8 us against ~3-4 us for ``a.ctypes.data``, which a kernel call taking
+    tens of arrays would otherwise pay per array. A read-only or empty array (no writable buffer) and
+    a refused one go through ``kernels.ptr`` (which raises for a wrong dtype or layout)."""
+    if a.dtype == _DTYPES.get(dtype, dtype):
+        try:
+            return ctypes.addressof(ctypes.c_char.from_buffer(a))
+        except (TypeError, ValueError, BufferError):
+            pass
+    return kernels.ptr(a, dtype)
 
 
 class TimelineGuard:
@@ -166,9 +182,15 @@ class PlausibilityGate:
 
     ``specs`` are the decoder's message specs (for each channel's DBC range); ``count(node, reason,
     n)`` records a flagged sample (the decoder's per-node counters, so status and health show them).
+    ``compiled``: :meth:`check_arrays` by the compiled kernel (``edge.kernels``; None: the
+    environment's choice), which applies the rules item by item in arrival order, as
+    :meth:`check_frame` does; the numpy forms stay the reference.
     """
 
-    def __init__(self, cfg: EdgeConfig, specs: dict[int, Any], count: CountFn) -> None:
+    def __init__(
+        self, cfg: EdgeConfig, specs: dict[int, Any], count: CountFn, compiled: bool | None = None
+    ) -> None:
+        self.compiled = kernels.wanted(compiled)
         p = cfg.plausibility
         self.p = p
         self.count = count
@@ -341,9 +363,128 @@ class PlausibilityGate:
         m = ts.shape[0]
         if not self.p.enabled or m == 0:
             return values, np.ones(m, dtype=bool)
+        if self.compiled:
+            return self._check_compiled(ts, node_idx, values, status, counter)
         if m <= STACKED_MAX_ITEMS:
             return self._check_stacked(ts, node_idx, values, status, counter)
         return self._check_by_node(ts, node_idx, values, status, counter)
+
+    def _kernel_tables(self) -> None:
+        """The compiled kernel's function, its fixed argument tables and its state arrays (built
+        once; their addresses are taken once, the kernel's per-call cost is then its own)."""
+        if not hasattr(self, "_t_lo"):
+            self._tables()
+        nn = len(self.nodes)
+        p = self.p
+        u8, i64 = np.uint8, np.int64
+        # kept alive here: the kernel reads them through the addresses below
+        self._k_arrays = tabs = [
+            np.ascontiguousarray(self._t_lo[:nn]),
+            np.ascontiguousarray(self._t_hi[:nn]),
+            np.ascontiguousarray(self.limit, dtype=float),
+            np.ascontiguousarray(self._t_need[:nn]).astype(u8),
+            np.ascontiguousarray(self._t_coef[:nn]),
+            self._t_has_yaw[:nn].astype(u8),
+            np.ascontiguousarray(self._t_peers[:nn]),
+            np.array(self._yaw_cols, dtype=i64),
+            np.ascontiguousarray(self._t_rate, dtype=float),
+            np.array([self.step, p.gradient_gap, p.yaw_rate_tolerance, p.consistency_age]),
+            np.array([p.min_peers, p.fault_mask, p.accel_saturated_mask, p.gyro_saturated_mask], dtype=i64),
+        ]
+        # the state (filled from the _Grad objects and _yaw at each call) and the counts
+        ng = nn * 6
+        self._k_g = g = {
+            "has_ref": np.zeros(ng, dtype=u8), "ref": np.zeros(ng), "ref_t": np.zeros(ng),
+            "has_rej": np.zeros(ng, dtype=u8), "rej": np.zeros(ng), "rej_t": np.zeros(ng),
+            "rej_c": np.zeros(ng, dtype=i64), "touched": np.zeros(ng, dtype=u8),
+            "yaw_has": np.zeros(nn, dtype=u8), "yaw_t": np.zeros(nn), "yaw_v": np.zeros(nn),
+            "yaw_upd": np.zeros(nn, dtype=u8), "per": np.zeros((nn, 6), dtype=i64),
+            "rebased": np.zeros(nn, dtype=i64), "out": np.zeros(1, dtype=i64),
+        }
+        a = fast_ptr
+        t_lo, t_hi, lim, need, coef, has_yaw, peers, ycols, rate, prm, iprm = tabs
+        self._k_fixed = (
+            nn, a(t_lo), a(t_hi), a(lim), a(need, u8), a(coef), a(has_yaw, u8), a(peers, i64),
+            peers.shape[1], a(ycols, i64), ycols.shape[0], a(rate), a(prm), a(iprm, i64),
+            *(a(x, x.dtype) for x in g.values()),
+        )
+        self._k_grads = [g for n in self.nodes for g in self._grad[n]]  # node-major, then channel
+        F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
+        self._k_fn = kernels.function("ae_plaus_check", [I, F, F, F, F, F, F, F, I] + [F] * 7 + [I, F, I] + [F] * 18)
+
+    def _check_compiled(
+        self,
+        ts: np.ndarray,
+        node_idx: np.ndarray,
+        values: np.ndarray,
+        status: np.ndarray,
+        counter: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`check_arrays` by the compiled kernel ``ae_plaus_check`` (edge/kernels/src/decode.c):
+        the rules of :meth:`check_frame` item by item, the gradient and yaw-rate state passed in and
+        out of this object's :class:`_Grad` and ``_yaw`` (so the per-frame and numpy paths carry on)."""
+        if not hasattr(self, "_k_fn"):
+            self._kernel_tables()
+        m = ts.shape[0]
+        a, i64 = fast_ptr, np.int64
+        ts = np.ascontiguousarray(ts, dtype=float)
+        ni = np.ascontiguousarray(node_idx, dtype=i64)
+        values = np.ascontiguousarray(values, dtype=float)
+        st = np.ascontiguousarray(status, dtype=i64)
+        cnt = np.full(m, -1, dtype=i64) if counter is None else np.ascontiguousarray(counter, dtype=i64)
+        out_vals = values.copy()
+        keep = np.empty(m, dtype=bool)
+        grads = self._k_grads
+        g = self._k_g
+        refs = [x.ref for x in grads]
+        rejs = [x.rej for x in grads]
+        g["has_ref"][:] = [r is not None for r in refs]
+        g["ref"][:] = [math.nan if r is None else r for r in refs]
+        g["ref_t"][:] = [x.ref_t for x in grads]
+        g["has_rej"][:] = [r is not None for r in rejs]
+        g["rej"][:] = [math.nan if r is None else r for r in rejs]
+        g["rej_t"][:] = [x.rej_t for x in grads]
+        g["rej_c"][:] = [x.rej_c for x in grads]
+        yaw_has, yaw_t, yaw_v = g["yaw_has"], g["yaw_t"], g["yaw_v"]
+        yaw_has.fill(0)
+        for q, name in enumerate(self.nodes):
+            last = self._yaw.get(name)
+            if last is not None:
+                yaw_has[q], yaw_t[q], yaw_v[q] = 1, last[0], last[1]
+        for k in ("touched", "yaw_upd", "per", "rebased", "out"):
+            g[k].fill(0)
+        self._k_fn(
+            m, a(ts), a(ni, i64), a(values), a(st, i64), a(cnt, i64), a(out_vals), a(keep, np.bool_),
+            *self._k_fixed,
+        )
+        # the state back into the objects the per-frame and numpy paths read
+        touched = np.flatnonzero(g["touched"]).tolist()
+        if touched:
+            ref_l, ref_t_l = g["ref"].tolist(), g["ref_t"].tolist()
+            rej_l, rej_t_l, rej_c_l = g["rej"].tolist(), g["rej_t"].tolist(), g["rej_c"].tolist()
+            has_rej_l = g["has_rej"].tolist()
+            for i in touched:
+                x = grads[i]
+                x.ref, x.ref_t = ref_l[i], ref_t_l[i]
+                x.rej = rej_l[i] if has_rej_l[i] else None
+                x.rej_t, x.rej_c = rej_t_l[i], rej_c_l[i]
+        for q in np.flatnonzero(g["yaw_upd"]).tolist():
+            self._yaw[self.nodes[q]] = (float(yaw_t[q]), float(yaw_v[q]))
+        # count per node: the rebases, then each reason (the numpy paths' order)
+        flagged = int(g["out"][0])
+        rebased = g["rebased"]
+        if flagged or rebased.any():
+            per_l, reb_l = g["per"].tolist(), rebased.tolist()
+            for q, name in enumerate(self.nodes):
+                if reb_l[q]:
+                    self.count(name, "gradient_rebase", reb_l[q])
+                for i, rname in enumerate(REASONS):
+                    if per_l[q][i + 1]:
+                        self.count(name, rname, per_l[q][i + 1])
+        if not flagged:
+            return values, keep
+        self.flagged += flagged
+        return out_vals, keep
 
     def _check_stacked(
         self,
