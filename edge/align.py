@@ -707,9 +707,8 @@ class ChunkAligner:
             return
         if not hasattr(self, "_k_append_fixed"):
             self._k_scratch = (np.empty(sr.n + 1, dtype=i64), np.zeros(2, dtype=i64))
-            self._k_append_fixed = (
-                len(self.p.nodes), a(sr.sid, i64), sr.n, a(self._k_scratch[0], i64), a(self._k_scratch[1], i64)
-            )
+            count, res = self._k_scratch
+            self._k_append_fixed = (len(self.p.nodes), a(sr.sid, i64), sr.n, a(count, i64), a(res, i64))
         ts = np.ascontiguousarray(seg_ts, dtype=float)
         nodes = np.ascontiguousarray(seg_nodes, dtype=i64)
         vals = np.ascontiguousarray(seg_vals, dtype=float)

@@ -632,7 +632,9 @@ class BatchDecoder:
     (``self.ref.gate``, set to the same choice) by the compiled kernels of ``edge.kernels`` (None:
     the environment's choice); the numpy code stays the reference, with the same results."""
 
-    def __init__(self, cfg: EdgeConfig, ref: FrameDecoder | None = None, compiled: bool | None = None) -> None:
+    def __init__(
+        self, cfg: EdgeConfig, ref: FrameDecoder | None = None, compiled: bool | None = None
+    ) -> None:
         self.cfg = cfg
         self.ref = ref or FrameDecoder(cfg)
         self.compiled = kernels.wanted(compiled)
@@ -659,7 +661,8 @@ class BatchDecoder:
         self._stack = _StackedTables(self, [specs[k] for k in self._keys.tolist()])
         if self.compiled:
             F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
-            self._k_lookup = kernels.function("ae_decode_lookup", [I, F, F, F, I, I] + [F] * 5 + [I] + [F] * 5)
+            lookup = [I, F, F, F, I, I] + [F] * 5 + [I] + [F] * 5
+            self._k_lookup = kernels.function("ae_decode_lookup", lookup)
             self._k_samples = kernels.function("ae_decode_samples", [I, F, F, I] + [F] * 30)
 
     def stats(self) -> dict[str, Any]:
@@ -1444,7 +1447,7 @@ class _StackedTables:
         and its count arrays (zeroed at each call)."""
         u8, i64, u64 = np.uint8, np.int64, np.uint64
         a = fast_ptr
-        self._k_keep = (self.signed.astype(u8), self.valid.astype(u8), self.has_s.astype(u8), self.has_c.astype(u8))
+        self._k_keep = tuple(x.astype(u8) for x in (self.signed, self.valid, self.has_s, self.has_c))
         signed, valid, has_s, has_c = self._k_keep
         self._k_tabs = (
             self.width, a(self.shift, u64), a(self.mask, u64), a(signed, u8), a(self.half, i64),

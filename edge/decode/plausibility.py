@@ -410,7 +410,8 @@ class PlausibilityGate:
         )
         self._k_grads = [g for n in self.nodes for g in self._grad[n]]  # node-major, then channel
         F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
-        self._k_fn = kernels.function("ae_plaus_check", [I, F, F, F, F, F, F, F, I] + [F] * 7 + [I, F, I] + [F] * 18)
+        argtypes = [I, F, F, F, F, F, F, F, I] + [F] * 7 + [I, F, I] + [F] * 18
+        self._k_fn = kernels.function("ae_plaus_check", argtypes)
 
     def _check_compiled(
         self,
