@@ -664,6 +664,7 @@ class BatchDecoder:
             lookup = [I, F, F, F, I, I] + [F] * 5 + [I] + [F] * 5
             self._k_lookup = kernels.function("ae_decode_lookup", lookup)
             self._k_samples = kernels.function("ae_decode_samples", [I, F, F, I] + [F] * 30)
+            self._k_checks = kernels.function("ae_decode_checks", [I] + [F] * 9 + [I] + [F] * 24)
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()
@@ -1255,6 +1256,8 @@ class _StackedTables:
         within; ``s_*`` as in :meth:`BatchDecoder.decode`); the pieces, or None (nothing done, no
         state touched) when any id's times are not simply in order on the current timeline."""
         dec, ref = self.dec, self.ref
+        if dec.compiled:
+            return self._decode_compiled(s_idx, s_ts, s_len, s_words)
         known = dec._known[s_idx]
         pos = dec._pos[s_idx]
         v = known & self.vec[pos]
@@ -1361,6 +1364,111 @@ class _StackedTables:
             tmax = float(t.max())
             if ref.now is None or tmax > ref.now:
                 ref.now = tmax
+        pieces = []
+        smp = self.sample[p]
+        if smp.all():
+            piece = self._samples(idx, t, words, p)
+        else:
+            piece = self._samples(idx[smp], t[smp], words[smp], p[smp])
+            o = ~smp
+            pieces.extend(self._others(idx[o], t[o], words[o], p[o]))
+        if piece is not None:
+            pieces.insert(0, piece)
+        return pieces
+
+    def _decode_compiled(
+        self, s_idx: np.ndarray, s_ts: np.ndarray, s_len: np.ndarray, s_words: np.ndarray
+    ) -> list | None:
+        """:meth:`decode` with its checks by the kernel ``ae_decode_checks`` (DLC, timestamp, CRC,
+        frame-time verdicts, the time-order test, counters; edge/kernels/src/decode.c) and its
+        samples by ``ae_decode_samples``; the ids' carried state goes in and out of the
+        per-frame decoder's :class:`_IdState` objects."""
+        dec, ref = self.dec, self.ref
+        a, i64, u8, u64 = fast_ptr, np.int64, np.uint8, np.uint64
+        nspec = len(self.specs)
+        if not hasattr(self, "_k_check_fixed"):
+            self._k_check_arr = (
+                self.vec.astype(u8), np.ascontiguousarray(self.length, dtype=i64),
+                np.ascontiguousarray(self.timeout, dtype=float), self.has_c.astype(u8),
+            )
+            vec, length, timeout, has_c = self._k_check_arr
+            self._k_check_fixed = (
+                nspec, a(vec, u8), a(length, i64), a(timeout), a(has_c, u8), a(self.c_shift, u64),
+                a(self.c_mask, u64), a(self.c_signed_half, i64), a(self.c_full, i64),
+            )
+            self._k_state = (np.empty(nspec), np.empty(nspec, dtype=i64), np.empty(nspec, dtype=i64),
+                             np.empty(nspec))
+            self._k_result = (
+                np.empty(nspec, dtype=u8), np.empty((nspec, 6), dtype=i64), np.empty(nspec, dtype=u8),
+                np.empty(nspec), np.empty(nspec, dtype=i64),
+            )
+            self._k_check_out = (np.zeros(1), np.zeros(3, dtype=i64))
+            self._k_check_ptrs = (
+                *(a(x, x.dtype) for x in self._k_state), *(a(x, x.dtype) for x in self._k_result),
+            )
+            self._k_check_out_ptrs = tuple(a(x, x.dtype) for x in self._k_check_out)
+        # the ids' carried time and counter state (the per-frame decoder's _IdState objects)
+        last_ts, st_gen, prev_c, prev_c_ts = self._k_state
+        ids = ref._ids
+        state_of = [ids.get(sp.key) for sp in self.specs]
+        last_ts[:] = [-np.inf if st is None or st.last_ts is None else st.last_ts for st in state_of]
+        st_gen[:] = [0 if st is None else st.gen for st in state_of]
+        prev_c[:] = [-1 if st is None or st.last_counter is None else st.last_counter for st in state_of]
+        prev_c_ts[:] = [0.0 if st is None or st.last_counter is None else st.last_counter_ts for st in state_of]
+        ns = s_idx.shape[0]
+        s_idx = np.ascontiguousarray(s_idx, dtype=i64)
+        s_ts = np.ascontiguousarray(s_ts, dtype=float)
+        s_len = np.ascontiguousarray(s_len, dtype=i64)
+        s_words = np.ascontiguousarray(s_words, dtype=u64)
+        keep = np.empty(ns, dtype=u8)
+        o_idx, o_t = np.empty(ns, dtype=i64), np.empty(ns)
+        o_words, o_p = np.empty(ns, dtype=u64), np.empty(ns, dtype=i64)
+        self.dec._k_checks(
+            ns, a(s_idx, i64), a(s_ts), a(s_len, i64), a(s_words, u64), a(dec._known, np.bool_),
+            a(dec._pos, i64), a(dec._crc_ok, np.bool_), a(dec._tl_ok, np.bool_), a(dec._gen, i64),
+            *self._k_check_fixed, *self._k_check_ptrs, a(keep, u8), a(o_idx, i64), a(o_t), a(o_words, u64),
+            a(o_p, i64), *self._k_check_out_ptrs,
+        )
+        dout, out = self._k_check_out
+        code, m = int(out[0]), int(out[1])
+        if code == 2:
+            return []
+        if code == 1:
+            return None  # a time-order event somewhere: the per-id path
+        present, cnt, has_last, last_t, last_c = self._k_result
+        cnt_l = cnt.tolist()
+        for k, reason in ((0, "dlc"), (1, "bad_timestamp"), (2, "crc")):
+            for i in self.order:
+                if cnt_l[i][k]:
+                    sp = self.specs[i]
+                    ref.count(sp.node, reason, cnt_l[i][k], detail=f"({sp.message.name})")
+        has_last_l, last_t_l, last_c_l = has_last.tolist(), last_t.tolist(), last_c.tolist()
+        for i in np.flatnonzero(present).tolist():
+            st = state_of[i]
+            if st is None:
+                st = ids[self.specs[i].key] = _IdState()
+            if has_last_l[i]:
+                st.last_ts, st.back_run = last_t_l[i], 0
+                if self.has_c[i]:
+                    st.last_counter, st.last_counter_ts = last_c_l[i], last_t_l[i]
+        if not m and not has_last.any():
+            return []
+        for i in self.order:
+            if cnt_l[i][3]:
+                sp = self.specs[i]
+                ref.count(sp.node, "counter_jump", cnt_l[i][3], detail=f"({sp.message.name})")
+        for i in self.order:
+            if cnt_l[i][4]:
+                ref.counts[self.specs[i].node]["lost_frames"] += cnt_l[i][4]
+        for i in self.order:
+            if cnt_l[i][5]:
+                sp = self.specs[i]
+                ref.count(sp.node, "counter_repeat", cnt_l[i][5], detail=f"({sp.message.name})")
+        if m:
+            tmax = float(dout[0])
+            if ref.now is None or tmax > ref.now:
+                ref.now = tmax
+        idx, t, words, p = o_idx[:m], o_t[:m], o_words[:m], o_p[:m]
         pieces = []
         smp = self.sample[p]
         if smp.all():

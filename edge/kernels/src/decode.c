@@ -256,3 +256,125 @@ int ae_plaus_check(int64_t m, const double *ts, const int64_t *node, const doubl
     out[0] = flagged;
     return 0;
 }
+
+/* ------------------------------------------------------------------ stacked checks */
+
+/* _StackedTables.decode up to the sample decoding: the chunk's frames grouped by id (arrival order
+ * within; ns of them: s_idx arrival index, s_ts, s_len, s_words), the per-frame verdicts of the
+ * lookup and timeline indexed by arrival index (known, pos, crc_ok, tl_ok, gen), the per-row tables
+ * (nspec: vec, length, timeout, has_c, c_shift, c_mask, c_half, c_full) and the ids' carried state
+ * per row (last_ts, -inf: none; st_gen; prev_c, -1: none; prev_c_ts).
+ * Returns in out[0]: 0 done, 1 a time-order event (nothing counted: the caller takes the per-id
+ * path), 2 no frame of a vectorisable id; out[1]: frames kept (o_idx, o_t, o_words, o_p), out[2]:
+ * 1 if any kept, with tmax in dout[0]. Per row (nspec): present, cnt (6 per row: dlc, bad_timestamp,
+ * crc, counter_jump, lost_frames, counter_repeat), has_last with last_t and last_c (the state after
+ * the chunk, before the repeats are dropped). Scratch: keep (ns). */
+int ae_decode_checks(int64_t ns, const int64_t *s_idx, const double *s_ts, const int64_t *s_len,
+                     const uint64_t *s_words, const uint8_t *known, const int64_t *pos,
+                     const uint8_t *crc_ok, const uint8_t *tl_ok, const int64_t *gen,
+                     int64_t nspec, const uint8_t *vec, const int64_t *length,
+                     const double *timeout, const uint8_t *has_c, const uint64_t *c_shift,
+                     const uint64_t *c_mask, const int64_t *c_half, const int64_t *c_full,
+                     const double *last_ts, const int64_t *st_gen, const int64_t *prev_c,
+                     const double *prev_c_ts, uint8_t *present, int64_t *cnt, uint8_t *has_last,
+                     double *last_t, int64_t *last_c, uint8_t *keep, int64_t *o_idx,
+                     double *o_t, uint64_t *o_words, int64_t *o_p, double *dout, int64_t *out) {
+    for (int64_t r = 0; r < nspec; r++) {
+        present[r] = 0;
+        has_last[r] = 0;
+        for (int k = 0; k < 6; k++)
+            cnt[r * 6 + k] = 0;
+    }
+    out[0] = out[1] = out[2] = 0;
+    /* pass 1: the time order of the kept frames (nothing is written before it is known) */
+    int64_t n_v = 0, prev_r = -1;
+    double prev_t = 0.0;
+    for (int64_t j = 0; j < ns; j++) {
+        int64_t i = s_idx[j], r = pos[i];
+        keep[j] = 0;
+        if (!known[i] || !vec[r])
+            continue;
+        n_v++;
+        int ok = s_len[j] == length[r] && isfinite(s_ts[j]) && crc_ok[i] && tl_ok[i];
+        if (!ok)
+            continue;
+        keep[j] = 1;
+        double t = s_ts[j];
+        if (gen[i] != st_gen[r])
+            return out[0] = 1, 0;
+        if (r != prev_r) {
+            if (t < last_ts[r])
+                return out[0] = 1, 0;
+        } else if (t < prev_t) {
+            return out[0] = 1, 0;
+        }
+        prev_r = r;
+        prev_t = t;
+    }
+    if (n_v == 0)
+        return out[0] = 2, 0;
+    /* pass 2: counts, counters, the state after the chunk and the frames kept */
+    int64_t m = 0, pr = -1, pc = 0;
+    double pt = 0.0, tmax = -INFINITY;
+    for (int64_t j = 0; j < ns; j++) {
+        int64_t i = s_idx[j], r = pos[i];
+        if (!known[i] || !vec[r])
+            continue;
+        present[r] = 1;
+        if (!keep[j]) {
+            if (s_len[j] != length[r])
+                cnt[r * 6 + 0]++;
+            else if (!isfinite(s_ts[j]))
+                cnt[r * 6 + 1]++;
+            else if (!crc_ok[i])
+                cnt[r * 6 + 2]++;
+            continue; /* (a frame-time rejection is counted by the timeline guard) */
+        }
+        double t = s_ts[j];
+        uint64_t w = s_words[j];
+        int first = r != pr;
+        int drop = 0;
+        has_last[r] = 1;
+        last_t[r] = t;
+        if (has_c[r]) {
+            int64_t c = (int64_t)((w >> c_shift[r]) & c_mask[r]);
+            if (c_half[r] > 0 && c >= c_half[r])
+                c -= c_full[r];
+            int64_t step;
+            int resync;
+            if (first) {
+                step = c - prev_c[r];
+                resync = !(prev_c[r] >= 0) || t - prev_c_ts[r] > timeout[r];
+            } else {
+                step = c - pc;
+                resync = t - pt > timeout[r];
+            }
+            step = py_mod16(step);
+            if (!resync && step > 1) {
+                cnt[r * 6 + 3]++;
+                cnt[r * 6 + 4] += step - 1;
+            }
+            if (!resync && step == 0) {
+                cnt[r * 6 + 5]++;
+                drop = 1;
+            }
+            last_c[r] = c;
+            pc = c;
+        }
+        pr = r;
+        pt = t;
+        if (drop)
+            continue;
+        o_idx[m] = i;
+        o_t[m] = t;
+        o_words[m] = w;
+        o_p[m] = r;
+        if (t > tmax)
+            tmax = t;
+        m++;
+    }
+    out[1] = m;
+    out[2] = m > 0;
+    dout[0] = tmax;
+    return 0;
+}
