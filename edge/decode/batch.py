@@ -640,6 +640,7 @@ class BatchDecoder:
         self.compiled = kernels.wanted(compiled)
         self.ref.gate.compiled = self.compiled
         self.node_index = {n.name: i for i, n in enumerate(cfg.nodes)}
+        self._k_names = list(self.node_index)
         self.vector_keys = {k for k, s in self.ref.specs.items() if _vectorisable(s)}
         # per-spec tables, looked up per frame with one searchsorted (a chunk's cost must not grow
         # with the number of ids): sorted keys, the DBC length, the timeline node code, the CRC
@@ -665,6 +666,9 @@ class BatchDecoder:
             self._k_lookup = kernels.function("ae_decode_lookup", lookup)
             self._k_samples = kernels.function("ae_decode_samples", [I, F, F, I] + [F] * 30)
             self._k_checks = kernels.function("ae_decode_checks", [I] + [F] * 9 + [I] + [F] * 24)
+            dbl = kernels.DBL
+            self._k_timeline = kernels.function("ae_decode_timeline", [I, F, F, F, F, dbl, dbl, dbl, F, F])
+            self._k_stale = kernels.function("ae_decode_staleness", [I, F, F, I, F, F, F, F])
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()
@@ -854,9 +858,11 @@ class BatchDecoder:
         # known id and length, finite time, and integrity before time (as the per-frame decoder):
         # a frame failing its CRC takes no part
         elig = self._known_len[usable_idx] & np.isfinite(fa.ts[usable_idx]) & self._crc_ok[usable_idx]
+        tl = ref.timeline
+        if self.compiled and self._timeline_fast(fa, tl):
+            return
         e_idx = usable_idx[elig]
         e_ts = fa.ts[e_idx]
-        tl = ref.timeline
         if tl.fast_ok(e_ts):
             tl.advance(e_ts)
             return
@@ -869,8 +875,57 @@ class BatchDecoder:
                     self._tl_ok[i] = False
             self._gen[i] = tl.generation
 
+    def _timeline_fast(self, fa: FrameArrays, tl: Any) -> bool:
+        """:meth:`TimelineGuard.fast_ok` and ``advance`` over the frames that reach the guard, by the
+        kernel ``ae_decode_timeline``; False (nothing done) when a frame is off the timeline."""
+        a = fast_ptr
+        if not hasattr(self, "_k_tl_out"):
+            self._k_tl_out = (np.zeros(1), np.zeros(2, dtype=np.int64))
+            self._k_tl_ptrs = (a(self._k_tl_out[0]), a(self._k_tl_out[1], np.int64))
+        usable = ~fa.error & ~fa.remote
+        ts = np.ascontiguousarray(fa.ts, dtype=float)
+        now = np.nan if tl.now is None else tl.now
+        self._k_timeline(
+            len(fa), a(usable, np.bool_), a(self._known_len, np.bool_), a(ts), a(self._crc_ok, np.bool_),
+            now, tl.lag, tl.lead, *self._k_tl_ptrs,
+        )
+        dout, out = self._k_tl_out
+        if not out[0]:
+            return False
+        if out[1]:  # TimelineGuard.advance
+            top = float(dout[0])
+            tl.now = top if tl.now is None or top > tl.now else tl.now
+            tl._cand_now = None
+        return True
+
+    def _staleness_compiled(self, ts: np.ndarray, node_idx: np.ndarray) -> None:
+        """:meth:`_staleness` by the kernel ``ae_decode_staleness`` (every node in one pass)."""
+        ref = self.ref
+        a = fast_ptr
+        names = self._k_names
+        if not hasattr(self, "_k_st"):
+            nn = len(names)
+            self._k_st = (np.empty(nn), np.array([ref.timeouts.get(n, np.inf) for n in names], dtype=float),
+                          np.empty(nn, dtype=np.uint8), np.empty(nn, dtype=np.int64))
+            self._k_st_ptrs = (a(self._k_st[0]), a(self._k_st[1]), a(self._k_st[2], np.uint8),
+                               a(self._k_st[3], np.int64))
+        last, _, seen, per = self._k_st
+        last[:] = [np.nan if (x := ref.last_seen.get(n)) is None else x for n in names]
+        ts = np.ascontiguousarray(ts, dtype=float)
+        ni = np.ascontiguousarray(node_idx, dtype=np.int64)
+        self._k_stale(ts.shape[0], a(ts), a(ni, np.int64), len(names), *self._k_st_ptrs)
+        per_l, last_l = per.tolist(), last.tolist()
+        for q in np.flatnonzero(seen).tolist():
+            name = names[q]
+            if per_l[q]:
+                ref.count(name, "stale", per_l[q])
+            ref.last_seen[name] = last_l[q]
+
     def _staleness(self, ts: np.ndarray, node_idx: np.ndarray) -> None:
         ref = self.ref
+        if self.compiled:
+            self._staleness_compiled(ts, node_idx)
+            return
         if ts.shape[0] <= STACKED_MAX_FRAMES:
             self._staleness_stacked(ts, node_idx)
             return

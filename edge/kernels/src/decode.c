@@ -378,3 +378,57 @@ int ae_decode_checks(int64_t ns, const int64_t *s_idx, const double *s_ts, const
     dout[0] = tmax;
     return 0;
 }
+
+/* ------------------------------------------------------------------ time guards */
+
+/* BatchDecoder._timeline's fast test (TimelineGuard.fast_ok over the frames that reach the guard:
+ * usable, known id and length, finite time, CRC good; arrival order): out[0] 1 when every such
+ * frame lies within [running max - lag, running max + lead] of the timeline (``now``, NaN: none
+ * yet, then the first frame), out[1] how many there are; dout[0] their largest time. */
+int ae_decode_timeline(int64_t n, const uint8_t *usable, const uint8_t *known_len, const double *ts,
+                       const uint8_t *crc_ok, double now, double lag, double lead, double *dout,
+                       int64_t *out) {
+    int64_t k = 0;
+    int ok = 1;
+    double run = now, top = -INFINITY;
+    for (int64_t i = 0; i < n; i++) {
+        double t = ts[i];
+        if (!usable[i] || !known_len[i] || !isfinite(t) || !crc_ok[i])
+            continue;
+        if (k == 0 && isnan(run))
+            run = t;
+        if (!(t >= run - lag && t <= run + lead))
+            ok = 0;
+        if (t > run)
+            run = t;
+        if (t > top)
+            top = t;
+        k++;
+    }
+    out[0] = ok;
+    out[1] = k;
+    dout[0] = top;
+    return 0;
+}
+
+/* BatchDecoder._staleness: per node (items' node -1: GNSS, skipped), the gaps between successive
+ * items longer than the node's timeout, the first against the node's last item before (last, NaN:
+ * none). last is updated, seen set for the nodes that had an item, per counts the gaps. */
+int ae_decode_staleness(int64_t m, const double *ts, const int64_t *node, int64_t nn, double *last,
+                        const double *timeout, uint8_t *seen, int64_t *per) {
+    for (int64_t q = 0; q < nn; q++) {
+        seen[q] = 0;
+        per[q] = 0;
+    }
+    for (int64_t i = 0; i < m; i++) {
+        int64_t q = node[i];
+        if (q < 0 || q >= nn)
+            continue;
+        double t = ts[i];
+        if (t - last[q] > timeout[q])
+            per[q]++;
+        last[q] = t;
+        seen[q] = 1;
+    }
+    return 0;
+}
