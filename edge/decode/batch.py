@@ -665,7 +665,9 @@ class BatchDecoder:
             lookup = [I, F, F, F, I, I] + [F] * 5 + [I] + [F] * 5
             self._k_lookup = kernels.function("ae_decode_lookup", lookup)
             self._k_samples = kernels.function("ae_decode_samples", [I, F, F, I] + [F] * 30)
-            self._k_checks = kernels.function("ae_decode_checks", [I] + [F] * 9 + [I] + [F] * 24)
+            checks = [I, F, F, F, F, I] + [F] * 5 + [I] + [F] * 24
+            self._k_checks = kernels.function("ae_decode_checks", checks)
+            self._k_group = kernels.function("ae_decode_group", [I, F, F, F, I] + [F] * 6)
             dbl = kernels.DBL
             self._k_timeline = kernels.function("ae_decode_timeline", [I, F, F, F, F, dbl, dbl, dbl, F, F])
             self._k_stale = kernels.function("ae_decode_staleness", [I, F, F, I, F, F, F, F])
@@ -698,6 +700,11 @@ class BatchDecoder:
         self._timeline(fa, usable_idx)
         self._status_pieces: list[tuple[np.ndarray, np.ndarray]] = []
         self._counter_pieces: list[tuple[np.ndarray, np.ndarray]] = []
+        if self.compiled and n <= STACKED_MAX_FRAMES:
+            done = self._decode_stacked_compiled(fa, usable)
+            if done is not None:
+                return done
+            # a time-order event: the per-id path below (the kernel has counted and changed nothing)
         ukeys = fa.key[usable_idx]
         # group by id keeping arrival order: small integer codes make the stable sort a radix sort
         distinct = _distinct(ukeys[:: max(1, ukeys.shape[0] // 4096)])
@@ -724,7 +731,11 @@ class BatchDecoder:
         unknown_order = []
         # the usual chunk of up to STACKED_MAX_FRAMES frames (every id's times in order on the current
         # timeline): every vectorisable id at once, in stacked arrays; otherwise id by id below
-        stacked = self._stack.decode(s_idx, s_ts, s_len, s_words) if n <= STACKED_MAX_FRAMES else None
+        stacked = (
+            self._stack.decode(s_idx, s_ts, s_len, s_words)
+            if n <= STACKED_MAX_FRAMES and not self.compiled
+            else None
+        )
         if stacked is not None:
             pieces.extend(stacked)
         for b, e in zip(starts, ends, strict=True):
@@ -758,6 +769,13 @@ class BatchDecoder:
             ref._log("-", "unknown_id", f"unknown frame id {hid}")
         if rare:
             pieces.append(self._decode_rare(fa, np.sort(np.concatenate(rare))))
+        return self._assemble(n, pieces)
+
+    def _assemble(self, n: int, pieces: list[tuple]) -> DecodedArrays:
+        """The decoded pieces (arrival indices, times, nodes, values, speeds) of a chunk of ``n``
+        frames in arrival order, with their status and counter, through the staleness count and the
+        plausibility gate."""
+        ref = self.ref
         if not pieces:
             z = np.zeros(0)
             return DecodedArrays(z, np.zeros(0, dtype=np.int64), np.zeros((0, 6)), z)
@@ -821,6 +839,49 @@ class BatchDecoder:
             for col in range(1, 7):
                 crc = CRC8_TABLE[crc ^ payload[:, col]]
             self._crc_ok[has] = (crc ^ np.uint8(CRC8_XOROUT)) == payload[:, 7]
+
+    def _decode_stacked_compiled(self, fa: FrameArrays, usable: np.ndarray) -> DecodedArrays | None:
+        """:meth:`decode` of a stacked chunk by the kernels: the grouping by id (``ae_decode_group``),
+        the checks (``ae_decode_checks``) and samples (``ae_decode_samples``) of every vectorisable
+        id at once, then the unknown and rare ids as the reference does them; None (nothing counted
+        or changed) when any id's times are not simply in order on the current timeline."""
+        ref = self.ref
+        n = len(fa)
+        a, i64 = fast_ptr, np.int64
+        st = self._stack
+        if not hasattr(self, "_k_group_fixed"):
+            self._k_group_arr = (st.vec.astype(np.uint8), np.empty(st.vec.shape[0] + 1, dtype=i64),
+                                 np.zeros(3, dtype=i64))
+            vec, count, out = self._k_group_arr
+            self._k_group_fixed = (st.vec.shape[0], a(vec, np.uint8), a(count, i64))
+            self._k_group_out = a(out, i64)
+        s_idx, rare, unk = np.empty(n, dtype=i64), np.empty(n, dtype=i64), np.empty(n, dtype=i64)
+        self._k_group(
+            n, a(usable, np.bool_), a(self._known, np.bool_), a(self._pos, i64), *self._k_group_fixed,
+            a(s_idx, i64), a(rare, i64), a(unk, i64), self._k_group_out,
+        )
+        n_s, n_r, n_u = self._k_group_arr[2].tolist()
+        self._positions = None
+        self._pos_before = ref._position  # the last position of the chunks before (GNSS pairing)
+        pieces = st.decode_compiled(fa, s_idx[:n_s])
+        if pieces is None:
+            return None
+        if n_u:
+            uidx = unk[:n_u]
+            ukeys = fa.key[uidx]
+            unknown_order = []
+            for key in _distinct(ukeys).tolist():
+                sel = np.flatnonzero(ukeys == key)
+                unknown_order.append((int(uidx[sel[0]]), key, int(sel.shape[0])))
+            for _, key, cnt in sorted(unknown_order):
+                ref.totals["unknown_id"] += cnt
+                hid = f"0x{key & ~EXTENDED_FLAG:X}"
+                if hid in ref.unknown_ids or len(ref.unknown_ids) < 64:
+                    ref.unknown_ids[hid] = ref.unknown_ids.get(hid, 0) + cnt
+                ref._log("-", "unknown_id", f"unknown frame id {hid}")
+        if n_r:
+            pieces.append(self._decode_rare(fa, rare[:n_r]))
+        return self._assemble(n, pieces)
 
     def _lookup_compiled(self, fa: FrameArrays) -> None:
         """:meth:`_lookup` by the kernel ``ae_decode_lookup`` (edge/kernels/src/decode.c)."""
@@ -1311,8 +1372,6 @@ class _StackedTables:
         within; ``s_*`` as in :meth:`BatchDecoder.decode`); the pieces, or None (nothing done, no
         state touched) when any id's times are not simply in order on the current timeline."""
         dec, ref = self.dec, self.ref
-        if dec.compiled:
-            return self._decode_compiled(s_idx, s_ts, s_len, s_words)
         known = dec._known[s_idx]
         pos = dec._pos[s_idx]
         v = known & self.vec[pos]
@@ -1431,13 +1490,12 @@ class _StackedTables:
             pieces.insert(0, piece)
         return pieces
 
-    def _decode_compiled(
-        self, s_idx: np.ndarray, s_ts: np.ndarray, s_len: np.ndarray, s_words: np.ndarray
-    ) -> list | None:
+    def decode_compiled(self, fa: FrameArrays, s_idx: np.ndarray) -> list | None:
         """:meth:`decode` with its checks by the kernel ``ae_decode_checks`` (DLC, timestamp, CRC,
         frame-time verdicts, the time-order test, counters; edge/kernels/src/decode.c) and its
-        samples by ``ae_decode_samples``; the ids' carried state goes in and out of the
-        per-frame decoder's :class:`_IdState` objects."""
+        samples by ``ae_decode_samples``, on the frames ``s_idx`` of ``fa`` (grouped by id, arrival
+        order within); the ids' carried state goes in and out of the per-frame decoder's
+        :class:`_IdState` objects."""
         dec, ref = self.dec, self.ref
         a, i64, u8, u64 = fast_ptr, np.int64, np.uint8, np.uint64
         nspec = len(self.specs)
@@ -1468,18 +1526,19 @@ class _StackedTables:
         state_of = [ids.get(sp.key) for sp in self.specs]
         last_ts[:] = [-np.inf if st is None or st.last_ts is None else st.last_ts for st in state_of]
         st_gen[:] = [0 if st is None else st.gen for st in state_of]
-        prev_c[:] = [-1 if st is None or st.last_counter is None else st.last_counter for st in state_of]
-        prev_c_ts[:] = [0.0 if st is None or st.last_counter is None else st.last_counter_ts for st in state_of]
+        counted = [st if st is not None and st.last_counter is not None else None for st in state_of]
+        prev_c[:] = [-1 if st is None else st.last_counter for st in counted]
+        prev_c_ts[:] = [0.0 if st is None else st.last_counter_ts for st in counted]
         ns = s_idx.shape[0]
         s_idx = np.ascontiguousarray(s_idx, dtype=i64)
-        s_ts = np.ascontiguousarray(s_ts, dtype=float)
-        s_len = np.ascontiguousarray(s_len, dtype=i64)
-        s_words = np.ascontiguousarray(s_words, dtype=u64)
+        ts = np.ascontiguousarray(fa.ts, dtype=float)
+        flen = np.ascontiguousarray(fa.length, dtype=i64)
+        data = np.ascontiguousarray(fa.data, dtype=u8)
         keep = np.empty(ns, dtype=u8)
         o_idx, o_t = np.empty(ns, dtype=i64), np.empty(ns)
         o_words, o_p = np.empty(ns, dtype=u64), np.empty(ns, dtype=i64)
         self.dec._k_checks(
-            ns, a(s_idx, i64), a(s_ts), a(s_len, i64), a(s_words, u64), a(dec._known, np.bool_),
+            ns, a(s_idx, i64), a(ts), a(flen, i64), a(data, u8), data.shape[1], a(dec._known, np.bool_),
             a(dec._pos, i64), a(dec._crc_ok, np.bool_), a(dec._tl_ok, np.bool_), a(dec._gen, i64),
             *self._k_check_fixed, *self._k_check_ptrs, a(keep, u8), a(o_idx, i64), a(o_t), a(o_words, u64),
             a(o_p, i64), *self._k_check_out_ptrs,

@@ -259,18 +259,59 @@ int ae_plaus_check(int64_t m, const double *ts, const int64_t *node, const doubl
 
 /* ------------------------------------------------------------------ stacked checks */
 
-/* _StackedTables.decode up to the sample decoding: the chunk's frames grouped by id (arrival order
- * within; ns of them: s_idx arrival index, s_ts, s_len, s_words), the per-frame verdicts of the
- * lookup and timeline indexed by arrival index (known, pos, crc_ok, tl_ok, gen), the per-row tables
- * (nspec: vec, length, timeout, has_c, c_shift, c_mask, c_half, c_full) and the ids' carried state
- * per row (last_ts, -inf: none; st_gen; prev_c, -1: none; prev_c_ts).
+/* BatchDecoder.decode's grouping, for a stacked chunk: the usable frames (not error, not remote)
+ * of known ids with a vectorisable layout (vec[pos]) grouped by their row pos (= key order, as the
+ * stable sort by key gives them; arrival order within) into s_idx; the usable frames of known
+ * other ids (rare) and of unknown ids (unk) in arrival order. count: scratch (nspec + 1).
+ * out: [frames in s_idx, rare, unk]. */
+int ae_decode_group(int64_t n, const uint8_t *usable, const uint8_t *known, const int64_t *pos,
+                    int64_t nspec, const uint8_t *vec, int64_t *count, int64_t *s_idx,
+                    int64_t *rare, int64_t *unk, int64_t *out) {
+    int64_t n_r = 0, n_u = 0;
+    for (int64_t r = 0; r <= nspec; r++)
+        count[r] = 0;
+    for (int64_t i = 0; i < n; i++) {
+        if (!usable[i])
+            continue;
+        if (!known[i])
+            unk[n_u++] = i;
+        else if (!vec[pos[i]])
+            rare[n_r++] = i;
+        else
+            count[pos[i] + 1]++;
+    }
+    for (int64_t r = 0; r < nspec; r++)
+        count[r + 1] += count[r];
+    for (int64_t i = 0; i < n; i++)
+        if (usable[i] && known[i] && vec[pos[i]])
+            s_idx[count[pos[i]]++] = i;
+    out[0] = nspec ? count[nspec - 1] : 0;
+    out[1] = n_r;
+    out[2] = n_u;
+    return 0;
+}
+
+/* the first 8 payload bytes as a little-endian u64 (the reference's "<u8" view) */
+static uint64_t word_le(const uint8_t *b) {
+    uint64_t w = 0;
+    for (int k = 7; k >= 0; k--)
+        w = (w << 8) | b[k];
+    return w;
+}
+
+/* _StackedTables.decode up to the sample decoding: the chunk's frames s_idx (ns arrival indices,
+ * grouped by id, arrival order within; ae_decode_group) read from the chunk's arrays (ts, length,
+ * data: (n, width) uint8) and the per-frame verdicts of the lookup and timeline (known, pos,
+ * crc_ok, tl_ok, gen), with the per-row tables (nspec: vec, length, timeout, has_c, c_shift,
+ * c_mask, c_half, c_full) and the ids' carried state per row (last_ts, -inf: none; st_gen; prev_c,
+ * -1: none; prev_c_ts).
  * Returns in out[0]: 0 done, 1 a time-order event (nothing counted: the caller takes the per-id
  * path), 2 no frame of a vectorisable id; out[1]: frames kept (o_idx, o_t, o_words, o_p), out[2]:
  * 1 if any kept, with tmax in dout[0]. Per row (nspec): present, cnt (6 per row: dlc, bad_timestamp,
  * crc, counter_jump, lost_frames, counter_repeat), has_last with last_t and last_c (the state after
  * the chunk, before the repeats are dropped). Scratch: keep (ns). */
-int ae_decode_checks(int64_t ns, const int64_t *s_idx, const double *s_ts, const int64_t *s_len,
-                     const uint64_t *s_words, const uint8_t *known, const int64_t *pos,
+int ae_decode_checks(int64_t ns, const int64_t *s_idx, const double *ts, const int64_t *flen,
+                     const uint8_t *data, int64_t width, const uint8_t *known, const int64_t *pos,
                      const uint8_t *crc_ok, const uint8_t *tl_ok, const int64_t *gen,
                      int64_t nspec, const uint8_t *vec, const int64_t *length,
                      const double *timeout, const uint8_t *has_c, const uint64_t *c_shift,
@@ -295,11 +336,11 @@ int ae_decode_checks(int64_t ns, const int64_t *s_idx, const double *s_ts, const
         if (!known[i] || !vec[r])
             continue;
         n_v++;
-        int ok = s_len[j] == length[r] && isfinite(s_ts[j]) && crc_ok[i] && tl_ok[i];
+        double t = ts[i];
+        int ok = flen[i] == length[r] && isfinite(t) && crc_ok[i] && tl_ok[i];
         if (!ok)
             continue;
         keep[j] = 1;
-        double t = s_ts[j];
         if (gen[i] != st_gen[r])
             return out[0] = 1, 0;
         if (r != prev_r) {
@@ -321,17 +362,17 @@ int ae_decode_checks(int64_t ns, const int64_t *s_idx, const double *s_ts, const
         if (!known[i] || !vec[r])
             continue;
         present[r] = 1;
+        double t = ts[i];
         if (!keep[j]) {
-            if (s_len[j] != length[r])
+            if (flen[i] != length[r])
                 cnt[r * 6 + 0]++;
-            else if (!isfinite(s_ts[j]))
+            else if (!isfinite(t))
                 cnt[r * 6 + 1]++;
             else if (!crc_ok[i])
                 cnt[r * 6 + 2]++;
             continue; /* (a frame-time rejection is counted by the timeline guard) */
         }
-        double t = s_ts[j];
-        uint64_t w = s_words[j];
+        uint64_t w = word_le(data + i * width);
         int first = r != pr;
         int drop = 0;
         has_last[r] = 1;
