@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import ctypes
 import math
+import operator
 from collections.abc import Callable
 from typing import Any
 
@@ -151,6 +152,9 @@ class _Grad:
         self.rej: float | None = None
         self.rej_t = 0.0
         self.rej_c = -1
+
+
+_GRAD_FIELDS = operator.attrgetter("ref", "ref_t", "rej", "rej_t", "rej_c")
 
 
 def _next_of(g: _Grad, t: float, c: int, step: float) -> bool:
@@ -437,15 +441,14 @@ class PlausibilityGate:
         keep = np.empty(m, dtype=bool)
         grads = self._k_grads
         g = self._k_g
-        refs = [x.ref for x in grads]
-        rejs = [x.rej for x in grads]
+        refs, ref_ts, rejs, rej_ts, rej_cs = zip(*map(_GRAD_FIELDS, grads), strict=True)
         g["has_ref"][:] = [r is not None for r in refs]
         g["ref"][:] = [math.nan if r is None else r for r in refs]
-        g["ref_t"][:] = [x.ref_t for x in grads]
+        g["ref_t"][:] = ref_ts
         g["has_rej"][:] = [r is not None for r in rejs]
         g["rej"][:] = [math.nan if r is None else r for r in rejs]
-        g["rej_t"][:] = [x.rej_t for x in grads]
-        g["rej_c"][:] = [x.rej_c for x in grads]
+        g["rej_t"][:] = rej_ts
+        g["rej_c"][:] = rej_cs
         yaw_has, yaw_t, yaw_v = g["yaw_has"], g["yaw_t"], g["yaw_v"]
         yaw_has.fill(0)
         for q, name in enumerate(self.nodes):
@@ -466,9 +469,9 @@ class PlausibilityGate:
             has_rej_l = g["has_rej"].tolist()
             for i in touched:
                 x = grads[i]
-                x.ref, x.ref_t = ref_l[i], ref_t_l[i]
-                x.rej = rej_l[i] if has_rej_l[i] else None
-                x.rej_t, x.rej_c = rej_t_l[i], rej_c_l[i]
+                x.ref, x.ref_t, x.rej, x.rej_t, x.rej_c = (
+                    ref_l[i], ref_t_l[i], rej_l[i] if has_rej_l[i] else None, rej_t_l[i], rej_c_l[i]
+                )
         for q in np.flatnonzero(g["yaw_upd"]).tolist():
             self._yaw[self.nodes[q]] = (float(yaw_t[q]), float(yaw_v[q]))
         # count per node: the rebases, then each reason (the numpy paths' order)
