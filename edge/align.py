@@ -545,6 +545,11 @@ class ChunkAligner:
             F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
             self._k_append = kernels.function("ae_align_append", [I, F, F, F, I, F, F, F, I, F, I] + [F] * 5)
             self._k_emit = kernels.function("ae_align_emit", [I, F, F, F, I, F, F, I, I] + [F] * 5)
+            self._k_scan = kernels.function("ae_align_scan", [I, F, F, F, kernels.DBL, I, F, F, F, F])
+            prm = np.array([self.p.reset_gap, self.p.latency, self.p.dt])
+            self._k_scan_arr = (prm, np.zeros(1), np.zeros(3, dtype=np.int64))
+            prm, dout, res = self._k_scan_arr
+            self._k_scan_ptrs = (fast_ptr(prm), fast_ptr(dout), fast_ptr(res, np.int64))
 
     def stats(self) -> dict[str, int]:
         return dict(self.counters)
@@ -591,6 +596,10 @@ class ChunkAligner:
         if m == 0:
             return []
         seg = self.seg
+        if self.compiled and seg is not None:
+            out = self._carry_on_compiled(ts, node_idx, values, speed)
+            if out is not None:
+                return out
         starts, prev_max = _segments(ts, p.reset_gap, seg.now if seg is not None else None)
         values = np.asarray(values, dtype=float)
         node_idx = np.asarray(node_idx)
@@ -611,6 +620,46 @@ class ChunkAligner:
                 self.seg = _OpenSegment(float(ts[b]), p.dt, self.series)
                 self.counters["segments"] += 1
             self._advance(out, ts[b:e], node_idx[b:e], values[b:e], speed[b:e], prev_max[b:e], new)
+        return out
+
+    def _carry_on_compiled(self, ts, node_idx, values, speed) -> list[AlignedBlock] | None:
+        """:meth:`push` of items that carry on the open segment (the usual case) with the scan of
+        the segment test and the late test by the kernel ``ae_align_scan``; None (nothing done)
+        when an item starts a new segment (then the reference path)."""
+        seg = self.seg
+        a, i64 = fast_ptr, np.int64
+        m = ts.shape[0]
+        ts = np.ascontiguousarray(ts, dtype=float)
+        nodes = np.ascontiguousarray(node_idx, dtype=i64)
+        speed = np.ascontiguousarray(speed, dtype=float)
+        late = np.empty(m, dtype=bool)
+        prm, dout, res = self._k_scan_ptrs
+        self._k_scan(
+            m, a(ts), a(nodes, i64), a(speed), seg.now, seg.k_first, prm, a(late, np.bool_), dout, res
+        )
+        _, d_out, r_out = self._k_scan_arr
+        fallback, n_late, n_sp = r_out.tolist()
+        if fallback:
+            return None
+        values = np.asarray(values, dtype=float)
+        if n_late:
+            self.counters["late"] += n_late
+            keep = ~late
+            ts, nodes, values, speed = ts[keep], nodes[keep], values[keep], speed[keep]
+        if ts.shape[0] > SERIES_WAY_ITEMS:
+            self._append_by_series(seg, ts, nodes, values)
+        else:
+            self._append_stacked(seg, ts, nodes, values)
+        if n_sp:
+            sp_ok = (nodes < 0) & np.isfinite(speed)
+            s, v, _ = _append_monotone(seg.speed, ts[sp_ok], speed[sp_ok])
+            seg.speed = (s, v)
+        if ts.shape[0]:
+            top = float(d_out[0])
+            if top > seg.now:
+                seg.now = top
+        out: list[AlignedBlock] = []
+        self._emit(out, seg, math.floor((seg.now - self.p.latency) / self.p.dt))
         return out
 
     def flush(self) -> list[AlignedBlock]:

@@ -140,3 +140,41 @@ int ae_align_emit(int64_t ns, const double *s, const double *v, const int64_t *s
     out[0] = kept;
     return 0;
 }
+
+/* ChunkAligner.push's scan of the items when they carry on the open segment (_segments with
+ * ``now0`` = the segment's newest time, then _advance's late test): per item, the running maximum
+ * before it (pm) gives the late test ``floor((pm - latency) / dt) >= k_first and ts <= that tick +
+ * latency``. out[0]: 1 when an item starts a new segment (more than gap before or after pm) or
+ * has a NaN time -- then nothing is used and the caller takes the reference path; out[1]: late
+ * items (late, m); out[2]: GNSS items kept with a finite speed; dout[0]: the newest time of the
+ * items kept (-inf: none). prm: gap, latency, dt. */
+int ae_align_scan(int64_t m, const double *ts, const int64_t *node, const double *speed, double now0,
+                  int64_t k_first, const double *prm, uint8_t *late, double *dout, int64_t *out) {
+    const double gap = prm[0], lat = prm[1], dt = prm[2];
+    double run = now0, top = -INFINITY;
+    int64_t n_late = 0, n_sp = 0;
+    out[0] = out[1] = out[2] = 0;
+    dout[0] = -INFINITY;
+    for (int64_t i = 0; i < m; i++) {
+        const double t = ts[i], pm = run;
+        if (isnan(t) || t < pm - gap || t > pm + gap)
+            return out[0] = 1, 0;
+        const double kp = floor((pm - lat) / dt);
+        const int is_late = kp >= (double)k_first && t <= kp * dt + lat;
+        late[i] = (uint8_t)is_late;
+        if (is_late) {
+            n_late++;
+        } else {
+            if (t > top)
+                top = t;
+            if (node[i] < 0 && isfinite(speed[i]))
+                n_sp++;
+        }
+        if (t > run)
+            run = t;
+    }
+    out[1] = n_late;
+    out[2] = n_sp;
+    dout[0] = top;
+    return 0;
+}
