@@ -413,6 +413,8 @@ class PlausibilityGate:
             *(a(x, x.dtype) for x in g.values()),
         )
         self._k_grads = [g for n in self.nodes for g in self._grad[n]]  # node-major, then channel
+        self._k_rows: list | None = None  # the objects' state the arrays hold (None: not yet filled)
+        self._k_yaw: dict | None = None
         F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
         argtypes = [I, F, F, F, F, F, F, F, I] + [F] * 7 + [I, F, I] + [F] * 18
         self._k_fn = kernels.function("ae_plaus_check", argtypes)
@@ -441,20 +443,25 @@ class PlausibilityGate:
         keep = np.empty(m, dtype=bool)
         grads = self._k_grads
         g = self._k_g
-        refs, ref_ts, rejs, rej_ts, rej_cs = zip(*map(_GRAD_FIELDS, grads), strict=True)
-        g["has_ref"][:] = [r is not None for r in refs]
-        g["ref"][:] = [math.nan if r is None else r for r in refs]
-        g["ref_t"][:] = ref_ts
-        g["has_rej"][:] = [r is not None for r in rejs]
-        g["rej"][:] = [math.nan if r is None else r for r in rejs]
-        g["rej_t"][:] = rej_ts
-        g["rej_c"][:] = rej_cs
+        # the arrays hold what the objects held after the last call; refill them where the per-frame
+        # or numpy path has changed the objects since (equal values: the same arithmetic follows)
+        rows = list(map(_GRAD_FIELDS, grads))
+        if rows != self._k_rows:
+            refs, ref_ts, rejs, rej_ts, rej_cs = zip(*rows, strict=True)
+            g["has_ref"][:] = [r is not None for r in refs]
+            g["ref"][:] = [math.nan if r is None else r for r in refs]
+            g["ref_t"][:] = ref_ts
+            g["has_rej"][:] = [r is not None for r in rejs]
+            g["rej"][:] = [math.nan if r is None else r for r in rejs]
+            g["rej_t"][:] = rej_ts
+            g["rej_c"][:] = rej_cs
         yaw_has, yaw_t, yaw_v = g["yaw_has"], g["yaw_t"], g["yaw_v"]
-        yaw_has.fill(0)
-        for q, name in enumerate(self.nodes):
-            last = self._yaw.get(name)
-            if last is not None:
-                yaw_has[q], yaw_t[q], yaw_v[q] = 1, last[0], last[1]
+        if self._yaw != self._k_yaw:
+            yaw_has.fill(0)
+            for q, name in enumerate(self.nodes):
+                last = self._yaw.get(name)
+                if last is not None:
+                    yaw_has[q], yaw_t[q], yaw_v[q] = 1, last[0], last[1]
         for k in ("touched", "yaw_upd", "per", "rebased", "out"):
             g[k].fill(0)
         self._k_fn(
@@ -474,6 +481,8 @@ class PlausibilityGate:
                 )
         for q in np.flatnonzero(g["yaw_upd"]).tolist():
             self._yaw[self.nodes[q]] = (float(yaw_t[q]), float(yaw_v[q]))
+        self._k_rows = list(map(_GRAD_FIELDS, grads)) if touched else rows
+        self._k_yaw = dict(self._yaw)
         # count per node: the rebases, then each reason (the numpy paths' order)
         flagged = int(g["out"][0])
         rebased = g["rebased"]
