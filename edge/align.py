@@ -544,7 +544,8 @@ class ChunkAligner:
         if self.compiled:
             F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
             self._k_append = kernels.function("ae_align_append", [I, F, F, F, I, F, F, F, I, F, I] + [F] * 5)
-            self._k_emit = kernels.function("ae_align_emit", [I, F, F, F, I, F, F, I, I] + [F] * 5)
+            emit = [I, F, F, F, I, F, F, I, I] + [F] * 4 + [I, F, F, I] + [F] * 3
+            self._k_emit = kernels.function("ae_align_emit", emit)
             self._k_scan = kernels.function("ae_align_scan", [I, F, F, F, kernels.DBL, I, F, F, F, F])
             prm = np.array([self.p.reset_gap, self.p.latency, self.p.dt])
             self._k_scan_arr = (prm, np.zeros(1), np.zeros(3, dtype=np.int64))
@@ -875,29 +876,34 @@ class ChunkAligner:
         arr = np.zeros((nn, nt, 6))
         q = np.zeros((nn, nt), dtype=u8)
         keep = np.empty(ns, dtype=bool)
+        ss, sv = seg.speed
+        ss = np.ascontiguousarray(ss, dtype=float)
+        sv = np.ascontiguousarray(sv, dtype=float)
+        spd = np.empty(nt)
+        reset = np.empty(nt, dtype=bool)
         if not hasattr(self, "_k_emit_fixed"):
-            self._k_emit_arrays = (np.array([p.dt, p.latency, p.hold]), np.zeros(1, dtype=i64))
+            prm = np.array([p.dt, p.latency, p.hold, p.stale_after])
+            self._k_emit_arrays = (prm, np.zeros(3, dtype=i64))
             self._k_emit_fixed = (sr.n, a(sr.node_a, i64), a(sr.chan_a, i64))
             self._k_emit_prm = a(self._k_emit_arrays[0])
             self._k_emit_res = a(self._k_emit_arrays[1], i64)
         res = self._k_emit_arrays[1]
         self._k_emit(
             ns, a(S), a(V), a(SID, i64), *self._k_emit_fixed, seg.k_next, k_end, self._k_emit_prm,
-            a(arr), a(q, u8), a(keep, np.bool_), self._k_emit_res,
+            a(arr), a(q, u8), a(keep, np.bool_), ss.shape[0], a(ss), a(sv), seg.k_first, a(spd),
+            a(reset, np.bool_), self._k_emit_res,
         )
+        n_keep, speed_cut, resets = res.tolist()
         data = {name: arr[i] for i, name in enumerate(p.nodes)}
         quality = {name: q[i] for i, name in enumerate(p.nodes)}
-        ss, sv = seg.speed
-        spd = self._speed_at(ss, sv, t)
-        reset = k == seg.k_first
         self.counters["ticks"] += nt
-        self.counters["resets"] += int(reset.sum())
+        self.counters["resets"] += resets
         out.append(AlignedBlock(t=t, data=data, quality=quality, speed=spd, reset=reset))
         seg.k_next = k_end + 1
-        if int(res[0]) < ns:
+        if n_keep < ns:
             seg.s, seg.v, seg.sid = S[keep], V[keep], SID[keep]
-        if ss.shape[0] > 1:
-            seg.speed = _keep_from(ss, sv, (k_end + 1) * p.dt)
+        if speed_cut:
+            seg.speed = (ss[speed_cut:], sv[speed_cut:])
 
     def _emit_stacked(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
         """Ticks ``seg.k_next .. k_end`` for every node channel at once."""

@@ -1551,7 +1551,10 @@ class _StackedTables:
             return None  # a time-order event somewhere: the per-id path
         present, cnt, has_last, last_t, last_c = self._k_result
         cnt_l = cnt.tolist()
+        any_k = cnt.any(axis=0).tolist()  # (the usual chunk has none of them: skip the loops)
         for k, reason in ((0, "dlc"), (1, "bad_timestamp"), (2, "crc")):
+            if not any_k[k]:
+                continue
             for i in self.order:
                 if cnt_l[i][k]:
                     sp = self.specs[i]
@@ -1567,17 +1570,19 @@ class _StackedTables:
                     st.last_counter, st.last_counter_ts = last_c_l[i], last_t_l[i]
         if not m and not has_last.any():
             return []
-        for i in self.order:
-            if cnt_l[i][3]:
-                sp = self.specs[i]
-                ref.count(sp.node, "counter_jump", cnt_l[i][3], detail=f"({sp.message.name})")
-        for i in self.order:
-            if cnt_l[i][4]:
-                ref.counts[self.specs[i].node]["lost_frames"] += cnt_l[i][4]
-        for i in self.order:
-            if cnt_l[i][5]:
-                sp = self.specs[i]
-                ref.count(sp.node, "counter_repeat", cnt_l[i][5], detail=f"({sp.message.name})")
+        if any_k[3]:
+            for i in self.order:
+                if cnt_l[i][3]:
+                    sp = self.specs[i]
+                    ref.count(sp.node, "counter_jump", cnt_l[i][3], detail=f"({sp.message.name})")
+            for i in self.order:
+                if cnt_l[i][4]:
+                    ref.counts[self.specs[i].node]["lost_frames"] += cnt_l[i][4]
+        if any_k[5]:
+            for i in self.order:
+                if cnt_l[i][5]:
+                    sp = self.specs[i]
+                    ref.count(sp.node, "counter_repeat", cnt_l[i][5], detail=f"({sp.message.name})")
         if m:
             tmax = float(dout[0])
             if ref.now is None or tmax > ref.now:

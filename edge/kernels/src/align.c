@@ -77,12 +77,17 @@ static int64_t first_tick(double s, double dt) {
  * by series). series_node (nq): the node of each series, series_chan (nq) its channel column.
  * Outputs: arr (nn, nt, 6) and qual (nn, nt), both zeroed by the caller; keep (ns): the samples a
  * later tick can still use (the last one at or before tick k_end + 1, and every later one);
- * out[0]: how many are kept. prm: dt, latency, hold_limit. */
+ * out[0]: how many are kept. The GNSS speed (ss, sv: nss samples in time order; _speed_at): spd
+ * (nt) the last speed at or before each tick, NaN when none or older than stale_after; out[1]: the
+ * speed samples no later tick can use (all but the last at or before tick k_end + 1; _keep_from).
+ * reset (nt): the segment's first tick (k_first); out[2]: how many. prm: dt, latency,
+ * hold_limit, stale_after. */
 int ae_align_emit(int64_t ns, const double *s, const double *v, const int64_t *sid, int64_t nq,
                   const int64_t *series_node, const int64_t *series_chan, int64_t k_next,
                   int64_t k_end, const double *prm, double *arr, uint8_t *qual, uint8_t *keep,
-                  int64_t *out) {
-    const double dt = prm[0], lat = prm[1], hold = prm[2];
+                  int64_t nss, const double *ss, const double *sv, int64_t k_first, double *spd,
+                  uint8_t *reset, int64_t *out) {
+    const double dt = prm[0], lat = prm[1], hold = prm[2], stale = prm[3];
     const int64_t nt = k_end - k_next + 1;
     int64_t base = 0, kept = 0;
     for (int64_t q = 0; q < nq; q++) {
@@ -138,6 +143,21 @@ int ae_align_emit(int64_t ns, const double *s, const double *v, const int64_t *s
         base = end;
     }
     out[0] = kept;
+    int64_t j = 0, resets = 0;
+    for (int64_t i = 0; i < nt; i++) {
+        const int64_t k = k_next + i;
+        const double t = (double)k * dt;
+        while (j < nss && ss[j] <= t) /* numpy's searchsorted, right side */
+            j++;
+        spd[i] = (j > 0 && t - ss[j - 1] <= stale) ? sv[j - 1] : NAN;
+        reset[i] = (uint8_t)(k == k_first);
+        resets += k == k_first;
+    }
+    const double t_next = (double)(k_end + 1) * dt;
+    while (j < nss && ss[j] <= t_next)
+        j++;
+    out[1] = j - 1 > 0 ? j - 1 : 0;
+    out[2] = resets;
     return 0;
 }
 
