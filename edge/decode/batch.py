@@ -1614,61 +1614,6 @@ class _StackedTables:
                 out.append(piece)
         return out
 
-    def _samples(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> tuple | None:
-        m = t.shape[0]
-        if m == 0:
-            return None
-        if self.dec.compiled:
-            return self._samples_compiled(idx, t, words, p)
-        ref = self.ref
-        raw = ((words[:, None] >> self.shift[p]) & self.mask[p]).astype(np.int64)
-        if self.any_signed:
-            raw = np.where(self.signed[p] & (raw >= self.half[p]), raw - self.full[p], raw)
-        phys = raw * self.scale[p] + self.offset[p]
-        bad_nan = np.isnan(phys)
-        bad_rng = ((phys < self.lo[p]) | (phys > self.hi[p])) & ~bad_nan
-        good = ~bad_nan & ~bad_rng
-        if not good.all():
-            w = self.width
-            nspec = len(self.specs)
-            cell = (p[:, None] * w + np.arange(w)).ravel()
-            per_nan = np.bincount(cell[bad_nan.ravel()], minlength=nspec * w)
-            per_rng = np.bincount(cell[bad_rng.ravel()], minlength=nspec * w)
-            for i in self.order:
-                if not self.sample[i]:
-                    continue
-                sp = self.specs[i]
-                for j, ch in enumerate(sp.channels):
-                    nn, nr = int(per_nan[i * w + j]), int(per_rng[i * w + j])
-                    if nn:
-                        ref.count(sp.node, "nan", nn, detail=f"({sp.message.name}.{ch.signal.name})")
-                    if nr:
-                        ref.count(sp.node, "out_of_range", nr, detail=f"({sp.message.name}.{ch.signal.name})")
-        si = phys * self.si[p]
-        good &= self.valid[p]
-        vals = np.full((m, 7), np.nan)
-        rows = np.broadcast_to(np.arange(m)[:, None], good.shape)
-        vals[rows[good], self.col[p][good]] = si[good]
-        vals = vals[:, :6]
-        any_ok = good.any(axis=1)
-        all_ok = bool(any_ok.all())
-        pk = p if all_ok else p[any_ok]
-        acc = np.bincount(pk, minlength=len(self.specs))
-        for i in self.order:
-            if acc[i]:
-                ref.count(self.specs[i].node, "accepted", int(acc[i]))
-        if not all_ok:
-            idx, t, words, p, vals = idx[any_ok], t[any_ok], words[any_ok], p[any_ok], vals[any_ok]
-        hs = self.has_s[p]
-        if hs.any():
-            st = _payload_field(words, p, self.s_shift, self.s_mask, self.s_signed_half, self.s_full)
-            self.dec._status_pieces.append((idx[hs], st[hs]))
-        hc = self.has_c[p]
-        if hc.any():
-            c = _payload_field(words, p, self.c_shift, self.c_mask, self.c_signed_half, self.c_full)
-            self.dec._counter_pieces.append((idx[hc], c[hc]))
-        return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
-
     def _kernel_tables(self) -> None:
         """The stacked tables' addresses as the kernel ``ae_decode_samples`` takes them (taken once),
         and its count arrays (zeroed at each call)."""
@@ -1735,4 +1680,59 @@ class _StackedTables:
         # 0 / -1 where a row has no status / counter: what the scatter in BatchDecoder.decode fills in
         self.dec._status_pieces.append((idx, status))
         self.dec._counter_pieces.append((idx, counter))
+        return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
+
+    def _samples(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> tuple | None:
+        m = t.shape[0]
+        if m == 0:
+            return None
+        if self.dec.compiled:
+            return self._samples_compiled(idx, t, words, p)
+        ref = self.ref
+        raw = ((words[:, None] >> self.shift[p]) & self.mask[p]).astype(np.int64)
+        if self.any_signed:
+            raw = np.where(self.signed[p] & (raw >= self.half[p]), raw - self.full[p], raw)
+        phys = raw * self.scale[p] + self.offset[p]
+        bad_nan = np.isnan(phys)
+        bad_rng = ((phys < self.lo[p]) | (phys > self.hi[p])) & ~bad_nan
+        good = ~bad_nan & ~bad_rng
+        if not good.all():
+            w = self.width
+            nspec = len(self.specs)
+            cell = (p[:, None] * w + np.arange(w)).ravel()
+            per_nan = np.bincount(cell[bad_nan.ravel()], minlength=nspec * w)
+            per_rng = np.bincount(cell[bad_rng.ravel()], minlength=nspec * w)
+            for i in self.order:
+                if not self.sample[i]:
+                    continue
+                sp = self.specs[i]
+                for j, ch in enumerate(sp.channels):
+                    nn, nr = int(per_nan[i * w + j]), int(per_rng[i * w + j])
+                    if nn:
+                        ref.count(sp.node, "nan", nn, detail=f"({sp.message.name}.{ch.signal.name})")
+                    if nr:
+                        ref.count(sp.node, "out_of_range", nr, detail=f"({sp.message.name}.{ch.signal.name})")
+        si = phys * self.si[p]
+        good &= self.valid[p]
+        vals = np.full((m, 7), np.nan)
+        rows = np.broadcast_to(np.arange(m)[:, None], good.shape)
+        vals[rows[good], self.col[p][good]] = si[good]
+        vals = vals[:, :6]
+        any_ok = good.any(axis=1)
+        all_ok = bool(any_ok.all())
+        pk = p if all_ok else p[any_ok]
+        acc = np.bincount(pk, minlength=len(self.specs))
+        for i in self.order:
+            if acc[i]:
+                ref.count(self.specs[i].node, "accepted", int(acc[i]))
+        if not all_ok:
+            idx, t, words, p, vals = idx[any_ok], t[any_ok], words[any_ok], p[any_ok], vals[any_ok]
+        hs = self.has_s[p]
+        if hs.any():
+            st = _payload_field(words, p, self.s_shift, self.s_mask, self.s_signed_half, self.s_full)
+            self.dec._status_pieces.append((idx[hs], st[hs]))
+        hc = self.has_c[p]
+        if hc.any():
+            c = _payload_field(words, p, self.c_shift, self.c_mask, self.c_signed_half, self.c_full)
+            self.dec._counter_pieces.append((idx[hc], c[hc]))
         return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
