@@ -35,7 +35,9 @@ from typing import Any
 
 import numpy as np
 
+from edge import kernels
 from edge.config import EdgeConfig
+from edge.decode.plausibility import fast_ptr
 from edge.records import CHANNELS, AlignedBlock, DecodedFrame, GnssFix, Quality
 
 HELD = int(Quality.HELD)
@@ -531,11 +533,24 @@ class ChunkAligner:
     are found for every series with one ``searchsorted`` on integer keys (series, first tick at or
     after the sample), exact by construction; the interpolation is :func:`_apply`'s arithmetic."""
 
-    def __init__(self, cfg: EdgeConfig) -> None:
+    def __init__(self, cfg: EdgeConfig, compiled: bool | None = None) -> None:
         self.p = _Params(cfg)
         self.series = _Series(self.p)
         self.counters = new_counters()
         self.seg: _OpenSegment | None = None
+        # the stacked merge and ticks by the compiled kernels (edge/kernels/src/align.c; None: the
+        # environment's choice); the numpy code stays the reference, with the same bits
+        self.compiled = kernels.wanted(compiled)
+        if self.compiled:
+            F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
+            self._k_append = kernels.function("ae_align_append", [I, F, F, F, I, F, F, F, I, F, I] + [F] * 5)
+            emit = [I, F, F, F, I, F, F, I, I] + [F] * 4 + [I, F, F, I] + [F] * 3
+            self._k_emit = kernels.function("ae_align_emit", emit)
+            self._k_scan = kernels.function("ae_align_scan", [I, F, F, F, kernels.DBL, I, F, F, F, F])
+            prm = np.array([self.p.reset_gap, self.p.latency, self.p.dt])
+            self._k_scan_arr = (prm, np.zeros(1), np.zeros(3, dtype=np.int64))
+            prm, dout, res = self._k_scan_arr
+            self._k_scan_ptrs = (fast_ptr(prm), fast_ptr(dout), fast_ptr(res, np.int64))
 
     def stats(self) -> dict[str, int]:
         return dict(self.counters)
@@ -582,6 +597,10 @@ class ChunkAligner:
         if m == 0:
             return []
         seg = self.seg
+        if self.compiled and seg is not None:
+            out = self._carry_on_compiled(ts, node_idx, values, speed)
+            if out is not None:
+                return out
         starts, prev_max = _segments(ts, p.reset_gap, seg.now if seg is not None else None)
         values = np.asarray(values, dtype=float)
         node_idx = np.asarray(node_idx)
@@ -602,6 +621,46 @@ class ChunkAligner:
                 self.seg = _OpenSegment(float(ts[b]), p.dt, self.series)
                 self.counters["segments"] += 1
             self._advance(out, ts[b:e], node_idx[b:e], values[b:e], speed[b:e], prev_max[b:e], new)
+        return out
+
+    def _carry_on_compiled(self, ts, node_idx, values, speed) -> list[AlignedBlock] | None:
+        """:meth:`push` of items that carry on the open segment (the usual case) with the scan of
+        the segment test and the late test by the kernel ``ae_align_scan``; None (nothing done)
+        when an item starts a new segment (then the reference path)."""
+        seg = self.seg
+        a, i64 = fast_ptr, np.int64
+        m = ts.shape[0]
+        ts = np.ascontiguousarray(ts, dtype=float)
+        nodes = np.ascontiguousarray(node_idx, dtype=i64)
+        speed = np.ascontiguousarray(speed, dtype=float)
+        late = np.empty(m, dtype=bool)
+        prm, dout, res = self._k_scan_ptrs
+        self._k_scan(
+            m, a(ts), a(nodes, i64), a(speed), seg.now, seg.k_first, prm, a(late, np.bool_), dout, res
+        )
+        _, d_out, r_out = self._k_scan_arr
+        fallback, n_late, n_sp = r_out.tolist()
+        if fallback:
+            return None
+        values = np.asarray(values, dtype=float)
+        if n_late:
+            self.counters["late"] += n_late
+            keep = ~late
+            ts, nodes, values, speed = ts[keep], nodes[keep], values[keep], speed[keep]
+        if ts.shape[0] > SERIES_WAY_ITEMS:
+            self._append_by_series(seg, ts, nodes, values)
+        else:
+            self._append_stacked(seg, ts, nodes, values)
+        if n_sp:
+            sp_ok = (nodes < 0) & np.isfinite(speed)
+            s, v, _ = _append_monotone(seg.speed, ts[sp_ok], speed[sp_ok])
+            seg.speed = (s, v)
+        if ts.shape[0]:
+            top = float(d_out[0])
+            if top > seg.now:
+                seg.now = top
+        out: list[AlignedBlock] = []
+        self._emit(out, seg, math.floor((seg.now - self.p.latency) / self.p.dt))
         return out
 
     def flush(self) -> list[AlignedBlock]:
@@ -669,6 +728,9 @@ class ChunkAligner:
 
     def _append_stacked(self, seg: _OpenSegment, seg_ts, seg_nodes, seg_vals) -> None:
         """New samples of every node channel (arrival order) merged into the carried ones at once."""
+        if self.compiled:
+            self._append_compiled(seg, seg_ts, seg_nodes, seg_vals)
+            return
         sr = self.series
         sid_tab = sr.sid[seg_nodes]  # (m, 6); GNSS items: the last row, no series
         have = (sid_tab >= 0) & ~np.isnan(seg_vals)
@@ -684,6 +746,43 @@ class ChunkAligner:
             if back.any():
                 s, v, sid = self._monotone(seg, seg_ts[r], seg_vals[r, c], sid_tab[r, c], n_old)
             seg.s, seg.v, seg.sid = s, v, sid
+
+    def _append_compiled(self, seg: _OpenSegment, seg_ts, seg_nodes, seg_vals) -> None:
+        """:meth:`_append_stacked` by the kernel ``ae_align_append`` (a counting sort by series); a
+        sample back in time on its series goes the reference's way (:meth:`_monotone`)."""
+        sr = self.series
+        a, i64 = fast_ptr, np.int64
+        m = seg_ts.shape[0]
+        if m == 0:
+            return
+        if not hasattr(self, "_k_append_fixed"):
+            self._k_scratch = (np.empty(sr.n + 1, dtype=i64), np.zeros(2, dtype=i64))
+            count, res = self._k_scratch
+            self._k_append_fixed = (len(self.p.nodes), a(sr.sid, i64), sr.n, a(count, i64), a(res, i64))
+        ts = np.ascontiguousarray(seg_ts, dtype=float)
+        nodes = np.ascontiguousarray(seg_nodes, dtype=i64)
+        vals = np.ascontiguousarray(seg_vals, dtype=float)
+        n_old = seg.s.shape[0]
+        room = n_old + 6 * m
+        out_s, out_v, out_sid = np.empty(room), np.empty(room), np.empty(room, dtype=i64)
+        s_old = np.ascontiguousarray(seg.s, dtype=float)
+        v_old = np.ascontiguousarray(seg.v, dtype=float)
+        sid_old = np.ascontiguousarray(seg.sid, dtype=i64)
+        nl, p_sid, nq, p_count, p_out = self._k_append_fixed
+        self._k_append(
+            n_old, a(s_old), a(v_old), a(sid_old, i64), m, a(ts), a(nodes, i64), a(vals),
+            nl, p_sid, nq, p_count, a(out_s), a(out_v), a(out_sid, i64), p_out,
+        )
+        res = self._k_scratch[1]
+        total, back = int(res[0]), bool(res[1])
+        if total == n_old:
+            return  # no new sample
+        if back:
+            sid_tab = sr.sid[seg_nodes]
+            r, c = np.nonzero((sid_tab >= 0) & ~np.isnan(seg_vals))
+            seg.s, seg.v, seg.sid = self._monotone(seg, seg_ts[r], seg_vals[r, c], sid_tab[r, c], n_old)
+            return
+        seg.s, seg.v, seg.sid = out_s[:total], out_v[:total], out_sid[:total]
 
     def _monotone(self, seg: _OpenSegment, ns: np.ndarray, nv: np.ndarray, nsid: np.ndarray, n_old: int):
         """The rare case of a sample older than one before it on its channel: series by series with
@@ -760,8 +859,57 @@ class ChunkAligner:
             spd[fresh] = sv[jj][fresh]
         return spd
 
+    def _emit_compiled(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
+        """:meth:`_emit_stacked` by the kernel ``ae_align_emit`` (edge/kernels/src/align.c): each
+        series walked once along the ticks, with the same comparisons and arithmetic."""
+        p = self.p
+        sr = self.series
+        a, i64, u8 = fast_ptr, np.int64, np.uint8
+        k = np.arange(seg.k_next, k_end + 1, dtype=i64)
+        t = k * p.dt
+        nt = t.shape[0]
+        nn = len(p.nodes)
+        S = np.ascontiguousarray(seg.s, dtype=float)  # noqa: N806 - the reference's names
+        V = np.ascontiguousarray(seg.v, dtype=float)  # noqa: N806
+        SID = np.ascontiguousarray(seg.sid, dtype=i64)  # noqa: N806
+        ns = S.shape[0]
+        arr = np.zeros((nn, nt, 6))
+        q = np.zeros((nn, nt), dtype=u8)
+        keep = np.empty(ns, dtype=bool)
+        ss, sv = seg.speed
+        ss = np.ascontiguousarray(ss, dtype=float)
+        sv = np.ascontiguousarray(sv, dtype=float)
+        spd = np.empty(nt)
+        reset = np.empty(nt, dtype=bool)
+        if not hasattr(self, "_k_emit_fixed"):
+            prm = np.array([p.dt, p.latency, p.hold, p.stale_after])
+            self._k_emit_arrays = (prm, np.zeros(3, dtype=i64))
+            self._k_emit_fixed = (sr.n, a(sr.node_a, i64), a(sr.chan_a, i64))
+            self._k_emit_prm = a(self._k_emit_arrays[0])
+            self._k_emit_res = a(self._k_emit_arrays[1], i64)
+        res = self._k_emit_arrays[1]
+        self._k_emit(
+            ns, a(S), a(V), a(SID, i64), *self._k_emit_fixed, seg.k_next, k_end, self._k_emit_prm,
+            a(arr), a(q, u8), a(keep, np.bool_), ss.shape[0], a(ss), a(sv), seg.k_first, a(spd),
+            a(reset, np.bool_), self._k_emit_res,
+        )
+        n_keep, speed_cut, resets = res.tolist()
+        data = {name: arr[i] for i, name in enumerate(p.nodes)}
+        quality = {name: q[i] for i, name in enumerate(p.nodes)}
+        self.counters["ticks"] += nt
+        self.counters["resets"] += resets
+        out.append(AlignedBlock(t=t, data=data, quality=quality, speed=spd, reset=reset))
+        seg.k_next = k_end + 1
+        if n_keep < ns:
+            seg.s, seg.v, seg.sid = S[keep], V[keep], SID[keep]
+        if speed_cut:
+            seg.speed = (ss[speed_cut:], sv[speed_cut:])
+
     def _emit_stacked(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
         """Ticks ``seg.k_next .. k_end`` for every node channel at once."""
+        if self.compiled:
+            self._emit_compiled(out, seg, k_end)
+            return
         p = self.p
         sr = self.series
         k = np.arange(seg.k_next, k_end + 1, dtype=np.int64)

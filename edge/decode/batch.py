@@ -38,9 +38,11 @@ from typing import Any
 
 import numpy as np
 
+from edge import kernels
 from edge.config import EdgeConfig
 from edge.decode.frame import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec, _IdState
 from edge.decode.integrity import COUNTER_MODULO, CRC8_INIT, CRC8_TABLE, CRC8_XOROUT
+from edge.decode.plausibility import fast_ptr
 from edge.errors import SourceError
 from edge.records import CHANNELS, DecodedFrame, Frame, GnssFix
 from edge.sources.bus import read_log
@@ -624,12 +626,21 @@ class DecodedArrays:
 
 
 class BatchDecoder:
-    """Decode :class:`FrameArrays` in bulk; counts land in ``self.ref`` (a :class:`FrameDecoder`)."""
+    """Decode :class:`FrameArrays` in bulk; counts land in ``self.ref`` (a :class:`FrameDecoder`).
 
-    def __init__(self, cfg: EdgeConfig, ref: FrameDecoder | None = None) -> None:
+    ``compiled``: the id lookup with its CRC, the stacked sample decoding and the plausibility gate
+    (``self.ref.gate``, set to the same choice) by the compiled kernels of ``edge.kernels`` (None:
+    the environment's choice); the numpy code stays the reference, with the same results."""
+
+    def __init__(
+        self, cfg: EdgeConfig, ref: FrameDecoder | None = None, compiled: bool | None = None
+    ) -> None:
         self.cfg = cfg
         self.ref = ref or FrameDecoder(cfg)
+        self.compiled = kernels.wanted(compiled)
+        self.ref.gate.compiled = self.compiled
         self.node_index = {n.name: i for i, n in enumerate(cfg.nodes)}
+        self._k_names = list(self.node_index)
         self.vector_keys = {k for k, s in self.ref.specs.items() if _vectorisable(s)}
         # per-spec tables, looked up per frame with one searchsorted (a chunk's cost must not grow
         # with the number of ids): sorted keys, the DBC length, the timeline node code, the CRC
@@ -649,6 +660,17 @@ class BatchDecoder:
             k: _SamplePlan(sp) for k, sp in specs.items() if k in self.vector_keys and sp.kind == "sample"
         }
         self._stack = _StackedTables(self, [specs[k] for k in self._keys.tolist()])
+        if self.compiled:
+            F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
+            lookup = [I, F, F, F, I, I] + [F] * 5 + [I] + [F] * 5
+            self._k_lookup = kernels.function("ae_decode_lookup", lookup)
+            self._k_samples = kernels.function("ae_decode_samples", [I, F, F, I] + [F] * 30)
+            checks = [I, F, F, F, F, I] + [F] * 5 + [I] + [F] * 24
+            self._k_checks = kernels.function("ae_decode_checks", checks)
+            self._k_group = kernels.function("ae_decode_group", [I, F, F, F, I] + [F] * 6)
+            dbl = kernels.DBL
+            self._k_timeline = kernels.function("ae_decode_timeline", [I, F, F, F, F, dbl, dbl, dbl, F, F])
+            self._k_stale = kernels.function("ae_decode_staleness", [I, F, F, I, F, F, F, F])
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()
@@ -678,6 +700,11 @@ class BatchDecoder:
         self._timeline(fa, usable_idx)
         self._status_pieces: list[tuple[np.ndarray, np.ndarray]] = []
         self._counter_pieces: list[tuple[np.ndarray, np.ndarray]] = []
+        if self.compiled and n <= STACKED_MAX_FRAMES:
+            done = self._decode_stacked_compiled(fa, usable)
+            if done is not None:
+                return done
+            # a time-order event: the per-id path below (the kernel has counted and changed nothing)
         ukeys = fa.key[usable_idx]
         # group by id keeping arrival order: small integer codes make the stable sort a radix sort
         distinct = _distinct(ukeys[:: max(1, ukeys.shape[0] // 4096)])
@@ -704,7 +731,11 @@ class BatchDecoder:
         unknown_order = []
         # the usual chunk of up to STACKED_MAX_FRAMES frames (every id's times in order on the current
         # timeline): every vectorisable id at once, in stacked arrays; otherwise id by id below
-        stacked = self._stack.decode(s_idx, s_ts, s_len, s_words) if n <= STACKED_MAX_FRAMES else None
+        stacked = (
+            self._stack.decode(s_idx, s_ts, s_len, s_words)
+            if n <= STACKED_MAX_FRAMES and not self.compiled
+            else None
+        )
         if stacked is not None:
             pieces.extend(stacked)
         for b, e in zip(starts, ends, strict=True):
@@ -738,6 +769,13 @@ class BatchDecoder:
             ref._log("-", "unknown_id", f"unknown frame id {hid}")
         if rare:
             pieces.append(self._decode_rare(fa, np.sort(np.concatenate(rare))))
+        return self._assemble(n, pieces)
+
+    def _assemble(self, n: int, pieces: list[tuple]) -> DecodedArrays:
+        """The decoded pieces (arrival indices, times, nodes, values, speeds) of a chunk of ``n``
+        frames in arrival order, with their status and counter, through the staleness count and the
+        plausibility gate."""
+        ref = self.ref
         if not pieces:
             z = np.zeros(0)
             return DecodedArrays(z, np.zeros(0, dtype=np.int64), np.zeros((0, 6)), z)
@@ -784,6 +822,9 @@ class BatchDecoder:
             self._node_code = np.zeros(n, dtype=np.int64)
             self._crc_ok = np.ones(n, dtype=bool)
             return
+        if self.compiled:
+            self._lookup_compiled(fa)
+            return
         pos = np.minimum(np.searchsorted(keys, fa.key), keys.shape[0] - 1)
         known = keys[pos] == fa.key
         self._pos, self._known = pos, known
@@ -799,6 +840,73 @@ class BatchDecoder:
                 crc = CRC8_TABLE[crc ^ payload[:, col]]
             self._crc_ok[has] = (crc ^ np.uint8(CRC8_XOROUT)) == payload[:, 7]
 
+    def _decode_stacked_compiled(self, fa: FrameArrays, usable: np.ndarray) -> DecodedArrays | None:
+        """:meth:`decode` of a stacked chunk by the kernels: the grouping by id (``ae_decode_group``),
+        the checks (``ae_decode_checks``) and samples (``ae_decode_samples``) of every vectorisable
+        id at once, then the unknown and rare ids as the reference does them; None (nothing counted
+        or changed) when any id's times are not simply in order on the current timeline."""
+        ref = self.ref
+        n = len(fa)
+        a, i64 = fast_ptr, np.int64
+        st = self._stack
+        if not hasattr(self, "_k_group_fixed"):
+            self._k_group_arr = (st.vec.astype(np.uint8), np.empty(st.vec.shape[0] + 1, dtype=i64),
+                                 np.zeros(3, dtype=i64))
+            vec, count, out = self._k_group_arr
+            self._k_group_fixed = (st.vec.shape[0], a(vec, np.uint8), a(count, i64))
+            self._k_group_out = a(out, i64)
+        s_idx, rare, unk = np.empty(n, dtype=i64), np.empty(n, dtype=i64), np.empty(n, dtype=i64)
+        self._k_group(
+            n, a(usable, np.bool_), a(self._known, np.bool_), a(self._pos, i64), *self._k_group_fixed,
+            a(s_idx, i64), a(rare, i64), a(unk, i64), self._k_group_out,
+        )
+        n_s, n_r, n_u = self._k_group_arr[2].tolist()
+        self._positions = None
+        self._pos_before = ref._position  # the last position of the chunks before (GNSS pairing)
+        pieces = st.decode_compiled(fa, s_idx[:n_s])
+        if pieces is None:
+            return None
+        if n_u:
+            uidx = unk[:n_u]
+            ukeys = fa.key[uidx]
+            unknown_order = []
+            for key in _distinct(ukeys).tolist():
+                sel = np.flatnonzero(ukeys == key)
+                unknown_order.append((int(uidx[sel[0]]), key, int(sel.shape[0])))
+            for _, key, cnt in sorted(unknown_order):
+                ref.totals["unknown_id"] += cnt
+                hid = f"0x{key & ~EXTENDED_FLAG:X}"
+                if hid in ref.unknown_ids or len(ref.unknown_ids) < 64:
+                    ref.unknown_ids[hid] = ref.unknown_ids.get(hid, 0) + cnt
+                ref._log("-", "unknown_id", f"unknown frame id {hid}")
+        if n_r:
+            pieces.append(self._decode_rare(fa, rare[:n_r]))
+        return self._assemble(n, pieces)
+
+    def _lookup_compiled(self, fa: FrameArrays) -> None:
+        """:meth:`_lookup` by the kernel ``ae_decode_lookup`` (edge/kernels/src/decode.c)."""
+        n = len(fa)
+        a, i64, u8 = fast_ptr, np.int64, np.uint8
+        if not hasattr(self, "_k_lookup_fixed"):
+            self._k_lookup_fixed = (
+                self._keys.shape[0], a(self._keys, i64), a(self._spec_len, i64), a(self._spec_node, i64),
+                a(self._spec_crc0, i64), kernels.ptr(CRC8_TABLE, u8), CRC8_XOROUT,
+            )
+        key = np.ascontiguousarray(fa.key, dtype=i64)
+        length = np.ascontiguousarray(fa.length, dtype=i64)
+        data = np.ascontiguousarray(fa.data, dtype=u8)
+        pos = np.empty(n, dtype=i64)
+        known = np.empty(n, dtype=bool)
+        known_len = np.empty(n, dtype=bool)
+        node_code = np.empty(n, dtype=i64)
+        crc_ok = np.empty(n, dtype=bool)
+        self._k_lookup(
+            n, a(key, i64), a(length, i64), a(data, u8), data.shape[1], *self._k_lookup_fixed,
+            a(pos, i64), a(known, np.bool_), a(known_len, np.bool_), a(node_code, i64), a(crc_ok, np.bool_),
+        )
+        self._pos, self._known, self._known_len = pos, known, known_len
+        self._node_code, self._crc_ok = node_code, crc_ok
+
     def _timeline(self, fa: FrameArrays, usable_idx: np.ndarray) -> None:
         """The per-frame decoder's frame-time guard over the frames that reach it (known id, right
         length, finite time), in arrival order: ``self._tl_ok`` and ``self._gen`` per frame."""
@@ -811,9 +919,11 @@ class BatchDecoder:
         # known id and length, finite time, and integrity before time (as the per-frame decoder):
         # a frame failing its CRC takes no part
         elig = self._known_len[usable_idx] & np.isfinite(fa.ts[usable_idx]) & self._crc_ok[usable_idx]
+        tl = ref.timeline
+        if self.compiled and self._timeline_fast(fa, tl):
+            return
         e_idx = usable_idx[elig]
         e_ts = fa.ts[e_idx]
-        tl = ref.timeline
         if tl.fast_ok(e_ts):
             tl.advance(e_ts)
             return
@@ -826,8 +936,57 @@ class BatchDecoder:
                     self._tl_ok[i] = False
             self._gen[i] = tl.generation
 
+    def _timeline_fast(self, fa: FrameArrays, tl: Any) -> bool:
+        """:meth:`TimelineGuard.fast_ok` and ``advance`` over the frames that reach the guard, by the
+        kernel ``ae_decode_timeline``; False (nothing done) when a frame is off the timeline."""
+        a = fast_ptr
+        if not hasattr(self, "_k_tl_out"):
+            self._k_tl_out = (np.zeros(1), np.zeros(2, dtype=np.int64))
+            self._k_tl_ptrs = (a(self._k_tl_out[0]), a(self._k_tl_out[1], np.int64))
+        usable = ~fa.error & ~fa.remote
+        ts = np.ascontiguousarray(fa.ts, dtype=float)
+        now = np.nan if tl.now is None else tl.now
+        self._k_timeline(
+            len(fa), a(usable, np.bool_), a(self._known_len, np.bool_), a(ts), a(self._crc_ok, np.bool_),
+            now, tl.lag, tl.lead, *self._k_tl_ptrs,
+        )
+        dout, out = self._k_tl_out
+        if not out[0]:
+            return False
+        if out[1]:  # TimelineGuard.advance
+            top = float(dout[0])
+            tl.now = top if tl.now is None or top > tl.now else tl.now
+            tl._cand_now = None
+        return True
+
+    def _staleness_compiled(self, ts: np.ndarray, node_idx: np.ndarray) -> None:
+        """:meth:`_staleness` by the kernel ``ae_decode_staleness`` (every node in one pass)."""
+        ref = self.ref
+        a = fast_ptr
+        names = self._k_names
+        if not hasattr(self, "_k_st"):
+            nn = len(names)
+            self._k_st = (np.empty(nn), np.array([ref.timeouts.get(n, np.inf) for n in names], dtype=float),
+                          np.empty(nn, dtype=np.uint8), np.empty(nn, dtype=np.int64))
+            self._k_st_ptrs = (a(self._k_st[0]), a(self._k_st[1]), a(self._k_st[2], np.uint8),
+                               a(self._k_st[3], np.int64))
+        last, _, seen, per = self._k_st
+        last[:] = [np.nan if (x := ref.last_seen.get(n)) is None else x for n in names]
+        ts = np.ascontiguousarray(ts, dtype=float)
+        ni = np.ascontiguousarray(node_idx, dtype=np.int64)
+        self._k_stale(ts.shape[0], a(ts), a(ni, np.int64), len(names), *self._k_st_ptrs)
+        per_l, last_l = per.tolist(), last.tolist()
+        for q in np.flatnonzero(seen).tolist():
+            name = names[q]
+            if per_l[q]:
+                ref.count(name, "stale", per_l[q])
+            ref.last_seen[name] = last_l[q]
+
     def _staleness(self, ts: np.ndarray, node_idx: np.ndarray) -> None:
         ref = self.ref
+        if self.compiled:
+            self._staleness_compiled(ts, node_idx)
+            return
         if ts.shape[0] <= STACKED_MAX_FRAMES:
             self._staleness_stacked(ts, node_idx)
             return
@@ -1331,6 +1490,116 @@ class _StackedTables:
             pieces.insert(0, piece)
         return pieces
 
+    def decode_compiled(self, fa: FrameArrays, s_idx: np.ndarray) -> list | None:
+        """:meth:`decode` with its checks by the kernel ``ae_decode_checks`` (DLC, timestamp, CRC,
+        frame-time verdicts, the time-order test, counters; edge/kernels/src/decode.c) and its
+        samples by ``ae_decode_samples``, on the frames ``s_idx`` of ``fa`` (grouped by id, arrival
+        order within); the ids' carried state goes in and out of the per-frame decoder's
+        :class:`_IdState` objects."""
+        dec, ref = self.dec, self.ref
+        a, i64, u8, u64 = fast_ptr, np.int64, np.uint8, np.uint64
+        nspec = len(self.specs)
+        if not hasattr(self, "_k_check_fixed"):
+            self._k_check_arr = (
+                self.vec.astype(u8), np.ascontiguousarray(self.length, dtype=i64),
+                np.ascontiguousarray(self.timeout, dtype=float), self.has_c.astype(u8),
+            )
+            vec, length, timeout, has_c = self._k_check_arr
+            self._k_check_fixed = (
+                nspec, a(vec, u8), a(length, i64), a(timeout), a(has_c, u8), a(self.c_shift, u64),
+                a(self.c_mask, u64), a(self.c_signed_half, i64), a(self.c_full, i64),
+            )
+            self._k_state = (np.empty(nspec), np.empty(nspec, dtype=i64), np.empty(nspec, dtype=i64),
+                             np.empty(nspec))
+            self._k_result = (
+                np.empty(nspec, dtype=u8), np.empty((nspec, 6), dtype=i64), np.empty(nspec, dtype=u8),
+                np.empty(nspec), np.empty(nspec, dtype=i64),
+            )
+            self._k_check_out = (np.zeros(1), np.zeros(3, dtype=i64))
+            self._k_check_ptrs = (
+                *(a(x, x.dtype) for x in self._k_state), *(a(x, x.dtype) for x in self._k_result),
+            )
+            self._k_check_out_ptrs = tuple(a(x, x.dtype) for x in self._k_check_out)
+        # the ids' carried time and counter state (the per-frame decoder's _IdState objects)
+        last_ts, st_gen, prev_c, prev_c_ts = self._k_state
+        ids = ref._ids
+        state_of = [ids.get(sp.key) for sp in self.specs]
+        last_ts[:] = [-np.inf if st is None or st.last_ts is None else st.last_ts for st in state_of]
+        st_gen[:] = [0 if st is None else st.gen for st in state_of]
+        counted = [st if st is not None and st.last_counter is not None else None for st in state_of]
+        prev_c[:] = [-1 if st is None else st.last_counter for st in counted]
+        prev_c_ts[:] = [0.0 if st is None else st.last_counter_ts for st in counted]
+        ns = s_idx.shape[0]
+        s_idx = np.ascontiguousarray(s_idx, dtype=i64)
+        ts = np.ascontiguousarray(fa.ts, dtype=float)
+        flen = np.ascontiguousarray(fa.length, dtype=i64)
+        data = np.ascontiguousarray(fa.data, dtype=u8)
+        keep = np.empty(ns, dtype=u8)
+        o_idx, o_t = np.empty(ns, dtype=i64), np.empty(ns)
+        o_words, o_p = np.empty(ns, dtype=u64), np.empty(ns, dtype=i64)
+        self.dec._k_checks(
+            ns, a(s_idx, i64), a(ts), a(flen, i64), a(data, u8), data.shape[1], a(dec._known, np.bool_),
+            a(dec._pos, i64), a(dec._crc_ok, np.bool_), a(dec._tl_ok, np.bool_), a(dec._gen, i64),
+            *self._k_check_fixed, *self._k_check_ptrs, a(keep, u8), a(o_idx, i64), a(o_t), a(o_words, u64),
+            a(o_p, i64), *self._k_check_out_ptrs,
+        )
+        dout, out = self._k_check_out
+        code, m = int(out[0]), int(out[1])
+        if code == 2:
+            return []
+        if code == 1:
+            return None  # a time-order event somewhere: the per-id path
+        present, cnt, has_last, last_t, last_c = self._k_result
+        cnt_l = cnt.tolist()
+        any_k = cnt.any(axis=0).tolist()  # (the usual chunk has none of them: skip the loops)
+        for k, reason in ((0, "dlc"), (1, "bad_timestamp"), (2, "crc")):
+            if not any_k[k]:
+                continue
+            for i in self.order:
+                if cnt_l[i][k]:
+                    sp = self.specs[i]
+                    ref.count(sp.node, reason, cnt_l[i][k], detail=f"({sp.message.name})")
+        has_last_l, last_t_l, last_c_l = has_last.tolist(), last_t.tolist(), last_c.tolist()
+        for i in np.flatnonzero(present).tolist():
+            st = state_of[i]
+            if st is None:
+                st = ids[self.specs[i].key] = _IdState()
+            if has_last_l[i]:
+                st.last_ts, st.back_run = last_t_l[i], 0
+                if self.has_c[i]:
+                    st.last_counter, st.last_counter_ts = last_c_l[i], last_t_l[i]
+        if not m and not has_last.any():
+            return []
+        if any_k[3]:
+            for i in self.order:
+                if cnt_l[i][3]:
+                    sp = self.specs[i]
+                    ref.count(sp.node, "counter_jump", cnt_l[i][3], detail=f"({sp.message.name})")
+            for i in self.order:
+                if cnt_l[i][4]:
+                    ref.counts[self.specs[i].node]["lost_frames"] += cnt_l[i][4]
+        if any_k[5]:
+            for i in self.order:
+                if cnt_l[i][5]:
+                    sp = self.specs[i]
+                    ref.count(sp.node, "counter_repeat", cnt_l[i][5], detail=f"({sp.message.name})")
+        if m:
+            tmax = float(dout[0])
+            if ref.now is None or tmax > ref.now:
+                ref.now = tmax
+        idx, t, words, p = o_idx[:m], o_t[:m], o_words[:m], o_p[:m]
+        pieces = []
+        smp = self.sample[p]
+        if smp.all():
+            piece = self._samples(idx, t, words, p)
+        else:
+            piece = self._samples(idx[smp], t[smp], words[smp], p[smp])
+            o = ~smp
+            pieces.extend(self._others(idx[o], t[o], words[o], p[o]))
+        if piece is not None:
+            pieces.insert(0, piece)
+        return pieces
+
     def _others(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> list:
         """Status and GNSS ids, one by one (few frames; the per-id rules of ``_decode_other``)."""
         out = []
@@ -1345,10 +1614,80 @@ class _StackedTables:
                 out.append(piece)
         return out
 
+    def _kernel_tables(self) -> None:
+        """The stacked tables' addresses as the kernel ``ae_decode_samples`` takes them (taken once),
+        and its count arrays (zeroed at each call)."""
+        u8, i64, u64 = np.uint8, np.int64, np.uint64
+        a = fast_ptr
+        self._k_keep = tuple(x.astype(u8) for x in (self.signed, self.valid, self.has_s, self.has_c))
+        signed, valid, has_s, has_c = self._k_keep
+        self._k_tabs = (
+            self.width, a(self.shift, u64), a(self.mask, u64), a(signed, u8), a(self.half, i64),
+            a(self.full, i64), a(self.scale), a(self.offset), a(self.lo), a(self.hi), a(self.si),
+            a(self.col, i64), a(valid, u8), a(has_s, u8), a(self.s_shift, u64), a(self.s_mask, u64),
+            a(self.s_signed_half, i64), a(self.s_full, i64), a(has_c, u8), a(self.c_shift, u64),
+            a(self.c_mask, u64), a(self.c_signed_half, i64), a(self.c_full, i64),
+        )
+        nspec, w = len(self.specs), self.width
+        self._k_counts = (
+            np.zeros(nspec * w, dtype=i64), np.zeros(nspec * w, dtype=i64), np.zeros(nspec, dtype=i64),
+        )
+        self._k_out = np.zeros(1, dtype=i64)
+        self._k_count_ptrs = tuple(a(x, i64) for x in self._k_counts)
+        self._k_out_ptr = a(self._k_out, i64)
+
+    def _samples_compiled(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> tuple:
+        """:meth:`_samples` by the kernel ``ae_decode_samples`` (edge/kernels/src/decode.c): the same
+        extraction, arithmetic and counts, one pass over the frames."""
+        if not hasattr(self, "_k_tabs"):
+            self._kernel_tables()
+        ref = self.ref
+        m = t.shape[0]
+        w = self.width
+        a, i64, u64 = fast_ptr, np.int64, np.uint64
+        words = np.ascontiguousarray(words, dtype=u64)
+        p = np.ascontiguousarray(p, dtype=i64)
+        vals = np.empty((m, 6))
+        any_ok = np.empty(m, dtype=bool)
+        status = np.empty(m, dtype=i64)
+        counter = np.empty(m, dtype=i64)
+        per_nan, per_rng, acc = self._k_counts
+        for x in self._k_counts:
+            x.fill(0)
+        self.dec._k_samples(
+            m, a(words, u64), a(p, i64), *self._k_tabs, a(vals), a(any_ok, np.bool_), *self._k_count_ptrs,
+            a(status, i64), a(counter, i64), self._k_out_ptr,
+        )
+        if self._k_out[0]:
+            per_nan_l, per_rng_l = per_nan.tolist(), per_rng.tolist()
+            for i in self.order:
+                if not self.sample[i]:
+                    continue
+                sp = self.specs[i]
+                for j, ch in enumerate(sp.channels):
+                    nn, nr = per_nan_l[i * w + j], per_rng_l[i * w + j]
+                    if nn:
+                        ref.count(sp.node, "nan", nn, detail=f"({sp.message.name}.{ch.signal.name})")
+                    if nr:
+                        ref.count(sp.node, "out_of_range", nr, detail=f"({sp.message.name}.{ch.signal.name})")
+        acc_l = acc.tolist()
+        for i in self.order:
+            if acc_l[i]:
+                ref.count(self.specs[i].node, "accepted", acc_l[i])
+        if not any_ok.all():
+            idx, t, p, vals = idx[any_ok], t[any_ok], p[any_ok], vals[any_ok]
+            status, counter = status[any_ok], counter[any_ok]
+        # 0 / -1 where a row has no status / counter: what the scatter in BatchDecoder.decode fills in
+        self.dec._status_pieces.append((idx, status))
+        self.dec._counter_pieces.append((idx, counter))
+        return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
+
     def _samples(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> tuple | None:
         m = t.shape[0]
         if m == 0:
             return None
+        if self.dec.compiled:
+            return self._samples_compiled(idx, t, words, p)
         ref = self.ref
         raw = ((words[:, None] >> self.shift[p]) & self.mask[p]).astype(np.int64)
         if self.any_signed:
