@@ -648,9 +648,9 @@ class VehicleEstimator:
         for s_, e in zip(cuts[:-1], cuts[1:], strict=True):
             if any_restart[s_]:
                 self.conditioner.reset([k for j, k in enumerate(names) if restart[j, s_]])
-            raw = self.conditioner.vehicle_axes_stacked(data if e - s_ == n else data[:, s_:e], names)
-            filt = self.conditioner.filter(raw)
-            sig = self.conditioner.wheelsets(filt, self._pair_list)
+            # axes, filter bank and wheelset signals in one go (one kernel call when compiled)
+            part = data if e - s_ == n else data[:, s_:e]
+            sig = self.conditioner.signals_stacked(part, names, self._pair_list)
             segs.append(self._run_stacked(ws_restart[:, s_], sig, speed[s_:e]))
         if len(segs) == 1:
             parts = segs[0]

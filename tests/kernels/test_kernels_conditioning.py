@@ -279,9 +279,13 @@ def test_estimator_on_simulated_data_matches_the_reference(
     compiled: bool, which: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The whole estimator in 10-tick blocks (the live path) on a simulated run, kernels off and on."""
+    import edge.estimate.kalman as kalman
     from edge.sim.run import simulate
     from edge.sim.scenario import load_scenario
 
+    # the Kalman kernel agrees with numpy to rounding only (docs/kernels-kalman.md): held to numpy in
+    # both runs, so the other stages' kernels are checked at 1e-12 here
+    monkeypatch.setattr(kalman._KernelMatrices, "fits", staticmethod(lambda *a: False))
     cfg = _config(which)
     res = simulate(load_scenario("irregular-low", overrides={"duration": 5.0}), cfg, frames=False)
     full = block_from_streams(cfg, res.sensors, speed=res.scenario.speed)

@@ -38,3 +38,18 @@ def test_ptr_refuses_arrays_c_would_misread() -> None:
         kernels.ptr(a.astype(np.float32))
 
 
+
+
+def test_a_bad_mode_stops_a_command_with_one_line(monkeypatch: pytest.MonkeyPatch, tmp_path, capsys) -> None:
+    """The CLI turns the refusal into exit code 1 and one line naming the variable, not a traceback."""
+    from edge.bench.fuzz import clean_log
+    from edge.bench.replay import write_log
+    from edge.cli import main
+
+    _, frames = clean_log(1.0)
+    log = tmp_path / "run.log"
+    write_log(frames, log)
+    monkeypatch.setenv(kernels.ENV, "fast")
+    assert main(["replay", str(log), "--out", str(tmp_path / "e.csv")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == "error: ADHESION_EDGE_KERNELS='fast': expected one of auto, python, compiled"

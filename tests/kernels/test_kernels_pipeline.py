@@ -5,7 +5,11 @@ the service and replay do: the same frames, in the same live-sized batches and i
 chunks, through ``Pipeline`` built under ``ADHESION_EDGE_KERNELS=python`` and under ``compiled``.
 Floats agree to 1e-12 relative (of the larger magnitude, floored at 1e-3 of the column's largest
 value, as ``edge/bench/_identity.py`` compares: a value passing through zero has no meaningful
-relative error); classes, quality bits, counters and event states exactly.
+relative error); classes, quality bits and counters exactly. The one exception is the Kalman
+filter's raw states (``lateral_force``, ``yaw_moment``): its modal form amplifies a one-ulp
+difference in summation order by up to cond(V) ~ 2e9, so the kernel and numpy's BLAS are two equally
+accurate roundings that agree to ~1e-11 there (docs/kernels-kalman.md); they are held to
+:data:`RTOL_STATES`, and with the Kalman kernel held to numpy every column is held to 1e-12.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ from edge.bench import fuzz
 from edge.pipeline import Pipeline
 
 RTOL = 1e-12
+RTOL_STATES = 1e-10  # the Kalman kernel's raw force and moment states (see the module doc)
+STATES = ("lateral_force", "yaw_moment")
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +57,7 @@ def _feed(cfg, frames, mode: str, monkeypatch: pytest.MonkeyPatch, seed: int, ve
     return out, pipe
 
 
-def _assert_close(ref: list, new: list) -> None:
+def _assert_close(ref: list, new: list, rtol_states: float = RTOL) -> None:
     assert len(ref) == len(new) and len(ref) > 0
     rows_ref = [e.as_dict() for e in ref]
     rows_new = [e.as_dict() for e in new]
@@ -68,18 +74,24 @@ def _assert_close(ref: list, new: list) -> None:
                     assert math.isnan(x) and math.isnan(y), (k, a["t"], x, y)
                 else:
                     floor = 1e-3 * scale.get(k, 0.0)
-                    assert abs(x - y) <= RTOL * max(abs(x), abs(y), floor, 1e-300), (k, a["t"], x, y)
+                    rtol = rtol_states if k in STATES else RTOL
+                    assert abs(x - y) <= rtol * max(abs(x), abs(y), floor, 1e-300), (k, a["t"], x, y)
             else:
                 assert x == y, (k, a["t"], x, y)
 
 
+@pytest.mark.parametrize("kalman", ["compiled", "numpy"], ids=["all-kernels", "kalman-numpy"])
 @pytest.mark.parametrize("run", ["dry", "irregular-verylow", "faults"])
 @pytest.mark.parametrize("vector_min", [None, 0], ids=["service-switching", "always-vectorised"])
-def test_compiled_pipeline_gives_the_python_estimates(compiled, runs, run, vector_min, monkeypatch):
+def test_compiled_pipeline_gives_the_python_estimates(compiled, runs, run, vector_min, kalman, monkeypatch):
+    import edge.estimate.kalman as kalman_module
+
     cfg, logs = runs
     ref, pipe_ref = _feed(cfg, logs[run], "python", monkeypatch, 5, vector_min)
+    if kalman == "numpy":
+        monkeypatch.setattr(kalman_module._KernelMatrices, "fits", staticmethod(lambda *a: False))
     new, pipe_new = _feed(cfg, logs[run], "compiled", monkeypatch, 5, vector_min)
-    _assert_close(ref, new)
+    _assert_close(ref, new, RTOL_STATES if kalman == "compiled" else RTOL)
     assert pipe_new.stats() == pipe_ref.stats()
     classes = {e.adhesion_class.value for e in ref}
     if run == "irregular-verylow":
