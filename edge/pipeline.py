@@ -34,11 +34,11 @@ import numpy as np
 
 from edge.align import Aligner, ChunkAligner, concat_blocks
 from edge.config import EdgeConfig
-from edge.decode.batch import BatchDecoder, FrameArrays, LogChunks, arrays_from_messages
+from edge.decode.batch import BatchDecoder, FrameArrays, LogChunks, arrays_from_columns, arrays_from_messages
 from edge.decode.frame import FrameDecoder
 from edge.errors import EdgeError
 from edge.records import AdhesionEstimate, AlignedBlock, Frame, GnssFix
-from edge.sources.bus import paced, read_log
+from edge.sources.bus import FrameColumns, paced, read_log
 
 HOLD_MAX_FRAMES = 65536  # feed_batch decodes at the latest when it holds this many frames
 # Frames per tick block from which one vectorised call per block is cheaper than frame-by-frame
@@ -97,7 +97,10 @@ class Pipeline:
         self._pending_ticks = 0
         self._batch: BatchDecoder | None = None  # the chunked path, made on first use
         self._chunks: ChunkAligner | None = None
-        self._held: list[Frame] = []  # frames of feed_batch not yet decoded (less than a block)
+        # frames of feed_batch not yet decoded (less than a block), in arrival order: runs of Frame
+        # records or of the reader's columns, each kind kept as it came (see _take_held)
+        self._held: list[list[Frame] | FrameColumns] = []
+        self._held_n = 0
         self._held_max = -math.inf
         self.vector_min_frames = VECTOR_MIN_FRAMES
         self._mode = "frame"  # whose state is current: "frame" (decoder + Aligner) or "chunk"
@@ -106,17 +109,20 @@ class Pipeline:
 
     def feed_batch(
         self,
-        frames: list[Frame] | FrameArrays,
+        frames: list[Frame] | FrameColumns | FrameArrays,
         emit: Callable[[list[AdhesionEstimate], float], None] | None = None,
     ) -> list[AdhesionEstimate]:
-        """The chunked path: frames in arrival order (a list as the reader thread hands them over, or
-        a log chunk); the estimates of the ticks that became due. On a full bus (the last block had
-        ``vector_min_frames`` frames or more) or for a backlog that large, a list is held until its
-        frames make at least ``block_ticks`` ticks due (the estimator waits for those anyway, and one
-        vectorised call has a fixed cost that tiny batches would pay again and again); then the held
-        frames are decoded and aligned in one go, the state carried to the next call. On a light bus
-        the frames go through frame by frame (cheaper there, and a block is published as soon as
-        its last frame arrives). A log chunk (:class:`FrameArrays`) is always vectorised.
+        """The chunked path: frames in arrival order (a list of Frames or the reader thread's
+        :class:`~edge.sources.bus.FrameColumns` as it hands them over, or a log chunk); the
+        estimates of the ticks that became due. On a full bus (the last block had
+        ``vector_min_frames`` frames or more) or for a backlog that large, live frames are held
+        until they make at least ``block_ticks`` ticks due (the estimator waits for those anyway,
+        and one vectorised call has a fixed cost that tiny batches would pay again and again); then
+        the held frames are decoded and aligned in one go, the state carried to the next call:
+        columns become arrays directly (:func:`~edge.decode.batch.arrays_from_columns`), with no
+        Frame record per frame. On a light bus the frames go through frame by frame (cheaper there,
+        and a block is published as soon as its last frame arrives; columns give Frame records for
+        that). A log chunk (:class:`FrameArrays`) is always vectorised.
 
         ``emit(estimates, frame_time)``: estimates made frame by frame are handed to it as soon as the
         frame that made them is processed (not after the rest of the batch), with that frame's time;
@@ -124,11 +130,12 @@ class Pipeline:
         if isinstance(frames, FrameArrays):
             self._use("chunk")
             if self._held:
-                out = self._process(arrays_from_messages(self._take_held()))
+                out = self._process(self._take_held())
                 return out + self._process(frames)
             return self._process(frames)
-        if not frames:
+        if not len(frames):
             return []
+        columns = isinstance(frames, FrameColumns)
         if (
             not self._held
             and len(frames) < self.vector_min_frames
@@ -138,7 +145,7 @@ class Pipeline:
             if self._mode != "frame":
                 self._use("frame")
             out: list[AdhesionEstimate] = []
-            for msg in frames:
+            for msg in frames.frames() if columns else frames:
                 est = self._feed_one(msg)
                 if not est:
                     continue
@@ -148,16 +155,26 @@ class Pipeline:
                     out.extend(est)
             return out
         self._use("chunk")
-        self._held.extend(frames)
+        held = self._held
+        if held and isinstance(held[-1], FrameColumns) == columns:
+            held[-1].extend(frames)  # the same kind as the last run: one run
+        else:
+            held.append(frames.tail(0) if columns else list(frames))  # a copy: extended later
+        self._held_n += len(frames)
         top = self._held_max
-        for m in frames:
-            if m.timestamp > top:  # (a NaN time is never greater: the decoder counts it)
-                top = m.timestamp
+        if columns:
+            for ts in frames.timestamp:
+                if ts > top:  # (a NaN time is never greater: the decoder counts it)
+                    top = ts
+        else:
+            for m in frames:
+                if m.timestamp > top:
+                    top = m.timestamp
         self._held_max = top
         seg = self._chunks.seg if self._chunks is not None else None
         if (
             seg is not None
-            and len(self._held) < HOLD_MAX_FRAMES
+            and self._held_n < HOLD_MAX_FRAMES
             and math.isfinite(top)
             and abs(top - seg.now) <= self._chunks.p.reset_gap  # else a segment ends: at once
         ):
@@ -165,7 +182,7 @@ class Pipeline:
             due = math.floor((top - p.latency) / p.dt) - seg.k_next + 1 + self._pending_ticks
             if due < self.block_ticks:
                 return []
-        return self._process(arrays_from_messages(self._take_held()))
+        return self._process(self._take_held())
 
     def hold_window(self) -> tuple[float, float, int] | None:
         """Frame times between which the next frames would only be held by :meth:`feed_batch`
@@ -185,7 +202,7 @@ class Pipeline:
         seg, p = chunks.seg, chunks.p
         m = self.block_ticks - 1 + seg.k_next - self._pending_ticks  # due >= block_ticks from tick m
         hi = min(p.latency + m * p.dt - 1e-3 * p.dt, seg.now + p.reset_gap)
-        return seg.now - p.reset_gap, hi, HOLD_MAX_FRAMES - len(self._held)
+        return seg.now - p.reset_gap, hi, HOLD_MAX_FRAMES - self._held_n
 
     def _use(self, mode: str) -> None:
         """Hand the decode/align state to the per-frame or the chunked objects (the decoder state is
@@ -206,10 +223,17 @@ class Pipeline:
             self._chunks.give_to(self.aligner)
         self._mode = mode
 
-    def _take_held(self) -> list[Frame]:
-        held, self._held = self._held, []
+    def _take_held(self) -> FrameArrays:
+        """The held frames as one :class:`FrameArrays` (arrival order), and nothing held any more."""
+        held, self._held, self._held_n = self._held, [], 0
         self._held_max = -math.inf
-        return held
+        parts = [
+            arrays_from_columns(h.timestamp, h.arbitration_id, h.flags, h.data)
+            if isinstance(h, FrameColumns)
+            else arrays_from_messages(h)
+            for h in held
+        ]
+        return parts[0] if len(parts) == 1 else _concat_arrays(parts)
 
     def _process(self, fa: FrameArrays) -> list[AdhesionEstimate]:
         if not len(fa):
@@ -244,7 +268,7 @@ class Pipeline:
     def feed(self, msg: Frame) -> list[AdhesionEstimate]:
         """The per-frame path: one frame through the decoder and the streaming aligner."""
         if self._mode != "frame":
-            out = self._process(arrays_from_messages(self._take_held())) if self._held else []
+            out = self._process(self._take_held()) if self._held else []
             self._use("frame")
             return out + self._feed_one(msg)
         return self._feed_one(msg)
@@ -277,7 +301,7 @@ class Pipeline:
         return blocks[0] if len(blocks) == 1 else concat_blocks(blocks)
 
     def finish(self) -> list[AdhesionEstimate]:
-        out = self._process(arrays_from_messages(self._take_held())) if self._held else []
+        out = self._process(self._take_held()) if self._held else []
         if self._chunks is not None and self._mode == "chunk":
             self._pending.extend(self._chunks.flush())
         last = self.aligner.flush()
@@ -304,6 +328,26 @@ class Pipeline:
             "decoder": self.decoder.stats(),
             "aligner": (self._chunks if self._mode == "chunk" else self.aligner).stats(),
         }
+
+
+def _concat_arrays(parts: list[FrameArrays]) -> FrameArrays:
+    """Successive :class:`FrameArrays` as one (payloads zero-padded to the widest)."""
+    n = sum(len(p) for p in parts)
+    width = max(p.data.shape[1] for p in parts)
+    data = np.zeros((n, width), dtype=np.uint8)
+    at = 0
+    for p in parts:
+        data[at : at + len(p), : p.data.shape[1]] = p.data
+        at += len(p)
+    return FrameArrays(
+        ts=np.concatenate([p.ts for p in parts]),
+        key=np.concatenate([p.key for p in parts]),
+        length=np.concatenate([p.length for p in parts]),
+        data=data,
+        error=np.concatenate([p.error for p in parts]),
+        remote=np.concatenate([p.remote for p in parts]),
+        read_stats={"frames": n, "read_errors": 0, "malformed": 0, "error": None},
+    )
 
 
 @dataclass

@@ -2,7 +2,7 @@
 
 One loop thread does everything in frame order (no locks in the data path)::
 
-    frames = source.get_batch()     # LiveFrameSource: bounded queue, counted drops; all queued
+    frames = source.get_columns()   # LiveFrameSource: bounded queue, counted drops; all queued
     recorder.record(frame)          # black-box recorder, when enabled (each frame)
     estimates = pipeline.feed_batch(frames)   # decode -> align (chunked) -> estimator
     position  = tracker.tag()       # GNSS from CAN / gpsd / NMEA, with fix quality and age
@@ -194,11 +194,15 @@ class EdgeService:
         # while no block can be due the reader keeps the frames and the loop sleeps (one wake-up per
         # block, not per reader batch; docs/performance-live.md)
         hold_window = getattr(self.pipeline, "hold_window", None) if batched else None
+        # the reader's columns as they are (no Frame record per frame), unless the recorder needs Frames
+        take = self.source.get_batch
+        if batched and self.recorder is None and hasattr(self.source, "get_columns"):
+            take = self.source.get_columns
         while not stop_event.is_set():
             if batched:
                 hold = hold_window() if hold_window is not None else None
-                frames = self.source.get_batch(0.05, hold=hold)
-                msg = frames[-1] if frames else None
+                frames = take(0.05, hold=hold)
+                msg = frames if len(frames) else None
             else:
                 msg = self.source.get(0.05)
             now = time.monotonic()
@@ -231,13 +235,18 @@ class EdgeService:
             self.handle_estimates(estimates)
         return estimates
 
-    def handle_frames(self, frames: list) -> list[AdhesionEstimate]:
-        """A batch of frames (arrival order) through the chunked pipeline (``feed_batch``)."""
+    def handle_frames(self, frames) -> list[AdhesionEstimate]:
+        """A batch of frames (arrival order: a list of Frames, or the reader's
+        :class:`~edge.sources.bus.FrameColumns`) through the chunked pipeline (``feed_batch``)."""
+        if self.recorder is not None and not isinstance(frames, list):
+            frames = list(frames)  # Frame records: the recorder rounds their times for the pipeline
         self.frames += len(frames)
-        self.frame_time = frames[-1].timestamp
+        last_time = frames[-1].timestamp
+        self.frame_time = last_time
         if self.recorder is not None:
             for msg in frames:
                 self.recorder.record(msg)
+            last_time = frames[-1].timestamp
         early: list[AdhesionEstimate] = []
 
         def emit(estimates: list[AdhesionEstimate], frame_time: float) -> None:
@@ -254,7 +263,7 @@ class EdgeService:
             log.exception("pipeline failed on a batch of %d frames", len(frames))
             return early
         if isinstance(self.position, CanPositionSource):
-            self.position.observe(frames[-1].timestamp)
+            self.position.observe(last_time)
         if estimates:
             self.handle_estimates(estimates)
         return early + estimates

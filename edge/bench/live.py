@@ -10,14 +10,16 @@ through python-can's ``socketcand`` interface:
 
 * **plain**: the yardstick, a python-can ``recv`` + cantools ``decode_message`` loop;
 * **pipeline**: the service's input path: :class:`~edge.sources.bus.LiveFrameSource` with the service's
-  own ``can.receive_queue`` (config default) handing batches (``get_batch``: everything queued) to
-  :meth:`~edge.pipeline.Pipeline.feed_batch` (chunked decode and align, the estimator per tick block);
+  own ``can.receive_queue`` (config default) handing the reader's column batches (``get_columns``:
+  everything queued, held until a block can be due) to :meth:`~edge.pipeline.Pipeline.feed_batch`
+  (chunked decode and align, the estimator per tick block);
 * **per-frame** (``--per-frame``, not in the default run): the reference path, ``get`` +
   :meth:`~edge.pipeline.Pipeline.feed` frame by frame.
 
 CPU per frame is this process's CPU time (``time.process_time``: the consumer and the reader thread,
 python-can's parsing included, the sender excluded) divided by the frames it processed; the sender
-is stopped before the consumer drains, and the drain is counted as work (it is). Drops are the
+is stopped before the consumer drains, and the drain is counted as work (it is). The reader
+thread's own share (its pthread CPU clock) is printed too. Drops are the
 source's counted queue overflows; the backlog is the queue length sampled every 0.25 s while
 sending (max) and at the moment sending ended. The saturation search doubles the rate (then bisects)
 with short runs; the saturation rate is the highest tested rate with 0 drops and a backlog at the end
@@ -146,7 +148,8 @@ def _run(kind: str, rate: float, seconds: float) -> dict[str, Any]:
                     pipe.feed(msg)
                     processed += 1
                     continue
-                frames = src.get_batch(0.2, hold=pipe.hold_window())  # as the service's run loop
+                # as the service's run loop: the reader's columns, held until a block can be due
+                frames = src.get_columns(0.2, hold=pipe.hold_window())
                 if not frames:
                     if sender:
                         break
@@ -155,9 +158,12 @@ def _run(kind: str, rate: float, seconds: float) -> dict[str, Any]:
                 processed += len(frames)
                 batches += 1
         finally:
+            reader_cpu = src.reader_cpu_time()
             src.close()
             cpu = time.process_time() - c0
         dropped = src.stats()["dropped"]
+    if kind == "plain":
+        reader_cpu = None
     watcher.join(seconds + 30)
     proc.wait(30)
     return {
@@ -174,6 +180,10 @@ def _run(kind: str, rate: float, seconds: float) -> dict[str, Any]:
         "cpu_us_per_frame": round(1e6 * cpu / max(processed, 1), 2),
         "cpu_pct_of_sending_time": round(100.0 * cpu / max(sender.get("seconds", 1e-9), 1e-9), 1),
         "mean_batch": round(processed / batches, 1) if batches else None,
+        # the reader thread's own CPU (python-can's recv and the hand-over into columns)
+        "reader_us_per_frame": (
+            round(1e6 * reader_cpu / max(processed, 1), 2) if reader_cpu is not None else None
+        ),
     }
 
 
@@ -185,6 +195,7 @@ def _line(r: dict[str, Any]) -> str:
         f"{r['backlog_end_of_sending']}; CPU {r['cpu_us_per_frame']} us/frame "
         f"({r['cpu_pct_of_sending_time']} % of a core over the sending time)"
         + (f"; {r['mean_batch']} frames per batch" if r.get("mean_batch") else "")
+        + (f"; reader thread {r['reader_us_per_frame']} us/frame" if r.get("reader_us_per_frame") else "")
     )
 
 

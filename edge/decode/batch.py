@@ -1397,3 +1397,39 @@ class _StackedTables:
             c = _payload_field(words, p, self.c_shift, self.c_mask, self.c_signed_half, self.c_full)
             self.dec._counter_pieces.append((idx[hc], c[hc]))
         return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
+
+
+def arrays_from_columns(
+    timestamp: list[float],
+    arbitration_id: list[int],
+    flags: list[int],
+    data: list[bytes | bytearray],
+    read_stats: dict[str, Any] | None = None,
+) -> FrameArrays:
+    """Frames given as columns (the live reader's :class:`edge.sources.bus.FrameColumns` lists: times,
+    ids, ``FLAG_*`` bits, payloads) as :class:`FrameArrays`: the arrays :func:`arrays_from_messages`
+    makes of the same frames, without a record per frame."""
+    from edge.sources.bus import FLAG_ERROR, FLAG_EXTENDED, FLAG_REMOTE  # (imported above already)
+
+    n = len(timestamp)
+    lengths = np.fromiter(map(len, data), dtype=np.int64, count=n)
+    width = max(8, int(lengths.max(initial=0)))
+    if n and width == 8 and bool(np.all(lengths == 8)):
+        payload = np.frombuffer(b"".join(data), dtype=np.uint8).reshape(n, 8).copy()
+    else:
+        payload = np.zeros((n, width), dtype=np.uint8)
+        for i, b in enumerate(data):
+            if b:
+                payload[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
+    f = np.array(flags, dtype=np.int64).reshape(n)
+    key = np.array(arbitration_id, dtype=np.int64).reshape(n)
+    key |= np.where(f & FLAG_EXTENDED, EXTENDED_FLAG, 0)
+    return FrameArrays(
+        ts=np.array(timestamp, dtype=float).reshape(n),
+        key=key,
+        length=lengths,
+        data=payload,
+        error=(f & FLAG_ERROR) != 0,
+        remote=(f & FLAG_REMOTE) != 0,
+        read_stats=read_stats or {"frames": n, "read_errors": 0, "malformed": 0, "error": None},
+    )

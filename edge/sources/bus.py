@@ -20,8 +20,11 @@
   otherwise every timestamp is early by the first frame's sub-millisecond part (< 1 ms). (It also
   writes those milliseconds unpadded, which its reader misreads by up to 0.9 s: corrected here
   from the header text, see :func:`asc_start_correction`.)
-* Live frames leave :class:`LiveFrameSource` as :class:`~edge.records.Frame` too: python-can is
-  imported only by the frame-I/O modules (this one, :mod:`edge.sources.recorder`, the log writers).
+* Live frames leave :class:`LiveFrameSource` as :class:`FrameColumns` (the reader thread's column
+  lists, no record per frame: :meth:`LiveFrameSource.get_columns`) or as
+  :class:`~edge.records.Frame` records built from them (:meth:`LiveFrameSource.get_batch`,
+  :meth:`LiveFrameSource.get`): python-can is imported only by the frame-I/O modules (this one,
+  :mod:`edge.sources.recorder`, the log writers).
 * :func:`paced` replays frames either as fast as possible (``fast``: frame time only) or at the
   recorded pace (``recorded``: sleeps on the monotonic clock, like ``can.MessageSync``).
 """
@@ -106,6 +109,136 @@ def open_virtual_sender(channel: str) -> can.BusABC:
     return can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
 
 
+# FrameColumns.flags bits (edge.decode.batch.arrays_from_columns reads the first three)
+FLAG_EXTENDED = 1  # 29-bit identifier
+FLAG_ERROR = 2  # error frame
+FLAG_REMOTE = 4  # remote frame
+FLAG_FD = 8  # CAN FD frame
+FLAG_BRS = 16  # CAN FD bit rate switch
+FLAG_ESI = 32  # CAN FD error state indicator
+
+
+class FrameColumns:
+    """Frames as columns, in arrival order: what the reader thread hands over, with no record per frame.
+
+    One list per field: ``timestamp`` (s), ``arbitration_id``, ``flags`` (``FLAG_*`` bits), ``dlc``,
+    ``data`` (the payloads, bytes-like, as python-can received them) and ``channel``. The vectorised
+    path turns the lists into arrays in one go (:func:`edge.decode.batch.arrays_from_columns`);
+    where a :class:`~edge.records.Frame` record is needed (frame by frame on a light bus, the
+    recorder) :meth:`frame` / :meth:`frames` build it, equal to :func:`frame_from_message` of the
+    same message. Iterating or indexing yields such Frames (new records each time: a change to one
+    does not reach the columns).
+    """
+
+    __slots__ = ("timestamp", "arbitration_id", "flags", "dlc", "data", "channel")
+
+    def __init__(self) -> None:
+        self.timestamp: list[float] = []
+        self.arbitration_id: list[int] = []
+        self.flags: list[int] = []
+        self.dlc: list[int] = []
+        self.data: list[bytes | bytearray] = []
+        self.channel: list[Any] = []
+
+    def __len__(self) -> int:
+        return len(self.timestamp)
+
+    def append(self, msg: Any) -> None:
+        """One python-can message (or anything with its attribute names) as a row."""
+        self.timestamp.append(msg.timestamp)
+        self.arbitration_id.append(msg.arbitration_id)
+        self.flags.append(_flags_of(msg))
+        self.dlc.append(msg.dlc)
+        self.data.append(msg.data if msg.data is not None else b"")
+        self.channel.append(msg.channel)
+
+    def extend(self, other: FrameColumns) -> None:
+        """Append ``other``'s rows (in place)."""
+        self.timestamp.extend(other.timestamp)
+        self.arbitration_id.extend(other.arbitration_id)
+        self.flags.extend(other.flags)
+        self.dlc.extend(other.dlc)
+        self.data.extend(other.data)
+        self.channel.extend(other.channel)
+
+    def truncate(self, n: int) -> None:
+        """Keep the first ``n`` rows (in place)."""
+        for name in self.__slots__:
+            del getattr(self, name)[n:]
+
+    def tail(self, start: int) -> FrameColumns:
+        """Rows ``start:`` as new columns."""
+        out = FrameColumns()
+        for name in self.__slots__:
+            setattr(out, name, getattr(self, name)[start:])
+        return out
+
+    def frame(self, i: int) -> Frame:
+        """Row ``i`` as a :class:`~edge.records.Frame` (as :func:`frame_from_message` builds it)."""
+        f = self.flags[i]
+        return Frame(
+            self.timestamp[i],
+            self.arbitration_id[i],
+            bool(f & FLAG_EXTENDED),
+            bool(f & FLAG_ERROR),
+            bool(f & FLAG_REMOTE),
+            self.dlc[i],
+            bytes(self.data[i]),
+            self.channel[i],
+            bool(f & FLAG_FD),
+            bool(f & FLAG_BRS),
+            bool(f & FLAG_ESI),
+        )
+
+    def frames(self) -> list[Frame]:
+        """Every row as a :class:`~edge.records.Frame`, in order."""
+        ext, err, rem, fd, brs, esi = FLAG_EXTENDED, FLAG_ERROR, FLAG_REMOTE, FLAG_FD, FLAG_BRS, FLAG_ESI
+        rows = zip(
+            self.timestamp, self.arbitration_id, self.flags, self.dlc, self.data, self.channel, strict=True
+        )
+        return [
+            Frame(
+                ts,
+                arb,
+                bool(f & ext),
+                bool(f & err),
+                bool(f & rem),
+                dlc,
+                bytes(d),
+                ch,
+                bool(f & fd),
+                bool(f & brs),
+                bool(f & esi),
+            )
+            for ts, arb, f, dlc, d, ch in rows
+        ]
+
+    def __getitem__(self, i: int) -> Frame:
+        return self.frame(i)
+
+    def __iter__(self) -> Iterator[Frame]:
+        return iter(self.frames())
+
+    @classmethod
+    def of(cls, msgs: Iterable[Any]) -> FrameColumns:
+        """Columns of python-can messages or :class:`~edge.records.Frame` records, in order."""
+        out = cls()
+        for m in msgs:
+            out.append(m)
+        return out
+
+
+def _flags_of(msg: Any) -> int:
+    return (
+        msg.is_extended_id
+        | msg.is_error_frame << 1
+        | msg.is_remote_frame << 2
+        | msg.is_fd << 3
+        | msg.bitrate_switch << 4
+        | msg.error_state_indicator << 5
+    )
+
+
 READ_BATCH = 256  # frames the reader thread takes off the bus at most before handing them over
 GET_BATCH = 4096  # frames get_batch hands the consumer at most in one call
 
@@ -114,14 +247,16 @@ class LiveFrameSource:
     """Reader thread: bus -> bounded queue, with counters; survives bus errors.
 
     The reader hands frames over in batches: after each frame it takes whatever else the bus already
-    holds (``recv(0)``, up to ``read_batch``) and queues the list, so a loaded bus costs one queue
+    holds (``recv(0)``, up to ``read_batch``) and queues them as one :class:`FrameColumns` (each
+    message's fields appended to column lists, no record per frame), so a loaded bus costs one queue
     operation per batch, not per frame, while a frame on a quiet bus is handed over at once. The
     queue is bounded in frames (``can.receive_queue``); frames that do not fit are dropped and
-    counted. The consumer takes every queued batch at once (:meth:`get_batch`) or frame by frame
-    (:meth:`get`). With a hold window (``get_batch(hold=...)``, from
-    :meth:`edge.pipeline.Pipeline.hold_window`) the reader wakes the consumer only when a queued
-    frame could make a block due (or the window's other limits are passed), so on a full bus the
-    consumer wakes once per tick block instead of once per reader batch (docs/performance-live.md).
+    counted. The consumer takes every queued batch at once, as columns (:meth:`get_columns`) or as
+    Frame records (:meth:`get_batch`), or frame by frame (:meth:`get`). With a hold window
+    (``get_columns(hold=...)``, from :meth:`edge.pipeline.Pipeline.hold_window`) the reader wakes
+    the consumer only when a queued frame could make a block due (or the window's other limits are
+    passed), so on a full bus the consumer wakes once per tick block instead of once per reader
+    batch (docs/performance-live.md).
     """
 
     def __init__(
@@ -142,13 +277,15 @@ class LiveFrameSource:
         self._own_bus = bus is None
         self._bus: can.BusABC | None = bus if bus is not None else open_bus(can_cfg, frame_ids)
         self.capacity = max(1, int(can_cfg.receive_queue))  # frames
-        self._queue: deque[list[Frame]] = deque()  # batches, oldest first (under _qlock)
+        self._queue: deque[FrameColumns] = deque()  # batches, oldest first (under _qlock)
         self._queued = 0  # frames in the queue (under _qlock)
         self._qlock = threading.Lock()
         self._ready = threading.Condition(self._qlock)  # the consumer waits here for a wake-up
         self._queued_top = -math.inf  # latest finite frame time queued (under _qlock)
         self._hold: tuple[float, float, int] | None = None  # the consumer's hold window, see get_batch
-        self._local: list[Frame] = []  # consumer side of get(): the rest of the batch being handed out
+        # consumer side of get(): the batch being handed out, and the next row of it
+        self._local: FrameColumns | None = None
+        self._local_at = 0
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self.counters = {
@@ -210,38 +347,59 @@ class LiveFrameSource:
                 continue
             last_rx = time.monotonic()
             delay = self.backoff[0]
-            batch = [frame_from_message(msg)]
+            # the frames go straight into column lists (no record per frame: FrameColumns)
+            batch = FrameColumns()
+            ts_add, id_add = batch.timestamp.append, batch.arbitration_id.append
+            flags_add = batch.flags.append
+            dlc_add, data_add, channel_add = batch.dlc.append, batch.data.append, batch.channel.append
+            n, limit = 0, self.read_batch
             try:
-                while len(batch) < self.read_batch:
-                    more = bus.recv(0.0)  # what the bus holds already; no waiting
-                    if more is None:
+                while True:
+                    ts_add(msg.timestamp)
+                    id_add(msg.arbitration_id)
+                    flags_add(  # as _flags_of, inline: a call per frame costs
+                        msg.is_extended_id
+                        | msg.is_error_frame << 1
+                        | msg.is_remote_frame << 2
+                        | msg.is_fd << 3
+                        | msg.bitrate_switch << 4
+                        | msg.error_state_indicator << 5
+                    )
+                    dlc_add(msg.dlc)
+                    data_add(msg.data if msg.data is not None else b"")
+                    channel_add(msg.channel)
+                    n += 1
+                    if n >= limit:
                         break
-                    batch.append(frame_from_message(more))
+                    msg = bus.recv(0.0)  # what the bus holds already; no waiting
+                    if msg is None:
+                        break
             except Exception as exc:  # the next blocking recv meets the error again and recovers
                 log.debug("CAN receive while batching: %s", exc)
             self._offer(batch)
 
-    def _offer(self, batch: list[Frame]) -> None:
+    def _offer(self, batch: FrameColumns) -> None:
         """Queue what fits of ``batch``; the rest is dropped (the newest frames) and counted. The
         consumer is woken unless its hold window says the queued frames cannot be due yet."""
         n = len(batch)
         with self._qlock:
             room = self.capacity - self._queued
             if room < n:
-                batch = batch[: max(room, 0)]
-            if batch:
+                batch.truncate(max(room, 0))
+            kept = len(batch)
+            if kept:
                 top = self._queued_top
-                for m in batch:
-                    if m.timestamp > top:  # (a NaN time is never greater, as in Pipeline.feed_batch)
-                        top = m.timestamp
+                for ts in batch.timestamp:
+                    if ts > top:  # (a NaN time is never greater, as in Pipeline.feed_batch)
+                        top = ts
                 self._queued_top = top
                 self._queue.append(batch)
-                self._queued += len(batch)
+                self._queued += kept
                 if self._wake_due():
                     self._ready.notify()
-        if batch:
-            self.counters["received"] += len(batch)
-        lost = n - len(batch)
+        if kept:
+            self.counters["received"] += kept
+        lost = n - kept
         if lost:
             self.counters["dropped"] += lost
             now = time.monotonic()
@@ -270,7 +428,7 @@ class LiveFrameSource:
         # half the queue at most: holding must never be the reason for a drop
         return not (lo <= top < hi) or self._queued >= min(max_frames, self.capacity // 2)
 
-    def _take(self, timeout: float, max_frames: int = 1) -> list[Frame] | None:
+    def _take(self, timeout: float, max_frames: int = 1) -> FrameColumns | None:
         """Queued batches (at least one, then more up to about ``max_frames`` frames), waiting up to
         ``timeout`` s for a wake-up (any frame, or, with a hold window, a reason to hand over)."""
         with self._qlock:
@@ -294,20 +452,24 @@ class LiveFrameSource:
 
     def get(self, timeout: float) -> Frame | None:
         """Next frame, or None after ``timeout`` seconds without one."""
-        if not self._local:
+        if self._local is None:
             self._hold = None
             batch = self._take(timeout)
             if batch is None:
                 return None
-            batch.reverse()  # handed out from the end: pop() is O(1)
-            self._local = batch
-        return self._local.pop()
+            self._local, self._local_at = batch, 0
+        frame = self._local.frame(self._local_at)
+        self._local_at += 1
+        if self._local_at >= len(self._local):
+            self._local = None
+        return frame
 
-    def get_batch(
+    def get_columns(
         self, timeout: float, max_frames: int = GET_BATCH, hold: tuple[float, float, int] | None = None
-    ) -> list[Frame]:
-        """Every frame queued (up to about ``max_frames``), in arrival order; waits up to
-        ``timeout`` seconds for the first; [] if none came.
+    ) -> FrameColumns:
+        """Every frame queued (up to about ``max_frames``), in arrival order, as the reader's columns
+        (no record per frame; :meth:`edge.pipeline.Pipeline.feed_batch` takes them as they are);
+        waits up to ``timeout`` seconds for the first; empty columns if none came.
 
         ``hold=(lo, hi, n)`` (the consumer's promise that it would only hold these frames anyway,
         :meth:`edge.pipeline.Pipeline.hold_window`): the wait goes on, up to ``timeout``, while
@@ -316,22 +478,39 @@ class LiveFrameSource:
         batch. What has come is handed over at the timeout either way."""
         with self._qlock:
             self._hold = hold
-        if self._local:
-            out, self._local = self._local[::-1], []
+        if self._local is not None:  # the rest of a batch get() was handing out comes first
+            out = self._local.tail(self._local_at)
+            self._local = None
             more = self._take(0.0, max_frames - len(out))
-            if more:
+            if more is not None:
                 out.extend(more)
             return out
-        return self._take(timeout, max_frames) or []
+        got = self._take(timeout, max_frames)
+        return got if got is not None else FrameColumns()
+
+    def get_batch(
+        self, timeout: float, max_frames: int = GET_BATCH, hold: tuple[float, float, int] | None = None
+    ) -> list[Frame]:
+        """As :meth:`get_columns`, as :class:`~edge.records.Frame` records; [] if none came."""
+        return self.get_columns(timeout, max_frames, hold).frames()
+
+    def reader_cpu_time(self) -> float | None:
+        """CPU seconds the reader thread has used so far (its pthread CPU clock, while it runs);
+        None where the platform has no such clock (for the benchmarks)."""
+        try:
+            return time.clock_gettime(time.pthread_getcpuclockid(self._thread.ident))
+        except (AttributeError, OSError, TypeError):
+            return None
 
     @property
     def alive(self) -> bool:
         return self._thread.is_alive()
 
     def stats(self) -> dict[str, Any]:
+        local = self._local
         return {
             **self.counters,
-            "queued": self._queued + len(self._local),
+            "queued": self._queued + (len(local) - self._local_at if local is not None else 0),
             "alive": self.alive,
             "last_error": self.last_error,
         }
