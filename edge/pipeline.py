@@ -100,6 +100,7 @@ class Pipeline:
         # frames of feed_batch not yet decoded (less than a block), in arrival order: runs of Frame
         # records or of the reader's columns, each kind kept as it came (see _take_held)
         self._held: list[list[Frame] | FrameColumns] = []
+        self._held_foreign: FrameColumns | None = None  # the last run while it is the caller's own
         self._held_n = 0
         self._held_max = -math.inf
         self.vector_min_frames = VECTOR_MIN_FRAMES
@@ -122,7 +123,8 @@ class Pipeline:
         columns become arrays directly (:func:`~edge.decode.batch.arrays_from_columns`), with no
         Frame record per frame. On a light bus the frames go through frame by frame (cheaper there,
         and a block is published as soon as its last frame arrives; columns give Frame records for
-        that). A log chunk (:class:`FrameArrays`) is always vectorised.
+        that). A log chunk (:class:`FrameArrays`) is always vectorised. Columns handed over are
+        kept as they are until processed (the reader never touches them again); they are not changed.
 
         ``emit(estimates, frame_time)``: estimates made frame by frame are handed to it as soon as the
         frame that made them is processed (not after the rest of the batch), with that frame's time;
@@ -155,12 +157,6 @@ class Pipeline:
                     out.extend(est)
             return out
         self._use("chunk")
-        held = self._held
-        if held and isinstance(held[-1], FrameColumns) == columns:
-            held[-1].extend(frames)  # the same kind as the last run: one run
-        else:
-            held.append(frames.tail(0) if columns else list(frames))  # a copy: extended later
-        self._held_n += len(frames)
         top = self._held_max
         if columns:
             for ts in frames.timestamp:
@@ -171,6 +167,7 @@ class Pipeline:
                 if m.timestamp > top:
                     top = m.timestamp
         self._held_max = top
+        self._hold(frames, columns)
         seg = self._chunks.seg if self._chunks is not None else None
         if (
             seg is not None
@@ -183,6 +180,23 @@ class Pipeline:
             if due < self.block_ticks:
                 return []
         return self._process(self._take_held())
+
+    def _hold(self, frames: list[Frame] | FrameColumns, columns: bool) -> None:
+        """Add ``frames`` to the held runs (one run per kind in a row). Columns are kept as handed
+        over until a later run is added to them (then copied: the caller's object is not changed);
+        a list is copied at once, as before."""
+        held = self._held
+        if held and isinstance(held[-1], FrameColumns) == columns:
+            if held[-1] is self._held_foreign:
+                held[-1] = held[-1].tail(0)
+                self._held_foreign = None
+            held[-1].extend(frames)
+        elif columns:
+            held.append(frames)
+            self._held_foreign = frames
+        else:
+            held.append(list(frames))
+        self._held_n += len(frames)
 
     def hold_window(self) -> tuple[float, float, int] | None:
         """Frame times between which the next frames would only be held by :meth:`feed_batch`
@@ -227,6 +241,7 @@ class Pipeline:
         """The held frames as one :class:`FrameArrays` (arrival order), and nothing held any more."""
         held, self._held, self._held_n = self._held, [], 0
         self._held_max = -math.inf
+        self._held_foreign = None
         parts = [
             arrays_from_columns(h.timestamp, h.arbitration_id, h.flags, h.data)
             if isinstance(h, FrameColumns)
