@@ -3,7 +3,8 @@
 Two ways through one :class:`Pipeline` (use one of them per instance):
 
 * ``Pipeline.feed_batch(frames)`` -- the chunked path, used live (the reader thread hands over
-  the frames that have arrived, :meth:`edge.sources.bus.LiveFrameSource.get_batch`) and by
+  the frames that have arrived as column lists, :meth:`edge.sources.bus.LiveFrameSource.get_columns`,
+  or as Frame records, ``get_batch``) and by
   ``replay`` (successive chunks of the log, :class:`edge.decode.batch.LogChunks`): the vectorised,
   resumable :class:`~edge.decode.batch.BatchDecoder` and :class:`~edge.align.ChunkAligner` carry
   their state from one chunk to the next, so any split of the frames gives the same items and ticks;
@@ -200,7 +201,7 @@ class Pipeline:
 
     def hold_window(self) -> tuple[float, float, int] | None:
         """Frame times between which the next frames would only be held by :meth:`feed_batch`
-        (no block due yet), for :meth:`edge.sources.bus.LiveFrameSource.get_batch`'s ``hold``:
+        (no block due yet), for :meth:`edge.sources.bus.LiveFrameSource.get_columns`'s ``hold``:
         ``(lo, hi, max_frames)``. While every frame that has come is below ``hi``, the latest not
         below ``lo`` and fewer than ``max_frames`` have come, feed_batch would hold them and return
         nothing, so the reader need not wake the consumer for them; the first frame at or past

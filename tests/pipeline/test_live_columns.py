@@ -180,8 +180,10 @@ def sim4():
     result = sim_run.simulate(scenario, frames=True)
     frames, cfg = list(result.frames), result.config
     ref_pipe = Pipeline(cfg)
-    ref = [e for m in frames for e in ref_pipe.feed(m)] + ref_pipe.finish()
-    return frames, cfg, ref
+    ref = [e for m in frames for e in ref_pipe.feed(m)]
+    unfinished = len(ref)  # what the reference has made before finish()
+    ref += ref_pipe.finish()
+    return frames, cfg, ref, unfinished
 
 
 def _assert_same_estimates(got, want) -> None:
@@ -252,7 +254,7 @@ def _live(frames, cfg, channel: str, columns: bool, vector_min_frames: int):
 
 @pytest.mark.parametrize("vector_min_frames", [0, VECTOR_MIN_FRAMES], ids=["vectorised", "light-bus"])
 def test_column_hand_over_gives_the_frame_hand_over_estimates(sim4, vector_min_frames):
-    frames, cfg, ref = sim4
+    frames, cfg, ref, unfinished = sim4
     by_cols, held, pipe = _live(frames, cfg, f"live-cols-e2e-{vector_min_frames}", True, vector_min_frames)
     by_frames, _, _ = _live(frames, cfg, f"live-frames-e2e-{vector_min_frames}", False, vector_min_frames)
     _assert_same_estimates(by_cols, by_frames)
@@ -264,7 +266,7 @@ def test_column_hand_over_gives_the_frame_hand_over_estimates(sim4, vector_min_f
 
 
 def test_held_runs_of_frames_and_columns_join_in_arrival_order(sim4):
-    frames, cfg, ref = sim4
+    frames, cfg, ref, unfinished = sim4
     pipe = Pipeline(cfg)
     pipe.vector_min_frames = 0
     out = []
@@ -275,3 +277,81 @@ def test_held_runs_of_frames_and_columns_join_in_arrival_order(sim4):
     out += pipe.finish()
     _assert_same_estimates(out, ref)
     assert pipe.frames == len(frames)
+
+
+@pytest.mark.parametrize("recorder", [False, True], ids=["columns", "recorder-frames"])
+def test_the_service_loop_gives_the_reference_estimates_with_or_without_recorder(sim4, tmp_path, recorder):
+    """EdgeService.run on a virtual bus: columns straight into feed_batch, or (with the black-box
+    recorder, which needs Frame records and rounds their times to what it wrote) Frames."""
+    import copy
+    import dataclasses
+    import json
+
+    from edge.service import EdgeService
+
+    frames, cfg, ref, unfinished = sim4
+    want = ref[:unfinished]  # the loop never calls finish(): what the reference makes before it
+    if recorder:  # the reference on the frames as recorded (their times rounded to what was written)
+        from edge.sources.recorder import format_candump
+
+        ref_pipe = Pipeline(cfg)
+        rounded = []
+        for m in frames:
+            line = format_candump(m, "can0")
+            r = copy.copy(m)
+            r.timestamp = float(line[1 : line.index(")")])
+            rounded.append(r)
+        want = [e for m in rounded for e in ref_pipe.feed(m)]
+    channel = f"live-cols-service-{recorder}"
+    cfg = dataclasses.replace(
+        cfg,
+        can=dataclasses.replace(cfg.can, interface="virtual", channel=channel, receive_queue=len(frames) + 1),
+        recorder=dataclasses.replace(cfg.recorder, enabled=recorder, path=str(tmp_path / "frames.log")),
+        estimator=dataclasses.replace(cfg.estimator, design_cache_dir=str(tmp_path / "design")),
+    )
+    service = EdgeService(
+        cfg,
+        zenoh_overrides={"listen/endpoints": '["tcp/127.0.0.1:0"]'},
+        store_path=tmp_path / "events.sqlite",
+        estimates_out=tmp_path / "estimates.jsonl",
+    )
+    tx = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+    stop = threading.Event()
+    loop = threading.Thread(target=service.run, args=(stop,))
+    try:
+        service.start()
+        service.pipeline.vector_min_frames = 0  # the vectorised path (and the hold window) at once
+        loop.start()
+        for i in range(0, len(frames), 40):
+            for m in frames[i : i + 40]:
+                tx.send(
+                    can.Message(
+                        timestamp=m.timestamp, arbitration_id=m.arbitration_id, data=m.data,
+                        is_extended_id=m.is_extended_id,
+                    )
+                )  # fmt: skip
+            n = min(i + 40, len(frames))
+            _wait(lambda: service.source.stats()["received"] >= n, "the reader")  # noqa: B023
+        _wait(lambda: service.frames == len(frames), "the service loop")
+    finally:
+        stop.set()
+        loop.join(30.0)
+        stats = service.source.stats() if service.source is not None else {}
+        service.close()
+        tx.shutdown()
+    assert stats["dropped"] == 0 and stats["queued"] == 0
+    lines = (tmp_path / "estimates.jsonl").read_text().splitlines()
+    got = [json.loads(line) for line in lines]
+    assert len(got) == len(want) > 0
+    from edge.publish.publisher import jsonable
+
+    for x, e in zip(got, want, strict=True):
+        y = json.loads(json.dumps(jsonable(e.as_dict())))
+        assert x.keys() == y.keys()
+        for k, v in x.items():
+            if isinstance(v, float) and isinstance(y[k], float):
+                assert math.isclose(v, y[k], rel_tol=1e-12, abs_tol=1e-12 * max(1.0, abs(y[k]))), k
+            else:
+                assert v == y[k], k
+    if recorder:
+        assert len((tmp_path / "frames.log").read_text().splitlines()) == len(frames)
