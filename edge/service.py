@@ -195,7 +195,7 @@ class EdgeService:
         # block, not per reader batch; docs/performance-live.md)
         hold_window = getattr(self.pipeline, "hold_window", None) if batched else None
         # the reader's columns as they are (no Frame record per frame), unless the recorder needs Frames
-        take = self.source.get_batch
+        take = getattr(self.source, "get_batch", None)
         if batched and self.recorder is None and hasattr(self.source, "get_columns"):
             take = self.source.get_columns
         while not stop_event.is_set():

@@ -376,6 +376,7 @@ class LiveFrameSource:
                         break
             except Exception as exc:  # the next blocking recv meets the error again and recovers
                 log.debug("CAN receive while batching: %s", exc)
+                batch.truncate(n)  # whole rows only
             self._offer(batch)
 
     def _offer(self, batch: FrameColumns) -> None:
