@@ -192,26 +192,16 @@ class FrameColumns:
 
     def frames(self) -> list[Frame]:
         """Every row as a :class:`~edge.records.Frame`, in order."""
-        ext, err, rem, fd, brs, esi = FLAG_EXTENDED, FLAG_ERROR, FLAG_REMOTE, FLAG_FD, FLAG_BRS, FLAG_ESI
+        bits = _FLAG_BITS
         rows = zip(
             self.timestamp, self.arbitration_id, self.flags, self.dlc, self.data, self.channel, strict=True
         )
-        return [
-            Frame(
-                ts,
-                arb,
-                bool(f & ext),
-                bool(f & err),
-                bool(f & rem),
-                dlc,
-                bytes(d),
-                ch,
-                bool(f & fd),
-                bool(f & brs),
-                bool(f & esi),
-            )
-            for ts, arb, f, dlc, d, ch in rows
-        ]
+        out = []
+        add = out.append
+        for ts, arb, f, dlc, d, ch in rows:
+            ext, err, rem, fd, brs, esi = bits[f]
+            add(Frame(ts, arb, ext, err, rem, dlc, bytes(d), ch, fd, brs, esi))
+        return out
 
     def __getitem__(self, i: int) -> Frame:
         return self.frame(i)
@@ -226,6 +216,10 @@ class FrameColumns:
         for m in msgs:
             out.append(m)
         return out
+
+
+# flags -> (is_extended_id, is_error_frame, is_remote_frame, is_fd, bitrate_switch, error_state_indicator)
+_FLAG_BITS = tuple(tuple(bool(f >> k & 1) for k in range(6)) for f in range(64))
 
 
 def _flags_of(msg: Any) -> int:
