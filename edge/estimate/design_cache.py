@@ -12,7 +12,8 @@ of its input arrays, so each is kept in a ``.npz`` file named by a SHA-256 of
   result only through these arrays),
 * the versions of Python, numpy and scipy, the BLAS/LAPACK each links, the machine's architecture and
   its CPU model and features (OpenBLAS picks its kernels by the CPU: another build or another CPU may
-  round differently),
+  round differently), and what sets the BLAS's thread count (the ``*_NUM_THREADS`` variables and the
+  CPUs the process may use: a threaded product sums in another order),
 
 and a hit returns the stored arrays: the bytes a computation on this machine with these libraries
 gave, i.e. the same bits as computing again. A file is used only if it holds exactly the expected
@@ -151,6 +152,17 @@ def _cpu() -> tuple:
 _ENV: bytes | None = None
 
 
+def _blas_threads() -> tuple:
+    """What sets the BLAS's thread count: a threaded product sums in another order, so a design
+    computed with one thread and read back with several would not be the bits computing gives."""
+    names = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count()
+    return tuple(os.environ.get(n) for n in names) + (cpus,)
+
+
 def _environment() -> bytes:
     global _ENV
     if _ENV is None:
@@ -158,7 +170,7 @@ def _environment() -> bytes:
         import scipy.__config__  # noqa: F401 - a small generated module
 
         _ENV = repr((FORMAT, sys.version_info[:3], np.__version__, scipy.__version__, _build(np),
-                     _build(scipy), platform.machine(), sys.byteorder, _cpu())).encode()
+                     _build(scipy), platform.machine(), sys.byteorder, _cpu(), _blas_threads())).encode()
     return _ENV
 
 

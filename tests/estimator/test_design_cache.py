@@ -92,6 +92,12 @@ def test_the_key_covers_every_input(cache_dir, monkeypatch):
     monkeypatch.setattr(design_cache, "_ENV", None)
     monkeypatch.delenv("OPENBLAS_CORETYPE")
     assert design_cache.key("steady_state", [dm.F, dm.H, dm.Q, dm.R]) == k
+    # and the BLAS's thread count: a threaded product rounds differently (G, G1 of the design
+    # differed in their last bits between one thread and the default before this was in the key)
+    threads = os.environ.get("OPENBLAS_NUM_THREADS")
+    monkeypatch.setattr(design_cache, "_ENV", None)
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1" if threads != "1" else "2")
+    assert design_cache.key("steady_state", [dm.F, dm.H, dm.Q, dm.R]) != k
     monkeypatch.setattr(design_cache, "_ENV", None)
 
 
