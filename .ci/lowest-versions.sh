@@ -2,7 +2,8 @@
 # The declared lower bounds, tested: a fresh venv on the lowest supported Python (requires-python)
 # with every dependency pinned to its lowest declared version (`==` of each `>=` in pyproject.toml),
 # then a fast subset of the tests that touches each dependency (python-can, cantools, numpy, scipy,
-# PyYAML, eclipse-zenoh, matplotlib, tqdm). Usage: .ci/lowest-versions.sh [pytest args...]
+# PyYAML, eclipse-zenoh, matplotlib, tqdm), and the compiled kernels against that numpy's reference.
+# Usage: .ci/lowest-versions.sh [pytest args...]
 # Environment: PYTHON (default: python3.10 when present, else python3), VENV (default: a temp dir,
 # removed at the end), KEEP_VENV=1 keeps it.
 set -euo pipefail
@@ -50,6 +51,7 @@ groups=(
   "tests/sim/test_frames.py tests/sim/test_gnss.py"
   "tests/wayside/test_wayside_zenoh.py"
   "tests/verify/test_verify_report.py"
+  "tests/kernels"
 )
 # left out: a test that sends SIGTERM after a fixed sleep and fails on a loaded machine whatever the
 # versions (-15 == 130); nothing in it depends on a dependency's version
