@@ -1478,17 +1478,7 @@ class _StackedTables:
             tmax = float(t.max())
             if ref.now is None or tmax > ref.now:
                 ref.now = tmax
-        pieces = []
-        smp = self.sample[p]
-        if smp.all():
-            piece = self._samples(idx, t, words, p)
-        else:
-            piece = self._samples(idx[smp], t[smp], words[smp], p[smp])
-            o = ~smp
-            pieces.extend(self._others(idx[o], t[o], words[o], p[o]))
-        if piece is not None:
-            pieces.insert(0, piece)
-        return pieces
+        return self._pieces(idx, t, words, p)
 
     def decode_compiled(self, fa: FrameArrays, s_idx: np.ndarray) -> list | None:
         """:meth:`decode` with its checks by the kernel ``ae_decode_checks`` (DLC, timestamp, CRC,
@@ -1588,6 +1578,10 @@ class _StackedTables:
             if ref.now is None or tmax > ref.now:
                 ref.now = tmax
         idx, t, words, p = o_idx[:m], o_t[:m], o_words[:m], o_p[:m]
+        return self._pieces(idx, t, words, p)
+
+    def _pieces(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> list:
+        """The checked frames as decoded pieces: the sample frames first, then status and GNSS ones."""
         pieces = []
         smp = self.sample[p]
         if smp.all():
