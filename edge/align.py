@@ -37,7 +37,7 @@ import numpy as np
 
 from edge import kernels
 from edge.config import EdgeConfig
-from edge.decode.plausibility import fast_ptr
+from edge.kernels import ptr as fast_ptr
 from edge.records import CHANNELS, AlignedBlock, DecodedFrame, GnssFix, Quality
 
 HELD = int(Quality.HELD)
@@ -542,11 +542,11 @@ class ChunkAligner:
         # environment's choice); the numpy code stays the reference, with the same bits
         self.compiled = kernels.wanted(compiled)
         if self.compiled:
-            F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
-            self._k_append = kernels.function("ae_align_append", [I, F, F, F, I, F, F, F, I, F, I] + [F] * 5)
-            emit = [I, F, F, F, I, F, F, I, I] + [F] * 4 + [I, F, F, I] + [F] * 3
+            A, N = kernels.F64, kernels.I64  # noqa: N806 - the ctypes argument kinds: address, integer
+            self._k_append = kernels.function("ae_align_append", [N, A, A, A, N, A, A, A, N, A, N] + [A] * 5)
+            emit = [N, A, A, A, N, A, A, N, N] + [A] * 4 + [N, A, A, N] + [A] * 3
             self._k_emit = kernels.function("ae_align_emit", emit)
-            self._k_scan = kernels.function("ae_align_scan", [I, F, F, F, kernels.DBL, I, F, F, F, F])
+            self._k_scan = kernels.function("ae_align_scan", [N, A, A, A, kernels.DBL, N, A, A, A, A])
             prm = np.array([self.p.reset_gap, self.p.latency, self.p.dt])
             self._k_scan_arr = (prm, np.zeros(1), np.zeros(3, dtype=np.int64))
             prm, dout, res = self._k_scan_arr

@@ -42,8 +42,8 @@ from edge import kernels
 from edge.config import EdgeConfig
 from edge.decode.frame import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec, _IdState
 from edge.decode.integrity import COUNTER_MODULO, CRC8_INIT, CRC8_TABLE, CRC8_XOROUT
-from edge.decode.plausibility import fast_ptr
 from edge.errors import SourceError
+from edge.kernels import ptr as fast_ptr
 from edge.records import CHANNELS, DecodedFrame, Frame, GnssFix
 from edge.sources.bus import read_log
 from edge.sources.logformats import (
@@ -661,16 +661,16 @@ class BatchDecoder:
         }
         self._stack = _StackedTables(self, [specs[k] for k in self._keys.tolist()])
         if self.compiled:
-            F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
-            lookup = [I, F, F, F, I, I] + [F] * 5 + [I] + [F] * 5
+            A, N = kernels.F64, kernels.I64  # noqa: N806 - the ctypes argument kinds: address, integer
+            lookup = [N, A, A, A, N, N] + [A] * 5 + [N] + [A] * 5
             self._k_lookup = kernels.function("ae_decode_lookup", lookup)
-            self._k_samples = kernels.function("ae_decode_samples", [I, F, F, I] + [F] * 30)
-            checks = [I, F, F, F, F, I] + [F] * 5 + [I] + [F] * 24
+            self._k_samples = kernels.function("ae_decode_samples", [N, A, A, N] + [A] * 30)
+            checks = [N, A, A, A, A, N] + [A] * 5 + [N] + [A] * 24
             self._k_checks = kernels.function("ae_decode_checks", checks)
-            self._k_group = kernels.function("ae_decode_group", [I, F, F, F, I] + [F] * 6)
+            self._k_group = kernels.function("ae_decode_group", [N, A, A, A, N] + [A] * 6)
             dbl = kernels.DBL
-            self._k_timeline = kernels.function("ae_decode_timeline", [I, F, F, F, F, dbl, dbl, dbl, F, F])
-            self._k_stale = kernels.function("ae_decode_staleness", [I, F, F, I, F, F, F, F])
+            self._k_timeline = kernels.function("ae_decode_timeline", [N, A, A, A, A, dbl, dbl, dbl, A, A])
+            self._k_stale = kernels.function("ae_decode_staleness", [N, A, A, N, A, A, A, A])
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()

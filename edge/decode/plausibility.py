@@ -40,7 +40,6 @@ timeline drops the candidate, so one stray timestamp is one rejected frame and n
 
 from __future__ import annotations
 
-import ctypes
 import math
 import operator
 from collections.abc import Callable
@@ -51,6 +50,7 @@ import numpy as np
 from edge import kernels
 from edge.config import EdgeConfig
 from edge.decode.integrity import COUNTER_MODULO
+from edge.kernels import ptr as fast_ptr
 from edge.records import CHANNELS, DecodedFrame
 
 # rejections, per channel sample (in the order they are tested)
@@ -63,22 +63,6 @@ GYRO = (3, 4, 5)
 CountFn = Callable[..., None]  # count(node, reason, n)
 _NO_YAW = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
 STACKED_MAX_ITEMS = 8192  # check_arrays: every node at once up to this many items, node by node above
-_DTYPES = {t: np.dtype(t) for t in (np.float64, np.int64, np.uint64, np.uint8, np.bool_)}
-
-
-def fast_ptr(a: np.ndarray, dtype: type | np.dtype = np.float64) -> int:
-    """:func:`edge.kernels.ptr` (the data pointer of a C-contiguous array of ``dtype``), taken through
-    the buffer protocol: ~0.8 us against ~3-4 us for ``a.ctypes.data``, which a kernel call taking
-    tens of arrays would otherwise pay per array. A read-only or empty array (no writable buffer) and
-    a refused one go through ``kernels.ptr`` (which raises for a wrong dtype or layout)."""
-    if a.dtype == _DTYPES.get(dtype, dtype):
-        try:
-            return ctypes.addressof(ctypes.c_char.from_buffer(a))
-        except (TypeError, ValueError, BufferError):
-            pass
-    return kernels.ptr(a, dtype)
-
-
 class TimelineGuard:
     """Frame-time sanity over the arrival order of every frame of a known id (see the module doc)."""
 
@@ -415,8 +399,8 @@ class PlausibilityGate:
         self._k_grads = [g for n in self.nodes for g in self._grad[n]]  # node-major, then channel
         self._k_rows: list | None = None  # the objects' state the arrays hold (None: not yet filled)
         self._k_yaw: dict | None = None
-        F, I = kernels.F64, kernels.I64  # noqa: E741, N806 - the ctypes argument kinds
-        argtypes = [I, F, F, F, F, F, F, F, I] + [F] * 7 + [I, F, I] + [F] * 18
+        A, N = kernels.F64, kernels.I64  # noqa: N806 - the ctypes argument kinds: address, integer
+        argtypes = [N, A, A, A, A, A, A, A, N] + [A] * 7 + [N, A, N] + [A] * 18
         self._k_fn = kernels.function("ae_plaus_check", argtypes)
 
     def _check_compiled(

@@ -121,9 +121,21 @@ def function(name: str, argtypes: Sequence[type], restype: type | None = ctypes.
     return fn
 
 
-def ptr(a: np.ndarray, dtype: type = np.float64) -> int:
+_DTYPES = {t: np.dtype(t) for t in (np.float64, np.int64, np.uint64, np.uint8, np.bool_)}
+
+
+def ptr(a: np.ndarray, dtype: type | np.dtype = np.float64) -> int:
     """The data pointer of ``a``, checked to be C-contiguous and of ``dtype`` (a wrong array would be
-    read as garbage by C, so it is refused here)."""
+    read as garbage by C, so it is refused here).
+
+    Taken through the buffer protocol where it can be (~0.8 us against ~3-4 us for ``a.ctypes.data``,
+    which a kernel call taking tens of arrays would otherwise pay per array); a read-only or empty
+    array (no writable buffer) goes the ``ctypes`` way."""
+    if a.dtype == _DTYPES.get(dtype, dtype):
+        try:
+            return ctypes.addressof(ctypes.c_char.from_buffer(a))  # refuses a non-C-contiguous array
+        except (TypeError, ValueError, BufferError):
+            pass
     if a.dtype != dtype or not a.flags.c_contiguous:
         want = np.dtype(dtype).name
         raise TypeError(f"kernel argument must be C-contiguous {want}, got {a.dtype} {a.shape}")
