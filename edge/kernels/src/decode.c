@@ -136,6 +136,7 @@ int ae_plaus_check(int64_t m, const double *ts, const int64_t *node, const doubl
                    uint8_t *g_has_rej, double *g_rej, double *g_rej_t, int64_t *g_rej_c,
                    uint8_t *g_touched, uint8_t *yaw_has, double *yaw_t, double *yaw_v,
                    uint8_t *yaw_upd, int64_t *per, int64_t *rebased, int64_t *out) {
+    (void)nn; /* the node count sizes the caller's arrays; the loops run over m items */
     const double step = prm[0], gap = prm[1], tol = prm[2], age = prm[3];
     const int64_t min_peers = iprm[0], fault_mask = iprm[1], acc_mask = iprm[2],
                   gyr_mask = iprm[3];
