@@ -53,6 +53,20 @@ def mode() -> str:
     return value
 
 
+def stale(built: Path, package: Path) -> str:
+    """Why the build ``built`` is older than its sources, or ''. Only in a checkout (an editable
+    install builds in place, and a C edit after it leaves the old build): ``package`` is
+    ``edge/kernels`` with ``setup.py`` two levels up. An installed wheel carries no build script, and
+    its files' times are those of the install, so it is never stale."""
+    src = package / "src"
+    if not (package.parents[1] / "setup.py").is_file() or not src.is_dir():
+        return ""
+    newest = max((p.stat().st_mtime for p in src.iterdir() if p.suffix in (".c", ".h")), default=0.0)
+    if newest > built.stat().st_mtime:
+        return f"{built.name} is older than edge/kernels/src (rebuild: pip install -e .)"
+    return ""
+
+
 @cache
 def _load() -> tuple[ctypes.CDLL | None, str]:
     """(the shared object, '') or (None, why not)."""
@@ -60,11 +74,9 @@ def _load() -> tuple[ctypes.CDLL | None, str]:
     if spec is None or not spec.origin:
         return None, "edge.kernels._compiled is not built (no C compiler at install time?)"
     path = Path(spec.origin)
-    src = Path(__file__).with_name("src")
-    if src.is_dir():  # a checkout (editable install): a source newer than the build means a stale build
-        newest = max((p.stat().st_mtime for p in src.iterdir() if p.suffix in (".c", ".h")), default=0.0)
-        if newest > path.stat().st_mtime:
-            return None, f"{path.name} is older than edge/kernels/src (rebuild: pip install -e .)"
+    why = stale(path, Path(__file__).parent)
+    if why:
+        return None, why
     try:
         lib = ctypes.CDLL(str(path))
     except OSError as exc:

@@ -53,3 +53,26 @@ def test_a_bad_mode_stops_a_command_with_one_line(monkeypatch: pytest.MonkeyPatc
     assert main(["replay", str(log), "--out", str(tmp_path / "e.csv")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1] == "error: ADHESION_EDGE_KERNELS='fast': expected one of auto, python, compiled"
+
+
+def test_a_build_older_than_its_sources_is_stale_only_in_a_checkout(tmp_path) -> None:
+    """An editable install after a C edit keeps the old build: refused. An installed wheel's files
+    all carry the install's times (sources after the build): never refused."""
+    import os
+
+    for checkout in (True, False):
+        root = tmp_path / ("checkout" if checkout else "site-packages")
+        package = root / "edge" / "kernels"
+        (package / "src").mkdir(parents=True)
+        if checkout:
+            (root / "setup.py").write_text("")
+        built = package / "_compiled.so"
+        built.write_bytes(b"")
+        source = package / "src" / "kalman.c"
+        source.write_text("")
+        os.utime(built, (1_000_000, 1_000_000))
+        os.utime(source, (2_000_000, 2_000_000))
+        why = kernels.stale(built, package)
+        assert ("older than edge/kernels/src" in why) is checkout, (checkout, why)
+        os.utime(built, (3_000_000, 3_000_000))
+        assert kernels.stale(built, package) == ""
