@@ -41,8 +41,9 @@ PY
 
 # the compiled kernels were built into the wheel and are the ones that run (ADHESION_EDGE_KERNELS=compiled
 # in CI makes every stage refuse to fall back)
-"$ae" --version | tee /dev/stderr | grep -q "compiled kernels: loaded"
-"$PYTHON" -m zipfile -l "$wheel" | grep -q "edge/kernels/_compiled"
+# (grep without -q: it reads the whole listing, so the writer never meets a closed pipe)
+"$ae" --version | tee /dev/stderr | grep "compiled kernels: loaded" >/dev/null
+"$PYTHON" -m zipfile -l "$wheel" | grep "edge/kernels/_compiled" >/dev/null
 
 step "simulate (packaged scenario irregular-dry, 8 s)"
 "$ae" --log-level WARNING simulate --scenario irregular-dry --set duration=8 --out run.log --truth truth.csv
