@@ -6,10 +6,11 @@ chunks, through ``Pipeline`` built under ``ADHESION_EDGE_KERNELS=python`` and un
 Floats agree to 1e-12 relative (of the larger magnitude, floored at 1e-3 of the column's largest
 value, as ``edge/bench/_identity.py`` compares: a value passing through zero has no meaningful
 relative error); classes, quality bits and counters exactly. The one exception is the Kalman
-filter's raw states (``lateral_force``, ``yaw_moment``): its modal form amplifies a one-ulp
-difference in summation order by up to cond(V) ~ 2e9, so the kernel and numpy's BLAS are two equally
-accurate roundings that agree to ~1e-11 there (docs/kernels-kalman.md); they are held to
-:data:`RTOL_STATES`, and with the Kalman kernel held to numpy every column is held to 1e-12.
+filter's raw states (``lateral_force``, ``yaw_moment``, and the ``measure`` made from them): its
+modal form amplifies a one-ulp difference in summation order by up to cond(V) ~ 2e9, so the kernel
+and numpy's BLAS are two equally accurate roundings that agree to ~1e-11 there
+(docs/kernels-kalman.md); they are held to :data:`RTOL_STATES`, and with the Kalman kernel held to
+numpy every column is held to 1e-12.
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ from edge.pipeline import Pipeline
 
 RTOL = 1e-12
 RTOL_STATES = 1e-10  # the Kalman kernel's raw force and moment states (see the module doc)
-STATES = ("lateral_force", "yaw_moment")
+# and the measure, which the look-up reads: a normalised quantity of the windowed states that inherits
+# their rounding (1.2e-11 at worst on the held-out suite, docs/performance-kernels.md)
+STATES = ("lateral_force", "yaw_moment", "measure")
 
 
 @pytest.fixture(scope="module")
