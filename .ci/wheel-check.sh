@@ -41,8 +41,10 @@ PY
 
 # the compiled kernels were built into the wheel and are the ones that run (ADHESION_EDGE_KERNELS=compiled
 # in CI makes every stage refuse to fall back)
+version=$("$ae" --version)
+step "$version"
+case "$version" in *"(compiled kernels: loaded)") ;; *) echo "wheel-check: the compiled kernels do not run"; exit 1 ;; esac
 # (grep without -q: it reads the whole listing, so the writer never meets a closed pipe)
-"$ae" --version | tee /dev/stderr | grep "compiled kernels: loaded" >/dev/null
 "$PYTHON" -m zipfile -l "$wheel" | grep "edge/kernels/_compiled" >/dev/null
 
 step "simulate (packaged scenario irregular-dry, 8 s)"
