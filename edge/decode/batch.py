@@ -123,20 +123,25 @@ class FrameArrays:
         )
 
 
-def arrays_from_messages(msgs: list[Frame], read_stats: dict[str, Any] | None = None) -> FrameArrays:
-    """Frames (or anything with their attribute names) as :class:`FrameArrays`, in the given order."""
-    n = len(msgs)
-    payloads = [bytes(m.data) for m in msgs]
+def _payload_matrix(payloads: list) -> tuple[np.ndarray, np.ndarray]:
+    """The payloads' lengths and their (n, max(8, longest)) uint8 rows, zero-padded."""
+    n = len(payloads)
     lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=n)
     width = max(8, int(lengths.max(initial=0)))
     if n and width == 8 and bool(np.all(lengths == 8)):
         # the usual case (classic 8-byte frames): one buffer, no per-frame copy
-        data = np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(n, 8).copy()
-    else:
-        data = np.zeros((n, width), dtype=np.uint8)
-        for i, b in enumerate(payloads):
-            if b:
-                data[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
+        return lengths, np.frombuffer(b"".join(payloads), dtype=np.uint8).reshape(n, 8).copy()
+    data = np.zeros((n, width), dtype=np.uint8)
+    for k, b in enumerate(payloads):
+        if b:
+            data[k, : len(b)] = np.frombuffer(b, dtype=np.uint8)
+    return lengths, data
+
+
+def arrays_from_messages(msgs: list[Frame], read_stats: dict[str, Any] | None = None) -> FrameArrays:
+    """Frames (or anything with their attribute names) as :class:`FrameArrays`, in the given order."""
+    n = len(msgs)
+    lengths, data = _payload_matrix([bytes(m.data) for m in msgs])
     return FrameArrays(
         ts=np.fromiter((m.timestamp for m in msgs), dtype=float, count=n),
         key=np.fromiter(
@@ -1745,15 +1750,7 @@ def arrays_from_columns(
     from edge.sources.bus import FLAG_ERROR, FLAG_EXTENDED, FLAG_REMOTE  # (imported above already)
 
     n = len(timestamp)
-    lengths = np.fromiter(map(len, data), dtype=np.int64, count=n)
-    width = max(8, int(lengths.max(initial=0)))
-    if n and width == 8 and bool(np.all(lengths == 8)):
-        payload = np.frombuffer(b"".join(data), dtype=np.uint8).reshape(n, 8).copy()
-    else:
-        payload = np.zeros((n, width), dtype=np.uint8)
-        for i, b in enumerate(data):
-            if b:
-                payload[i, : len(b)] = np.frombuffer(b, dtype=np.uint8)
+    lengths, payload = _payload_matrix(data)
     f = np.array(flags, dtype=np.int64).reshape(n)
     key = np.array(arbitration_id, dtype=np.int64).reshape(n)
     key |= np.where(f & FLAG_EXTENDED, EXTENDED_FLAG, 0)
