@@ -266,6 +266,7 @@ zenoh:
   status_key: status
   liveliness_key: alive
   publish_rate: 2.0           # estimate messages per second per wheelset
+  estimates_express: false    # true: every estimate put is sent alone (Zenoh express); false: a tick's puts share one batch
   status_interval: 1.0        # s between status messages
   history: 1000               # events kept in the publisher's cache for late joiners
   delivery_key: delivery/low-adhesion  # under key_prefix: the receivers' acknowledging queryable

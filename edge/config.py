@@ -864,6 +864,7 @@ class ZenohConfig:
     status_key: str = "status"
     liveliness_key: str = "alive"
     publish_rate: float = field(default=2.0, **_positive(max=1000.0))  # estimate messages per s per wheelset
+    estimates_express: bool = False  # Zenoh express for the estimate puts (see docs/performance-latency.md)
     status_interval: float = field(default=1.0, **_positive(max=3600.0))  # s
     history: int = field(default=1000, **_range(1, 1_000_000))  # events kept in the publisher cache
     delivery_key: str = "delivery/low-adhesion"  # under key_prefix: the receivers' ack queryable

@@ -3,7 +3,8 @@
 Key space (``cfg.zenoh``; ``P = key_prefix`` = ``rail/<fleet>/<vehicle>`` by default):
 
 * ``P/adhesion/<wheelset>`` — estimates, at most ``publish_rate`` per second per wheelset;
-  ``CongestionControl.DROP`` (a newer one follows soon), express.
+  ``CongestionControl.DROP`` (a newer one follows soon); not express unless
+  ``zenoh.estimates_express`` (the puts of one tick then share a batch).
 * ``P/events/low-adhesion/<event_id>`` — every event state (opened, updated, closed); one key per
   event, so a zenohd storage keeps every event (storages hold the latest value per key).
   ``CongestionControl.BLOCK``, ``Priority.INTERACTIVE_HIGH``.
@@ -269,7 +270,9 @@ class ZenohPublisher:
                 encoding=zenoh.Encoding.APPLICATION_JSON,
                 congestion_control=zenoh.CongestionControl.DROP,
                 priority=zenoh.Priority.DATA,
-                express=True,  # no batching: latency matters more than throughput at a few msg/s
+                # express sends each put as its own batch: a tick's burst of one put per wheelset then
+                # costs more and can overflow the DROP queue (docs/performance-latency.md)
+                express=self.cfg.zenoh.estimates_express,
             )
             self._est_pubs[ws] = pub
         return pub
