@@ -514,9 +514,11 @@ def _first_tick_at_or_after(s: np.ndarray, dt: float) -> np.ndarray:
     return k
 
 
-# above these sizes a push's samples are appended, and its ticks computed, channel by channel (the
-# per-series Python cost is then small against the arrays, and the stacked arrays cost more memory
-# traffic); below, every channel at once. Both ways give the same bits.
+# above these sizes the numpy path appends a push's samples, and computes its ticks, channel by
+# channel (the per-series Python cost is then small against the arrays, and the stacked arrays cost
+# more memory traffic); below, every channel at once. Both ways give the same bits. The compiled
+# kernels take every size (their cost is linear in the samples and ticks): a replay's large chunks
+# go through them too.
 SERIES_WAY_ITEMS = 6144
 SERIES_WAY_TICKS = 500
 
@@ -647,7 +649,7 @@ class ChunkAligner:
             self.counters["late"] += n_late
             keep = ~late
             ts, nodes, values, speed = ts[keep], nodes[keep], values[keep], speed[keep]
-        if ts.shape[0] > SERIES_WAY_ITEMS:
+        if ts.shape[0] > SERIES_WAY_ITEMS and not self.compiled:
             self._append_by_series(seg, ts, nodes, values)
         else:
             self._append_stacked(seg, ts, nodes, values)
@@ -689,7 +691,7 @@ class ChunkAligner:
             keep = ~late
             seg_ts, seg_nodes, seg_vals = seg_ts[keep], seg_nodes[keep], seg_vals[keep]
             seg_speed = seg_speed[keep]
-        if seg_ts.shape[0] > SERIES_WAY_ITEMS:
+        if seg_ts.shape[0] > SERIES_WAY_ITEMS and not self.compiled:
             self._append_by_series(seg, seg_ts, seg_nodes, seg_vals)
         else:
             self._append_stacked(seg, seg_ts, seg_nodes, seg_vals)
@@ -805,7 +807,7 @@ class ChunkAligner:
     def _emit(self, out: list[AlignedBlock], seg: _OpenSegment, k_end: int) -> None:
         if k_end < seg.k_next:
             return
-        if k_end - seg.k_next + 1 > SERIES_WAY_TICKS:
+        if k_end - seg.k_next + 1 > SERIES_WAY_TICKS and not self.compiled:
             self._emit_by_series(out, seg, k_end)
         else:
             self._emit_stacked(out, seg, k_end)

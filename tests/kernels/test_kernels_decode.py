@@ -81,8 +81,10 @@ def _same(a, b) -> None:
 
 
 @pytest.mark.parametrize("log", ["clean", "faults", "flood"])
-@pytest.mark.parametrize("top", [3, 400, 2500])
+@pytest.mark.parametrize("top", [3, 400, 2500, 20000])
 def test_compiled_decode_gate_and_aligner_give_the_reference_bits(compiled, logs, log, top):
+    """Calls of up to ``top`` frames; up to 20000 the reference appends and emits channel by channel
+    (``SERIES_WAY_ITEMS`` / ``SERIES_WAY_TICKS``) while the kernels take every size."""
     cfg, fa_all = logs
     fa = fa_all[log]
     if top < 10:
