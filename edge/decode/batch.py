@@ -705,7 +705,7 @@ class BatchDecoder:
         self._timeline(fa, usable_idx)
         self._status_pieces: list[tuple[np.ndarray, np.ndarray]] = []
         self._counter_pieces: list[tuple[np.ndarray, np.ndarray]] = []
-        if self.compiled and n <= STACKED_MAX_FRAMES:
+        if self.compiled:  # every size: the kernels' cost is linear in the frames
             done = self._decode_stacked_compiled(fa, usable)
             if done is not None:
                 return done
