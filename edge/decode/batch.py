@@ -29,10 +29,12 @@ Memory: the whole log is held as arrays (~150 B per frame, ~1.3 GB per hour of t
 from __future__ import annotations
 
 import binascii
+import ctypes
 import logging
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -174,11 +176,16 @@ def _horner(digits: np.ndarray, base: int) -> np.ndarray:
     return acc
 
 
-def _parse_fixed(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+def _parse_fixed(
+    m: np.ndarray, compiled: bool | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
     """Parse an (n, L) block of equal-length candump lines whose fields sit in the same columns.
 
-    Returns (timestamp in whole microseconds as int64, key, length, data) or None when the rows do
-    not share one layout (then the caller falls back to the regular-expression parser).
+    Returns (timestamp in whole microseconds as float64, key, length, data) or None when the rows do
+    not share one layout (then the caller falls back to the regular-expression parser). The layout
+    is found on the first row; the rows are checked and parsed by numpy or, with the compiled
+    kernels (``compiled``: as :func:`edge.kernels.wanted`), by ``ae_logparse_candump_fixed`` in one
+    pass (edge/kernels/src/logparse.c): the same integers, the same verdict.
     """
     row = m[0].tobytes()
     try:
@@ -192,41 +199,39 @@ def _parse_fixed(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     end = len(row) if end < 0 else end
     if row[0:1] != b"(" or not (0 < dot < close) or sp1 != close + 1:
         return None
-    for col, ch in ((0, "("), (dot, "."), (close, ")"), (sp1, " "), (hash_, "#")):
-        if not np.all(m[:, col] == ord(ch)):
-            return None
-    if end < m.shape[1]:
-        tail = m[:, end:]
-        if not (
-            np.all(tail[:, 0] == ord(" ")) and m.shape[1] - end == 2 and np.all(np.isin(tail[:, 1], (82, 84)))
-        ):
-            return None  # only a " R" / " T" direction flag may follow the data
+    if end < m.shape[1] and m.shape[1] - end != 2:
+        return None  # only a " R" / " T" direction flag may follow the data
     n_frac = close - dot - 1
     if not 1 <= n_frac <= 6:
         return None
     # the channel name (between ") " and the next space) must contain no space in any row
-    if sp1 + 1 < hash_:
-        chan_end = row.index(b" ", sp1 + 1) if b" " in row[sp1 + 1 : hash_] else -1
-        if chan_end < 0 or not np.all(m[:, chan_end] == ord(" ")):
-            return None
-        id_start = chan_end + 1
-    else:
+    if sp1 + 1 >= hash_ or b" " not in row[sp1 + 1 : hash_]:
         return None
+    chan_end = row.index(b" ", sp1 + 1)
+    id_start = chan_end + 1
+    if dot - 1 > 12 or (end - hash_ - 1) % 2 or end - hash_ - 1 > 16 or hash_ - id_start not in (3, 8):
+        return None
+    if kernels.wanted(compiled) and m.strides[1] == 1:
+        return _parse_fixed_compiled(m, dot, close, sp1, chan_end, hash_, end, n_frac)
+    for col, ch in ((0, "("), (dot, "."), (close, ")"), (sp1, " "), (hash_, "#"), (chan_end, " ")):
+        if not np.all(m[:, col] == ord(ch)):
+            return None
+    if end < m.shape[1]:
+        tail = m[:, end:]
+        if not (np.all(tail[:, 0] == ord(" ")) and np.all(np.isin(tail[:, 1], (82, 84)))):
+            return None
     # contiguous copies first: arithmetic on strided column views is several times slower
     ip = np.ascontiguousarray(m[:, 1:dot]) - np.uint8(48)  # wraps: non-digits become > 9
     fp = np.ascontiguousarray(m[:, dot + 1 : close]) - np.uint8(48)
-    if dot - 1 > 12 or ip.max(initial=0) > 9 or fp.max(initial=0) > 9:
+    if ip.max(initial=0) > 9 or fp.max(initial=0) > 9:
         return None
     ts_us = (_horner(ip, 10) * 1_000_000 + _horner(fp, 10) * 10 ** (6 - n_frac)).astype(np.float64)
     idh = _HEX[np.ascontiguousarray(m[:, id_start:hash_])]
     dh = _HEX[np.ascontiguousarray(m[:, hash_ + 1 : end])]
-    if idh.max(initial=0) == 255 or dh.max(initial=0) == 255 or (end - hash_ - 1) % 2 or end - hash_ - 1 > 16:
-        return None
-    id_digits = hash_ - id_start
-    if id_digits not in (3, 8):
+    if idh.max(initial=0) == 255 or dh.max(initial=0) == 255:
         return None
     arb = _horner(idh, 16)
-    if id_digits == 8:
+    if hash_ - id_start == 8:
         if np.any(arb & CAN_ERR_FLAG):
             return None  # error frames: rare, leave them to the line-by-line reader
         key = arb | EXTENDED_FLAG
@@ -237,6 +242,32 @@ def _parse_fixed(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     if nbytes:
         data[:, :nbytes] = (dh[:, 0::2] << 4) | dh[:, 1::2]
     return ts_us, key, np.full(m.shape[0], nbytes, dtype=np.int64), data
+
+
+@cache
+def _candump_kernel():
+    i64, p = ctypes.c_int64, ctypes.c_void_p
+    return kernels.function("ae_logparse_candump_fixed", [i64, i64, p] + [i64] * 10 + [p, p, p])
+
+
+def _parse_fixed_compiled(
+    m: np.ndarray, dot: int, close: int, sp1: int, chan_end: int, hash_: int, end: int, n_frac: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """The per-row part of :func:`_parse_fixed` by the kernel, on the rows where they lie (the
+    block's rows are contiguous, ``m.strides[1] == 1``; the block may be a read-only view)."""
+    n = m.shape[0]
+    ts_us = np.empty(n)
+    key = np.empty(n, dtype=np.int64)
+    data = np.zeros((n, 8), dtype=np.uint8)
+    tail = 1 if end < m.shape[1] else 0
+    failed = _candump_kernel()(
+        n, m.strides[0], m.__array_interface__["data"][0], dot, close, sp1, chan_end, hash_, end, tail,
+        10 ** (6 - n_frac), CAN_ERR_FLAG, EXTENDED_FLAG,
+        fast_ptr(ts_us), fast_ptr(key, np.int64), fast_ptr(data, np.uint8),
+    )
+    if failed:
+        return None
+    return ts_us, key, np.full(n, (end - hash_ - 1) // 2, dtype=np.int64), data
 
 
 def _read_candump_columns(raw: bytes) -> FrameArrays | None:
