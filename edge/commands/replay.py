@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
+import io
 import json
 import math
 import signal
@@ -75,8 +76,20 @@ def _fmt(v: Any) -> Any:
     return v
 
 
+def _csv_field(text: str) -> str:
+    """``text`` as ``csv.writer`` writes it among other fields (quoted when it must be)."""
+    buf = io.StringIO()
+    csv.writer(buf).writerow([text, ""])
+    return buf.getvalue()[:-3]  # (the trailing empty field and the line end)
+
+
 class CsvWriter:
-    """The CSV of estimates, written as they come (``write`` batch by batch, then ``close``)."""
+    """The CSV of estimates, written as they come (``write`` batch by batch, then ``close``).
+
+    The usual row (every float field a ``float``, the wheelset and the quality bits ``int``) is
+    formatted directly, as ``csv.writer`` would write :func:`_fmt` of its fields (a float's ``repr``,
+    empty for NaN; the class and flag names quoted when they must be, looked up once per value);
+    any other row goes through ``csv.writer`` itself. The bytes are the same either way."""
 
     def __init__(self, path: str | Path) -> None:
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -84,37 +97,56 @@ class CsvWriter:
         self._w = csv.writer(self._fh)
         self._w.writerow(COLUMNS)
         self._flags: dict[int, str] = {}  # quality bits -> names, once per distinct value (as as_dict)
+        self._text: dict[tuple[Any, int], str] = {}  # (class, quality bits) -> their two CSV fields
         self.rows = 0
 
-    def write(self, estimates: list) -> None:
+    def _names(self, q: int) -> str:
         from edge.records import Quality
 
-        flags = self._flags
-        rows = []
+        names = self._flags.get(q)
+        if names is None:
+            names = self._flags[q] = "|".join(f.name for f in Quality if f and (q & f))
+        return names
+
+    def write(self, estimates: list) -> None:
+        text, rows, r = self._text, [], repr
         for e in estimates:
-            q = int(e.quality)
-            names = flags.get(q)
-            if names is None:
-                names = flags[q] = "|".join(f.name for f in Quality if f and (q & f))
-            rows.append(
-                [
-                    _fmt(e.t),
-                    e.wheelset,
-                    _fmt(e.lateral_force),
-                    _fmt(e.yaw_moment),
-                    _fmt(e.lateral_force_rms),
-                    _fmt(e.yaw_moment_rms),
-                    _fmt(e.measure),
-                    _fmt(e.mu),
-                    e.adhesion_class.value,
-                    _fmt(e.confidence),
-                    q,
-                    names,
-                    _fmt(e.speed),
-                ]
+            t, lf, ym, lfr, ymr, me, mu, conf, sp = (
+                e.t, e.lateral_force, e.yaw_moment, e.lateral_force_rms, e.yaw_moment_rms, e.measure,
+                e.mu, e.confidence, e.speed,
             )
-        self._w.writerows(rows)
-        self.rows += len(rows)
+            q, ws = e.quality, e.wheelset
+            if not (
+                type(t) is type(lf) is type(ym) is type(lfr) is type(ymr) is type(me) is type(mu)
+                is type(conf) is type(sp) is float and type(q) is type(ws) is int
+            ):
+                rows.append(self._row(e))
+                continue
+            tail = text.get((e.adhesion_class, q))
+            if tail is None:
+                cls = _csv_field(e.adhesion_class.value)
+                tail = text[(e.adhesion_class, q)] = (cls, f"{q},{_csv_field(self._names(q))}")
+            rows.append(
+                f"{r(t) if t == t else ''},{ws},{r(lf) if lf == lf else ''},{r(ym) if ym == ym else ''},"
+                f"{r(lfr) if lfr == lfr else ''},{r(ymr) if ymr == ymr else ''},{r(me) if me == me else ''},"
+                f"{r(mu) if mu == mu else ''},{tail[0]},{r(conf) if conf == conf else ''},{tail[1]},"
+                f"{r(sp) if sp == sp else ''}\r\n"
+            )
+        self._fh.write("".join(rows))
+        self.rows += len(estimates)
+
+    def _row(self, e: Any) -> str:
+        """One estimate's line through ``csv.writer`` (the fields as :func:`_fmt` gives them)."""
+        q = int(e.quality)
+        buf = io.StringIO()
+        csv.writer(buf).writerow(
+            [
+                _fmt(e.t), e.wheelset, _fmt(e.lateral_force), _fmt(e.yaw_moment), _fmt(e.lateral_force_rms),
+                _fmt(e.yaw_moment_rms), _fmt(e.measure), _fmt(e.mu), e.adhesion_class.value,
+                _fmt(e.confidence), q, self._names(q), _fmt(e.speed),
+            ]
+        )
+        return buf.getvalue()
 
     def close(self) -> None:
         self._fh.close()
