@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import binascii
 import logging
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -42,6 +43,7 @@ from edge import kernels
 from edge.config import EdgeConfig
 from edge.decode.frame import EXTENDED_FLAG, REBASE_AFTER, FrameDecoder, MessageSpec, _IdState
 from edge.decode.integrity import COUNTER_MODULO, CRC8_INIT, CRC8_TABLE, CRC8_XOROUT
+from edge.decode.plausibility import _ARRAYS as _GATE_ARRAYS
 from edge.errors import SourceError
 from edge.kernels import ptr as fast_ptr
 from edge.records import CHANNELS, DecodedFrame, Frame, GnssFix
@@ -665,6 +667,7 @@ class BatchDecoder:
             k: _SamplePlan(sp) for k, sp in specs.items() if k in self.vector_keys and sp.kind == "sample"
         }
         self._stack = _StackedTables(self, [specs[k] for k in self._keys.tolist()])
+        self._fused: _FusedChunk | None = None  # the fused kernel's context, built at its first use
         if self.compiled:
             A, N = kernels.F64, kernels.I64  # noqa: N806 - the ctypes argument kinds: address, integer
             lookup = [N, A, A, A, N, N] + [A] * 5 + [N] + [A] * 5
@@ -688,8 +691,16 @@ class BatchDecoder:
         return f
 
     def decode(self, fa: FrameArrays) -> DecodedArrays:
-        ref = self.ref
         n = len(fa)
+        if self.compiled and 0 < n <= STACKED_MAX_FRAMES:
+            gate = self.ref.gate
+            # (a gate whose check_arrays was replaced, e.g. by a test, is called the step-by-step way)
+            if gate.compiled and "check_arrays" not in gate.__dict__:
+                done = self._decode_fused(fa)
+                if done is not None:
+                    return done
+                # a chunk the fused kernel does not finish: nothing was counted or changed
+        ref = self.ref
         ref.totals["frames"] += n
         n_err = int(fa.error.sum())
         n_rem = int((fa.remote & ~fa.error).sum())
@@ -775,6 +786,179 @@ class BatchDecoder:
         if rare:
             pieces.append(self._decode_rare(fa, np.sort(np.concatenate(rare))))
         return self._assemble(n, pieces)
+
+    def _decode_fused(self, fa: FrameArrays) -> DecodedArrays | None:
+        """:meth:`decode` of a chunk of 1..``STACKED_MAX_FRAMES`` frames by one kernel call
+        (``ae_decode_chunk``, edge/kernels/src/decode_chunk.c: lookup, timeline test, grouping, checks,
+        samples, scatter, staleness and gate, the kernels of the step-by-step compiled path chained
+        on persistent scratch arrays), then the counts and the carried state applied here in the
+        reference's order. None (nothing counted or changed) when the chunk needs the step-by-step
+        path: a frame off the timeline, a time-order event, an id decoded frame by frame."""
+        f = self._fused
+        if f is None:
+            f = self._fused = _FusedChunk(self)
+        n = len(fa)
+        if n > f.cap:
+            f.grow(n)
+        ref = self.ref
+        tl = ref.timeline
+        gate = ref.gate
+        f.pack_ids(ref._ids)
+        f.st_last[:] = [math.nan if (x := ref.last_seen.get(q)) is None else x for q in self._k_names]
+        gate._k_acquire()
+        f.ctx[f.gate_on_slot] = 1 if gate.p.enabled else 0
+        i64, u8, a = np.int64, np.uint8, fast_ptr
+        ts = np.ascontiguousarray(fa.ts, dtype=float)
+        key = np.ascontiguousarray(fa.key, dtype=i64)
+        flen = np.ascontiguousarray(fa.length, dtype=i64)
+        data = np.ascontiguousarray(fa.data, dtype=u8)
+        err = np.ascontiguousarray(fa.error, dtype=bool)
+        rem = np.ascontiguousarray(fa.remote, dtype=bool)
+        buf = np.empty(10 * n)  # the result's arrays (fresh: the caller may keep them)
+        f.fn(
+            f.ctx_ptr, n, a(ts), a(key, i64), a(flen, i64), a(data, u8), data.shape[1], a(err, np.bool_),
+            a(rem, np.bool_), math.nan if tl.now is None else tl.now, tl.generation, a(buf),
+        )
+        ri = f.rep_i.tolist()
+        code = ri[_R_CODE]
+        if code == _FUSED_FALLBACK:
+            return None
+        # -- from here on the chunk is decoded here: counts and state in the reference's order
+        rf = f.rep_f.tolist()
+        ref.totals["frames"] += n
+        n_err, n_rem = ri[_R_N_ERR], ri[_R_N_REM]
+        if n_err:
+            ref.totals["error_frame"] += n_err
+            ref._log("-", "error_frame", f"{n_err} error frames")
+        if n_rem:
+            ref.totals["remote_frame"] += n_rem
+            ref._log("-", "remote_frame", f"{n_rem} remote frames")
+        if ri[_R_TL_K]:  # TimelineGuard.advance
+            top = rf[0]
+            tl.now = top if tl.now is None or top > tl.now else tl.now
+            tl._cand_now = None
+        self._status_pieces = []
+        self._counter_pieces = []
+        self._positions = None
+        self._pos_before = ref._position  # the last position of the chunks before (GNSS pairing)
+        pieces: list = []
+        ms = 0
+        if code != _FUSED_NO_VEC:
+            ms = self._fused_apply(f, ri, rf, pieces)
+        n_u = ri[_R_N_U]
+        if n_u:
+            self._count_unknown(fa, f.unk[:n_u])
+        if code == _FUSED_PARTIAL:  # a GNSS motion item among them: the reference's scatter and gate
+            return self._assemble(n, pieces)
+        if not ms:
+            z = np.zeros(0)
+            return DecodedArrays(z, np.zeros(0, dtype=np.int64), np.zeros((0, 6)), z)
+        # staleness (BatchDecoder._staleness_compiled)
+        base = _R_ROWS + 10 * f.nspec
+        for q, name in enumerate(self._k_names):
+            if ri[base + 2 * q]:
+                if ri[base + 2 * q + 1]:
+                    ref.count(name, "stale", ri[base + 2 * q + 1])
+                ref.last_seen[name] = rf[2 + f.nspec + q]
+        # the gate (PlausibilityGate._check_compiled)
+        if ri[_R_M_A] and gate.p.enabled:
+            gate._k_owner = _GATE_ARRAYS
+            if ri[_R_FLAGGED] or ri[_R_REBASED]:
+                gate._k_count_out()
+        mf = ri[_R_M_F]
+        return DecodedArrays(
+            buf[:mf], buf[n : n + mf].view(i64), buf[2 * n : 2 * n + 6 * mf].reshape(mf, 6),
+            buf[8 * n : 8 * n + mf], buf[9 * n : 9 * n + mf].view(i64),
+        )
+
+    def _fused_apply(self, f: _FusedChunk, ri: list, rf: list, pieces: list) -> int:
+        """The checks' and samples' counts and the ids' state after a fused call, as
+        :meth:`_StackedTables.decode_compiled` and ``_samples_compiled`` make them; the status and
+        GNSS frames decoded here (``_others``). Returns the number of sample frames."""
+        ref, st = self.ref, self._stack
+        specs, order = st.specs, st.order
+        rows = _R_ROWS
+        any_k = ri[_R_ANY_CNT]
+        for k, reason in ((0, "dlc"), (1, "bad_timestamp"), (2, "crc")):
+            if any_k >> k & 1:
+                for i in order:
+                    c = ri[rows + 10 * i + 3 + k]
+                    if c:
+                        ref.count(specs[i].node, reason, c, detail=f.detail[i])
+        ids = ref._ids
+        states = f.states
+        has_last_any = False
+        for i in range(f.nspec):
+            r = rows + 10 * i
+            if not ri[r]:
+                continue
+            sx = states[i]
+            if sx is None:
+                sx = states[i] = ids[specs[i].key] = _IdState()
+            if ri[r + 1]:
+                has_last_any = True
+                tt = rf[2 + i]
+                sx.last_ts, sx.back_run = tt, 0
+                if f.has_c[i]:
+                    sx.last_counter, sx.last_counter_ts = ri[r + 2], tt
+        m = ri[_R_M]
+        if not m and not has_last_any:
+            return 0
+        if any_k & 8:
+            for i in order:
+                c = ri[rows + 10 * i + 6]
+                if c:
+                    ref.count(specs[i].node, "counter_jump", c, detail=f.detail[i])
+            for i in order:
+                c = ri[rows + 10 * i + 7]
+                if c:
+                    ref.counts[specs[i].node]["lost_frames"] += c
+        if any_k & 32:
+            for i in order:
+                c = ri[rows + 10 * i + 8]
+                if c:
+                    ref.count(specs[i].node, "counter_repeat", c, detail=f.detail[i])
+        if m:
+            tmax = rf[1]
+            if ref.now is None or tmax > ref.now:
+                ref.now = tmax
+        ms, mo = ri[_R_MS], ri[_R_MO]
+        if ms:
+            if ri[_R_BAD]:
+                st._count_bad(f.per_nan.tolist(), f.per_rng.tolist())
+            for i in order:
+                c = ri[rows + 10 * i + 9]
+                if c:
+                    ref.count(specs[i].node, "accepted", c)
+            if ri[_R_CODE] == _FUSED_PARTIAL:
+                idx, t, p = f.sm_idx[:ms], f.sm_t[:ms], f.sm_p[:ms]
+                vals = f.vals[: 6 * ms].reshape(ms, 6)
+                status, counter = f.sm_status[:ms], f.sm_counter[:ms]
+                any_ok = f.any_ok[:ms].view(bool)
+                if not any_ok.all():
+                    idx, t, p, vals = idx[any_ok], t[any_ok], p[any_ok], vals[any_ok]
+                    status, counter = status[any_ok], counter[any_ok]
+                self._status_pieces.append((idx, status))
+                self._counter_pieces.append((idx, counter))
+                pieces.append((idx, t, st.node[p], vals, np.full(t.shape[0], np.nan)))
+        if mo:
+            pieces.extend(st._others(f.ot_idx[:mo], f.ot_t[:mo], f.ot_words[:mo], f.ot_p[:mo]))
+        return ms
+
+    def _count_unknown(self, fa: FrameArrays, uidx: np.ndarray) -> None:
+        """The frames of unknown ids (arrival indices ``uidx``), counted per id in order of first arrival."""
+        ref = self.ref
+        ukeys = fa.key[uidx]
+        unknown_order = []
+        for key in _distinct(ukeys).tolist():
+            sel = np.flatnonzero(ukeys == key)
+            unknown_order.append((int(uidx[sel[0]]), key, int(sel.shape[0])))
+        for _, key, cnt in sorted(unknown_order):
+            ref.totals["unknown_id"] += cnt
+            hid = f"0x{key & ~EXTENDED_FLAG:X}"
+            if hid in ref.unknown_ids or len(ref.unknown_ids) < 64:
+                ref.unknown_ids[hid] = ref.unknown_ids.get(hid, 0) + cnt
+            ref._log("-", "unknown_id", f"unknown frame id {hid}")
 
     def _assemble(self, n: int, pieces: list[tuple]) -> DecodedArrays:
         """The decoded pieces (arrival indices, times, nodes, values, speeds) of a chunk of ``n``
@@ -1635,6 +1819,21 @@ class _StackedTables:
         self._k_count_ptrs = tuple(a(x, i64) for x in self._k_counts)
         self._k_out_ptr = a(self._k_out, i64)
 
+    def _count_bad(self, per_nan: list, per_rng: list) -> None:
+        """The NaN and out-of-range channel values of the sample kernel's per-cell counts (row-major
+        (nspec, width)), counted per id and channel in the per-id path's order."""
+        ref, w = self.ref, self.width
+        for i in self.order:
+            if not self.sample[i]:
+                continue
+            sp = self.specs[i]
+            for j, ch in enumerate(sp.channels):
+                nn, nr = per_nan[i * w + j], per_rng[i * w + j]
+                if nn:
+                    ref.count(sp.node, "nan", nn, detail=f"({sp.message.name}.{ch.signal.name})")
+                if nr:
+                    ref.count(sp.node, "out_of_range", nr, detail=f"({sp.message.name}.{ch.signal.name})")
+
     def _samples_compiled(self, idx: np.ndarray, t: np.ndarray, words: np.ndarray, p: np.ndarray) -> tuple:
         """:meth:`_samples` by the kernel ``ae_decode_samples`` (edge/kernels/src/decode.c): the same
         extraction, arithmetic and counts, one pass over the frames."""
@@ -1658,17 +1857,7 @@ class _StackedTables:
             a(status, i64), a(counter, i64), self._k_out_ptr,
         )
         if self._k_out[0]:
-            per_nan_l, per_rng_l = per_nan.tolist(), per_rng.tolist()
-            for i in self.order:
-                if not self.sample[i]:
-                    continue
-                sp = self.specs[i]
-                for j, ch in enumerate(sp.channels):
-                    nn, nr = per_nan_l[i * w + j], per_rng_l[i * w + j]
-                    if nn:
-                        ref.count(sp.node, "nan", nn, detail=f"({sp.message.name}.{ch.signal.name})")
-                    if nr:
-                        ref.count(sp.node, "out_of_range", nr, detail=f"({sp.message.name}.{ch.signal.name})")
+            self._count_bad(per_nan.tolist(), per_rng.tolist())
         acc_l = acc.tolist()
         for i in self.order:
             if acc_l[i]:
@@ -1735,6 +1924,149 @@ class _StackedTables:
             c = _payload_field(words, p, self.c_shift, self.c_mask, self.c_signed_half, self.c_full)
             self.dec._counter_pieces.append((idx[hc], c[hc]))
         return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
+
+
+# ae_decode_chunk's report (edge/kernels/src/decode_chunk.h): codes and the int64 header's fields
+_FUSED_DONE, _FUSED_FALLBACK, _FUSED_NO_VEC, _FUSED_PARTIAL = 0, 1, 2, 3
+(_R_CODE, _R_N_ERR, _R_N_REM, _R_TL_K, _R_N_S, _R_N_R, _R_N_U, _R_M, _R_ANY_CNT, _R_MS, _R_MO, _R_BAD,
+ _R_M_A, _R_M_F, _R_FLAGGED, _R_REBASED) = range(16)
+_R_ROWS = 20  # then 10 per row (present, has_last, last counter, 6 counts, accepted), 2 per node
+
+
+class _FusedChunk:
+    """The context of the fused kernel ``ae_decode_chunk`` for one :class:`BatchDecoder`: an int64
+    array of slots (the addresses of the decoder's tables, of its persistent scratch and report
+    arrays, and a few integers), filled once; the per-frame scratch grows with the largest chunk.
+    The slot names are those of the C enum, in its order (edge/kernels/src/decode_chunk.h)."""
+
+    SLOTS = (
+        "NK", "KEYS", "SPEC_LEN", "SPEC_NODE", "SPEC_CRC0", "CRC_TABLE", "CRC_XOROUT",
+        "NSPEC", "VEC", "LENGTH", "TIMEOUT", "HAS_C", "C_SHIFT", "C_MASK", "C_HALF", "C_FULL",
+        "SAMPLE", "MOTION", "ROW_NODE",
+        "W", "SHIFT", "MASK", "SIGNED", "HALF", "FULL", "SCALE", "OFFSET", "LO", "HI", "SI", "COL",
+        "VALID", "HAS_S", "S_SHIFT", "S_MASK", "S_HALF", "S_FULL",
+        "IDSTATE", "LAST_TS", "ST_GEN", "PREV_C", "PREV_C_TS",
+        "PRESENT", "CNT", "HAS_LAST", "LAST_T", "LAST_C", "PER_NAN", "PER_RNG", "ACC", "COUNT",
+        "NN", "ST_LAST", "ST_TIMEOUT", "ST_SEEN", "ST_PER",
+        "TL_PRM",
+        "GATE_ON", *(f"G{k}" for k in range(29)),
+        "CAP", "POS", "KNOWN", "KNOWN_LEN", "NODE_CODE", "CRC_OK", "USABLE", "TL_OK", "GEN", "S_IDX",
+        "RARE", "UNK", "KEEP", "O_IDX", "O_T", "O_WORDS", "O_P", "SM_IDX", "SM_T", "SM_WORDS", "SM_P",
+        "OT_IDX", "OT_T", "OT_WORDS", "OT_P", "VALS", "ANY_OK", "SM_STATUS", "SM_COUNTER", "PLACE",
+        "A_COUNTER", "G_KEEP",
+        "REP_I", "REP_F",
+    )
+    # per-frame scratch: (slot, dtype, values per frame)
+    SCRATCH = (
+        ("POS", np.int64, 1), ("KNOWN", np.uint8, 1), ("KNOWN_LEN", np.uint8, 1), ("NODE_CODE", np.int64, 1),
+        ("CRC_OK", np.uint8, 1), ("USABLE", np.uint8, 1), ("TL_OK", np.uint8, 1), ("GEN", np.int64, 1),
+        ("S_IDX", np.int64, 1), ("RARE", np.int64, 1), ("UNK", np.int64, 1), ("KEEP", np.uint8, 1),
+        ("O_IDX", np.int64, 1), ("O_T", np.float64, 1), ("O_WORDS", np.uint64, 1), ("O_P", np.int64, 1),
+        ("SM_IDX", np.int64, 1), ("SM_T", np.float64, 1), ("SM_WORDS", np.uint64, 1), ("SM_P", np.int64, 1),
+        ("OT_IDX", np.int64, 1), ("OT_T", np.float64, 1), ("OT_WORDS", np.uint64, 1), ("OT_P", np.int64, 1),
+        ("VALS", np.float64, 6), ("ANY_OK", np.uint8, 1), ("SM_STATUS", np.int64, 1),
+        ("SM_COUNTER", np.int64, 1), ("PLACE", np.int64, 1), ("A_COUNTER", np.int64, 1),
+        ("G_KEEP", np.uint8, 1),
+    )
+
+    def __init__(self, dec: BatchDecoder) -> None:
+        A, N = kernels.F64, kernels.I64  # noqa: N806 - the ctypes argument kinds: address, integer
+        self.fn = kernels.function("ae_decode_chunk", [A, N, A, A, A, A, N, A, A, kernels.DBL, N, A])
+        n_slots = kernels.function("ae_decode_chunk_slots", [])()
+        if n_slots != len(self.SLOTS):
+            why = f"ae_decode_chunk has {n_slots} context slots, this code {len(self.SLOTS)} (rebuild)"
+            raise kernels.KernelsUnavailableError(why)
+        self.slot = {name: i for i, name in enumerate(self.SLOTS)}
+        self.ctx = np.zeros(len(self.SLOTS), dtype=np.int64)
+        self.ctx_ptr = fast_ptr(self.ctx, np.int64)
+        self._alive: dict[str, np.ndarray] = {}  # every array a slot points to, kept alive here
+        ref, st = dec.ref, dec._stack
+        u8, i64 = np.uint8, np.int64
+        nspec, nn = len(st.specs), len(dec._k_names)
+        self.nspec, self.nn = nspec, nn
+        put = self.put
+        put("NK", dec._keys.shape[0])
+        for name, arr in (("KEYS", dec._keys), ("SPEC_LEN", dec._spec_len), ("SPEC_NODE", dec._spec_node),
+                          ("SPEC_CRC0", dec._spec_crc0)):
+            put(name, arr)
+        put("CRC_TABLE", CRC8_TABLE.astype(u8))
+        put("CRC_XOROUT", CRC8_XOROUT)
+        put("NSPEC", nspec)
+        motion = np.array([sp.kind == "gnss_motion" for sp in st.specs], dtype=u8)
+        for name, arr in (
+            ("VEC", st.vec.astype(u8)), ("LENGTH", st.length.astype(i64)), ("TIMEOUT", st.timeout.astype(float)),
+            ("HAS_C", st.has_c.astype(u8)), ("C_SHIFT", st.c_shift), ("C_MASK", st.c_mask),
+            ("C_HALF", st.c_signed_half), ("C_FULL", st.c_full), ("SAMPLE", st.sample.astype(u8)),
+            ("MOTION", motion), ("ROW_NODE", st.node),
+            ("SHIFT", st.shift), ("MASK", st.mask), ("SIGNED", st.signed.astype(u8)), ("HALF", st.half),
+            ("FULL", st.full), ("SCALE", st.scale), ("OFFSET", st.offset), ("LO", st.lo), ("HI", st.hi),
+            ("SI", st.si), ("COL", st.col), ("VALID", st.valid.astype(u8)), ("HAS_S", st.has_s.astype(u8)),
+            ("S_SHIFT", st.s_shift), ("S_MASK", st.s_mask), ("S_HALF", st.s_signed_half), ("S_FULL", st.s_full),
+        ):
+            put(name, arr)
+        put("W", st.width)
+        self.idstate = put("IDSTATE", np.zeros(nspec * 4))
+        for name, dt in (("LAST_TS", float), ("ST_GEN", i64), ("PREV_C", i64), ("PREV_C_TS", float),
+                         ("PRESENT", u8), ("HAS_LAST", u8), ("LAST_T", float), ("LAST_C", i64), ("ACC", i64)):
+            put(name, np.zeros(nspec, dtype=dt))
+        put("CNT", np.zeros(nspec * 6, dtype=i64))
+        self.per_nan = put("PER_NAN", np.zeros(nspec * st.width, dtype=i64))
+        self.per_rng = put("PER_RNG", np.zeros(nspec * st.width, dtype=i64))
+        put("COUNT", np.zeros(nspec + 1, dtype=i64))
+        put("NN", nn)
+        self.st_last = put("ST_LAST", np.zeros(nn))
+        put("ST_TIMEOUT", np.array([ref.timeouts.get(q, np.inf) for q in dec._k_names], dtype=float))
+        put("ST_SEEN", np.zeros(nn, dtype=u8))
+        put("ST_PER", np.zeros(nn, dtype=i64))
+        put("TL_PRM", np.array([ref.timeline.lag, ref.timeline.lead], dtype=float))
+        gate = ref.gate
+        if not hasattr(gate, "_k_fn"):
+            gate._kernel_tables()
+        self.gate_on_slot = self.slot["GATE_ON"]
+        for k, v in enumerate(gate._k_fixed):  # the gate's tables and state arrays (owned by the gate)
+            self.ctx[self.slot[f"G{k}"]] = v
+        self.rep_i = put("REP_I", np.zeros(_R_ROWS + 10 * nspec + 2 * nn, dtype=i64))
+        self.rep_f = put("REP_F", np.zeros(2 + nspec + nn))
+        self.detail = [f"({sp.message.name})" for sp in st.specs]
+        self.has_c = st.has_c.tolist()
+        self.keys = [sp.key for sp in st.specs]
+        self.states: list[_IdState | None] = [None] * nspec
+        self.cap = 0
+
+    def put(self, name: str, value: Any) -> Any:
+        """Set slot ``name``: an array's address (the array kept alive) or an integer."""
+        if isinstance(value, np.ndarray):
+            arr = np.ascontiguousarray(value)
+            self._alive[name] = arr
+            self.ctx[self.slot[name]] = fast_ptr(arr, arr.dtype)
+            return arr
+        self.ctx[self.slot[name]] = int(value)
+        return value
+
+    def grow(self, n: int) -> None:
+        """Per-frame scratch for chunks of up to ``n`` frames (grown to at least twice the last)."""
+        cap = min(max(n, 2 * self.cap, 512), max(n, STACKED_MAX_FRAMES))
+        for name, dt, per in self.SCRATCH:
+            setattr(self, name.lower(), self.put(name, np.zeros(cap * per, dtype=dt)))
+        self.put("CAP", cap)
+        self.cap = cap
+
+    def pack_ids(self, ids: dict[int, _IdState]) -> None:
+        """The ids' carried time and counter state, per row (last time, -inf: none; timeline
+        generation; last counter, -1: none; its time), as ``_StackedTables.decode_compiled`` packs it."""
+        states = self.states
+        flat: list[float] = []
+        add = flat.extend
+        for i, sx in enumerate(states):
+            if sx is None:
+                sx = states[i] = ids.get(self.keys[i])
+                if sx is None:
+                    add((-math.inf, 0, -1, 0.0))
+                    continue
+            lc = sx.last_counter
+            add((-math.inf if sx.last_ts is None else sx.last_ts, sx.gen,
+                 -1 if lc is None else lc, 0.0 if lc is None else sx.last_counter_ts))
+        self.idstate[:] = flat
 
 
 def arrays_from_columns(

@@ -63,6 +63,8 @@ GYRO = (3, 4, 5)
 CountFn = Callable[..., None]  # count(node, reason, n)
 _NO_YAW = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0))
 STACKED_MAX_ITEMS = 8192  # check_arrays: every node at once up to this many items, node by node above
+# PlausibilityGate._k_owner: where the current carried state is
+_OBJECTS, _BOTH, _ARRAYS = "objects", "both", "arrays"
 class TimelineGuard:
     """Frame-time sanity over the arrival order of every frame of a known id (see the module doc)."""
 
@@ -217,13 +219,72 @@ class PlausibilityGate:
         for members in groups.values():
             for m in members:
                 self.peers[m] = [o for o in members if o != m and o in self.yaw_coef]
-        self._grad = {n: [_Grad() for _ in range(6)] for n in self.nodes}
+        self._grad_objs = {n: [_Grad() for _ in range(6)] for n in self.nodes}
         self._lo = {n: self.sat_lo[n].tolist() for n in self.nodes}
         self._hi = {n: self.sat_hi[n].tolist() for n in self.nodes}
         self._lim = self.limit.tolist()
         self._rate = self.rate.tolist()
-        self._yaw: dict[str, tuple[float, float]] = {}  # node -> (t, yaw rate) last valid
+        self._yaw_objs: dict[str, tuple[float, float]] = {}  # node -> (t, yaw rate) last valid
+        # who holds the current gradient and yaw-rate state: the objects above (what check_frame and
+        # the numpy forms use), the compiled kernels' arrays (after a compiled call), or both alike
+        self._k_owner = _OBJECTS
         self.flagged = 0
+
+    # -------------------------------------------------------------- carried state
+    @property
+    def _grad(self) -> dict[str, list[_Grad]]:
+        """The gradient state per node channel, as objects (brought up to date from the kernels'
+        arrays if a compiled call left a newer state there)."""
+        if self._k_owner is not _OBJECTS:
+            self._k_release()
+        return self._grad_objs
+
+    @property
+    def _yaw(self) -> dict[str, tuple[float, float]]:
+        """The last valid yaw rate per node (time, value), as :attr:`_grad`."""
+        if self._k_owner is not _OBJECTS:
+            self._k_release()
+        return self._yaw_objs
+
+    def _k_release(self) -> None:
+        """Hand the state to the objects (the caller may change them): copied from the kernels'
+        arrays where those are newer."""
+        if self._k_owner is _ARRAYS:
+            g = self._k_g
+            has_ref, ref, ref_t = g["has_ref"].tolist(), g["ref"].tolist(), g["ref_t"].tolist()
+            has_rej, rej, rej_t = g["has_rej"].tolist(), g["rej"].tolist(), g["rej_t"].tolist()
+            rej_c = g["rej_c"].tolist()
+            for i, x in enumerate(self._k_grads):
+                x.ref, x.ref_t = (ref[i] if has_ref[i] else None), ref_t[i]
+                x.rej, x.rej_t, x.rej_c = (rej[i] if has_rej[i] else None), rej_t[i], rej_c[i]
+            yaw_t, yaw_v = g["yaw_t"].tolist(), g["yaw_v"].tolist()
+            for q in np.flatnonzero(g["yaw_has"]).tolist():
+                self._yaw_objs[self.nodes[q]] = (yaw_t[q], yaw_v[q])
+        self._k_owner = _OBJECTS
+
+    def _k_acquire(self) -> None:
+        """Make the kernels' state arrays current before a compiled call: filled from the objects
+        when those may have changed since the arrays last matched them."""
+        if not hasattr(self, "_k_fn"):
+            self._kernel_tables()
+        if self._k_owner is not _OBJECTS:
+            return
+        g = self._k_g
+        refs, ref_ts, rejs, rej_ts, rej_cs = zip(*map(_GRAD_FIELDS, self._k_grads), strict=True)
+        g["has_ref"][:] = [r is not None for r in refs]
+        g["ref"][:] = [math.nan if r is None else r for r in refs]
+        g["ref_t"][:] = ref_ts
+        g["has_rej"][:] = [r is not None for r in rejs]
+        g["rej"][:] = [math.nan if r is None else r for r in rejs]
+        g["rej_t"][:] = rej_ts
+        g["rej_c"][:] = rej_cs
+        yaw_has, yaw_t, yaw_v = g["yaw_has"], g["yaw_t"], g["yaw_v"]
+        yaw_has.fill(0)
+        for q, name in enumerate(self.nodes):
+            last = self._yaw_objs.get(name)
+            if last is not None:
+                yaw_has[q], yaw_t[q], yaw_v[q] = 1, last[0], last[1]
+        self._k_owner = _BOTH
 
     # -------------------------------------------------------------- shared rule pieces
     def _status_reason(self, status: int, c: int) -> str | None:
@@ -238,7 +299,7 @@ class PlausibilityGate:
         tol, age = self.p.yaw_rate_tolerance, self.p.consistency_age
         fresh = disagree = 0
         for peer in self.peers.get(node, ()):
-            last = self._yaw.get(peer)
+            last = self._yaw_objs.get(peer)  # (check_frame has released the state to the objects)
             if last is None or t - last[0] > age:
                 continue
             fresh += 1
@@ -248,7 +309,9 @@ class PlausibilityGate:
     # -------------------------------------------------------------- per frame
     def check_frame(self, frame: DecodedFrame) -> DecodedFrame | None:
         """The frame with its flagged channels removed (counted), or None if none is left."""
-        if not self.p.enabled or frame.node not in self._grad:
+        if self._k_owner is not _OBJECTS:
+            self._k_release()
+        if not self.p.enabled or frame.node not in self._grad_objs:
             return frame
         node, t = frame.node, frame.timestamp
         status = frame.status or 0
@@ -272,8 +335,8 @@ class PlausibilityGate:
             if self._inconsistent(node, t, yaw):
                 for c in coef:
                     flagged[c] = "inconsistent"
-            self._yaw[node] = (t, yaw)
-        grads = self._grad[node]
+            self._yaw_objs[node] = (t, yaw)
+        grads = self._grad_objs[node]
         cnt = frame.counter if frame.counter is not None else -1
         rate, step, gap = self._rate, self.step, self.p.gradient_gap
         for c, x in vals.items():
@@ -396,9 +459,7 @@ class PlausibilityGate:
             peers.shape[1], a(ycols, i64), ycols.shape[0], a(rate), a(prm), a(iprm, i64),
             *(a(x, x.dtype) for x in g.values()),
         )
-        self._k_grads = [g for n in self.nodes for g in self._grad[n]]  # node-major, then channel
-        self._k_rows: list | None = None  # the objects' state the arrays hold (None: not yet filled)
-        self._k_yaw: dict | None = None
+        self._k_grads = [g for n in self.nodes for g in self._grad_objs[n]]  # node-major, then channel
         A, N = kernels.F64, kernels.I64  # noqa: N806 - the ctypes argument kinds: address, integer
         argtypes = [N, A, A, A, A, A, A, A, N] + [A] * 7 + [N, A, N] + [A] * 18
         self._k_fn = kernels.function("ae_plaus_check", argtypes)
@@ -414,8 +475,7 @@ class PlausibilityGate:
         """:meth:`check_arrays` by the compiled kernel ``ae_plaus_check`` (edge/kernels/src/decode.c):
         the rules of :meth:`check_frame` item by item, the gradient and yaw-rate state passed in and
         out of this object's :class:`_Grad` and ``_yaw`` (so the per-frame and numpy paths carry on)."""
-        if not hasattr(self, "_k_fn"):
-            self._kernel_tables()
+        self._k_acquire()
         m = ts.shape[0]
         a, i64 = fast_ptr, np.int64
         ts = np.ascontiguousarray(ts, dtype=float)
@@ -425,49 +485,25 @@ class PlausibilityGate:
         cnt = np.full(m, -1, dtype=i64) if counter is None else np.ascontiguousarray(counter, dtype=i64)
         out_vals = values.copy()
         keep = np.empty(m, dtype=bool)
-        grads = self._k_grads
         g = self._k_g
-        # the arrays hold what the objects held after the last call; refill them where the per-frame
-        # or numpy path has changed the objects since (equal values: the same arithmetic follows)
-        rows = list(map(_GRAD_FIELDS, grads))
-        if rows != self._k_rows:
-            refs, ref_ts, rejs, rej_ts, rej_cs = zip(*rows, strict=True)
-            g["has_ref"][:] = [r is not None for r in refs]
-            g["ref"][:] = [math.nan if r is None else r for r in refs]
-            g["ref_t"][:] = ref_ts
-            g["has_rej"][:] = [r is not None for r in rejs]
-            g["rej"][:] = [math.nan if r is None else r for r in rejs]
-            g["rej_t"][:] = rej_ts
-            g["rej_c"][:] = rej_cs
-        yaw_has, yaw_t, yaw_v = g["yaw_has"], g["yaw_t"], g["yaw_v"]
-        if self._yaw != self._k_yaw:
-            yaw_has.fill(0)
-            for q, name in enumerate(self.nodes):
-                last = self._yaw.get(name)
-                if last is not None:
-                    yaw_has[q], yaw_t[q], yaw_v[q] = 1, last[0], last[1]
         for k in ("touched", "yaw_upd", "per", "rebased", "out"):
             g[k].fill(0)
         self._k_fn(
             m, a(ts), a(ni, i64), a(values), a(st, i64), a(cnt, i64), a(out_vals), a(keep, np.bool_),
             *self._k_fixed,
         )
-        # the state back into the objects the per-frame and numpy paths read
-        touched = np.flatnonzero(g["touched"]).tolist()
-        if touched:
-            ref_l, ref_t_l = g["ref"].tolist(), g["ref_t"].tolist()
-            rej_l, rej_t_l, rej_c_l = g["rej"].tolist(), g["rej_t"].tolist(), g["rej_c"].tolist()
-            has_rej_l = g["has_rej"].tolist()
-            for i in touched:
-                x = grads[i]
-                x.ref, x.ref_t, x.rej, x.rej_t, x.rej_c = (
-                    ref_l[i], ref_t_l[i], rej_l[i] if has_rej_l[i] else None, rej_t_l[i], rej_c_l[i]
-                )
-        for q in np.flatnonzero(g["yaw_upd"]).tolist():
-            self._yaw[self.nodes[q]] = (float(yaw_t[q]), float(yaw_v[q]))
-        self._k_rows = list(map(_GRAD_FIELDS, grads)) if touched else rows
-        self._k_yaw = dict(self._yaw)
-        # count per node: the rebases, then each reason (the numpy paths' order)
+        # the state now lives in the arrays; the objects are brought up to date when next read
+        self._k_owner = _ARRAYS
+        self._k_count_out()
+        flagged = int(g["out"][0])
+        if not flagged:
+            return values, keep
+        return out_vals, keep
+
+    def _k_count_out(self) -> None:
+        """The counts of a compiled call, from its arrays: per node the rebases, then each reason
+        (the numpy paths' order), and the flagged total."""
+        g = self._k_g
         flagged = int(g["out"][0])
         rebased = g["rebased"]
         if flagged or rebased.any():
@@ -478,10 +514,8 @@ class PlausibilityGate:
                 for i, rname in enumerate(REASONS):
                     if per_l[q][i + 1]:
                         self.count(name, rname, per_l[q][i + 1])
-        if not flagged:
-            return values, keep
-        self.flagged += flagged
-        return out_vals, keep
+        if flagged:
+            self.flagged += flagged
 
     def _check_stacked(
         self,
