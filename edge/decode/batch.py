@@ -821,6 +821,7 @@ class BatchDecoder:
         )
         ri = f.rep_i.tolist()
         code = ri[_R_CODE]
+        f.codes[code] += 1
         if code == _FUSED_FALLBACK:
             return None
         # -- from here on the chunk is decoded here: counts and state in the reference's order
@@ -848,9 +849,10 @@ class BatchDecoder:
         n_u = ri[_R_N_U]
         if n_u:
             self._count_unknown(fa, f.unk[:n_u])
-        if code == _FUSED_PARTIAL:  # a GNSS motion item among them: the reference's scatter and gate
+        if code == _FUSED_PARTIAL:  # a layout the kernel leaves to Python: the reference's scatter and gate
             return self._assemble(n, pieces)
-        if not ms:
+        # (the GNSS motion pieces of _others are the kernel's motion items: already in place)
+        if not ms and not ri[_R_MOTION]:
             z = np.zeros(0)
             return DecodedArrays(z, np.zeros(0, dtype=np.int64), np.zeros((0, 6)), z)
         # staleness (BatchDecoder._staleness_compiled)
@@ -1929,7 +1931,7 @@ class _StackedTables:
 # ae_decode_chunk's report (edge/kernels/src/decode_chunk.h): codes and the int64 header's fields
 _FUSED_DONE, _FUSED_FALLBACK, _FUSED_NO_VEC, _FUSED_PARTIAL = 0, 1, 2, 3
 (_R_CODE, _R_N_ERR, _R_N_REM, _R_TL_K, _R_N_S, _R_N_R, _R_N_U, _R_M, _R_ANY_CNT, _R_MS, _R_MO, _R_BAD,
- _R_M_A, _R_M_F, _R_FLAGGED, _R_REBASED) = range(16)
+ _R_M_A, _R_M_F, _R_FLAGGED, _R_REBASED, _R_MOTION) = range(17)
 _R_ROWS = 20  # then 10 per row (present, has_last, last counter, 6 counts, accepted), 2 per node
 
 
@@ -1949,11 +1951,13 @@ class _FusedChunk:
         "PRESENT", "CNT", "HAS_LAST", "LAST_T", "LAST_C", "PER_NAN", "PER_RNG", "ACC", "COUNT",
         "NN", "ST_LAST", "ST_TIMEOUT", "ST_SEEN", "ST_PER",
         "TL_PRM",
+        "MOT_W", "MOT_NF", "MOT_SHIFT", "MOT_MASK", "MOT_HALF", "MOT_FULL", "MOT_SCALE", "MOT_OFFSET",
+        "MOT_LO", "MOT_HI", "MOT_MODE", "MOT_SPEED",
         "GATE_ON", *(f"G{k}" for k in range(29)),
         "CAP", "POS", "KNOWN", "KNOWN_LEN", "NODE_CODE", "CRC_OK", "USABLE", "TL_OK", "GEN", "S_IDX",
         "RARE", "UNK", "KEEP", "O_IDX", "O_T", "O_WORDS", "O_P", "SM_IDX", "SM_T", "SM_WORDS", "SM_P",
         "OT_IDX", "OT_T", "OT_WORDS", "OT_P", "VALS", "ANY_OK", "SM_STATUS", "SM_COUNTER", "PLACE",
-        "A_COUNTER", "G_KEEP",
+        "A_COUNTER", "G_KEEP", "OT_SPEED", "OT_ITEM",
         "REP_I", "REP_F",
     )
     # per-frame scratch: (slot, dtype, values per frame)
@@ -1966,7 +1970,7 @@ class _FusedChunk:
         ("OT_IDX", np.int64, 1), ("OT_T", np.float64, 1), ("OT_WORDS", np.uint64, 1), ("OT_P", np.int64, 1),
         ("VALS", np.float64, 6), ("ANY_OK", np.uint8, 1), ("SM_STATUS", np.int64, 1),
         ("SM_COUNTER", np.int64, 1), ("PLACE", np.int64, 1), ("A_COUNTER", np.int64, 1),
-        ("G_KEEP", np.uint8, 1),
+        ("G_KEEP", np.uint8, 1), ("OT_SPEED", np.float64, 1), ("OT_ITEM", np.uint8, 1),
     )
 
     def __init__(self, dec: BatchDecoder) -> None:
@@ -1992,7 +1996,7 @@ class _FusedChunk:
         put("CRC_TABLE", CRC8_TABLE.astype(u8))
         put("CRC_XOROUT", CRC8_XOROUT)
         put("NSPEC", nspec)
-        motion = np.array([sp.kind == "gnss_motion" for sp in st.specs], dtype=u8)
+        motion = self._motion_tables(dec)
         for name, arr in (
             ("VEC", st.vec.astype(u8)), ("LENGTH", st.length.astype(i64)), ("TIMEOUT", st.timeout.astype(float)),
             ("HAS_C", st.has_c.astype(u8)), ("C_SHIFT", st.c_shift), ("C_MASK", st.c_mask),
@@ -2032,6 +2036,46 @@ class _FusedChunk:
         self.keys = [sp.key for sp in st.specs]
         self.states: list[_IdState | None] = [None] * nspec
         self.cap = 0
+        self.codes = [0, 0, 0, 0]  # calls per report code (done, fallback, no sample id, partial)
+
+    def _motion_tables(self, dec: BatchDecoder) -> np.ndarray:
+        """The GNSS motion rows' checked fields for the kernel (``_decode_other``'s fields, layouts
+        and limits); per row 1 where tabulated, 2 where the kernel must leave the chunk to Python."""
+        st = dec._stack
+        nspec, w = len(st.specs), len(GNSS_MOTION_FIELDS)
+        motion = np.zeros(nspec, dtype=np.uint8)
+        nf = np.zeros(nspec, dtype=np.int64)
+        shift, mask = np.zeros((nspec, w), dtype=np.uint64), np.zeros((nspec, w), dtype=np.uint64)
+        half, full = np.zeros((nspec, w), dtype=np.int64), np.zeros((nspec, w), dtype=np.int64)
+        scale, offset = np.zeros((nspec, w)), np.zeros((nspec, w))
+        lo, hi = np.full((nspec, w), -np.inf), np.full((nspec, w), np.inf)
+        f_mode, f_speed = np.full(nspec, -1, dtype=np.int64), np.full(nspec, -1, dtype=np.int64)
+        for i, sp in enumerate(st.specs):
+            if sp.kind != "gnss_motion" or not st.vec[i]:
+                continue
+            motion[i] = 1
+            names = [f for f in GNSS_MOTION_FIELDS if f in sp.limits]
+            nf[i] = len(names)
+            for k, name in enumerate(names):
+                fd = dec._sig_field(sp, name)
+                shift[i, k], mask[i, k] = fd.start, fd.mask
+                half[i, k] = 1 << (fd.length - 1) if fd.signed else 0
+                full[i, k] = 1 << fd.length
+                scale[i, k], offset[i, k] = fd.scale, fd.offset
+                low, high = sp.limits[name]
+                lo[i, k] = -np.inf if low is None else low
+                hi[i, k] = np.inf if high is None else high
+                if not (isinstance(fd.scale, float | int) and isinstance(fd.offset, float | int)):
+                    motion[i] = 2
+            f_mode[i] = names.index("FixMode") if "FixMode" in names else -1
+            f_speed[i] = names.index("Speed") if "Speed" in names else -1
+        put = self.put
+        put("MOT_W", w)
+        for name, arr in (("MOT_NF", nf), ("MOT_SHIFT", shift), ("MOT_MASK", mask), ("MOT_HALF", half),
+                          ("MOT_FULL", full), ("MOT_SCALE", scale), ("MOT_OFFSET", offset), ("MOT_LO", lo),
+                          ("MOT_HI", hi), ("MOT_MODE", f_mode), ("MOT_SPEED", f_speed)):
+            put(name, arr)
+        return motion
 
     def put(self, name: str, value: Any) -> Any:
         """Set slot ``name``: an array's address (the array kept alive) or an integer."""

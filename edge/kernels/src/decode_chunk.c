@@ -8,8 +8,10 @@
  * chunk land in the report and scratch arrays, and Python applies them in the reference's order.
  * Whenever the chunk needs a Python step the kernels do not make (a frame off the timeline, a time
  * order event, an id decoded frame by frame), the report says C_FALLBACK and Python decodes the
- * chunk the step-by-step way from the start; with a GNSS motion frame kept (its item pairs with
- * the positions in Python) it says C_PARTIAL after the samples, and Python finishes. */
+ * chunk the step-by-step way from the start. Status and GNSS frames are left to Python for their
+ * counts, health and fix records (BatchDecoder._decode_other); the items of GNSS motion frames
+ * (time and speed) are made here too, by the same rule and arithmetic. C_PARTIAL (Python
+ * finishes after the samples) is kept for a layout this kernel does not cover. */
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
@@ -144,7 +146,7 @@ int ae_decode_chunk(const int64_t *ctx, int64_t n, const double *ts, const int64
     double *ot_t = P(double, S_OT_T);
     uint64_t *ot_words = P(uint64_t, S_OT_WORDS);
     int64_t ms = 0, mo = 0;
-    int any_motion = 0;
+    int any_motion = 0, partial = 0;
     for (int64_t j = 0; j < m; j++) {
         int64_t r = o_p[j];
         if (sample[r]) {
@@ -160,6 +162,7 @@ int ae_decode_chunk(const int64_t *ctx, int64_t n, const double *ts, const int64
             ot_p[mo] = r;
             mo++;
             any_motion |= motion[r] != 0;
+            partial |= motion[r] == 2; /* a motion layout without a table here */
         }
     }
     ri[R_MS] = ms;
@@ -188,12 +191,52 @@ int ae_decode_chunk(const int64_t *ctx, int64_t n, const double *ts, const int64
     }
     for (int64_t r = 0; r < nspec; r++)
         rows[r * 10 + 9] = acc[r];
-    if (any_motion) {
+    /* GNSS motion frames (BatchDecoder._decode_other): every checked field in range, else no
+     * item; the item's speed where the fix mode is at least 2 */
+    if (partial) {
         ri[R_CODE] = C_PARTIAL;
         return 0;
     }
+    double *ot_speed = P(double, S_OT_SPEED);
+    uint8_t *ot_item = P(uint8_t, S_OT_ITEM);
+    if (any_motion) {
+        const int64_t mw = ctx[S_MOT_W];
+        const int64_t *nf = P(int64_t, S_MOT_NF), *fmode = P(int64_t, S_MOT_MODE);
+        const int64_t *fspeed = P(int64_t, S_MOT_SPEED);
+        const uint64_t *fshift = P(uint64_t, S_MOT_SHIFT), *fmask = P(uint64_t, S_MOT_MASK);
+        const int64_t *fhalf = P(int64_t, S_MOT_HALF), *ffull = P(int64_t, S_MOT_FULL);
+        const double *fscale = P(double, S_MOT_SCALE), *foff = P(double, S_MOT_OFFSET);
+        const double *flo = P(double, S_MOT_LO), *fhi = P(double, S_MOT_HI);
+        for (int64_t k = 0; k < mo; k++) {
+            int64_t r = ot_p[k];
+            ot_item[k] = 0;
+            if (!motion[r])
+                continue;
+            int bad = 0;
+            double mode_v = 0.0, speed_v = NAN;
+            for (int64_t f = 0; f < nf[r]; f++) {
+                int64_t c = r * mw + f;
+                int64_t raw = (int64_t)((ot_words[k] >> fshift[c]) & fmask[c]);
+                if (fhalf[c] > 0 && raw >= fhalf[c])
+                    raw -= ffull[c];
+                double v = (double)raw * fscale[c] + foff[c];
+                if (isnan(v) || v < flo[c] || v > fhi[c])
+                    bad = 1;
+                if (f == fmode[r])
+                    mode_v = v;
+                if (f == fspeed[r])
+                    speed_v = v;
+            }
+            if (bad)
+                continue;
+            ot_item[k] = 1;
+            int64_t mode = fmode[r] >= 0 ? (int64_t)mode_v : 0;
+            ot_speed[k] = mode >= 2 && fspeed[r] >= 0 ? speed_v : NAN;
+        }
+    }
+    ri[R_MOTION] = any_motion;
     ri[R_CODE] = C_DONE;
-    if (!ms)
+    if (!ms && !any_motion)
         return 0; /* no piece: BatchDecoder._assemble gives the empty result, no staleness, no gate */
 
     /* BatchDecoder._assemble: the sample items with a good value in arrival order */
@@ -206,11 +249,27 @@ int ae_decode_chunk(const int64_t *ctx, int64_t n, const double *ts, const int64
     for (int64_t j = 0; j < ms; j++)
         if (any_ok[j])
             place[sm_idx[j]] = j;
+    if (any_motion)
+        for (int64_t k = 0; k < mo; k++)
+            if (ot_item[k])
+                place[ot_idx[k]] = -2 - k;
     int64_t ma = 0;
     for (int64_t i = 0; i < n; i++) {
         int64_t j = place[i];
-        if (j < 0)
+        if (j == -1)
             continue;
+        if (j < 0) { /* a GNSS motion item */
+            int64_t k = -2 - j;
+            o_ts[ma] = ot_t[k];
+            o_node[ma] = -1;
+            for (int c = 0; c < 6; c++)
+                o_vals[ma * 6 + c] = NAN;
+            o_speed[ma] = ot_speed[k];
+            o_status[ma] = 0;
+            a_counter[ma] = -1;
+            ma++;
+            continue;
+        }
         o_ts[ma] = sm_t[j];
         o_node[ma] = row_node[sm_p[j]];
         memcpy(o_vals + ma * 6, vals + j * 6, 6 * sizeof(double));
