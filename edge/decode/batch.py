@@ -1843,7 +1843,6 @@ class _StackedTables:
             self._kernel_tables()
         ref = self.ref
         m = t.shape[0]
-        w = self.width
         a, i64, u64 = fast_ptr, np.int64, np.uint64
         words = np.ascontiguousarray(words, dtype=u64)
         p = np.ascontiguousarray(p, dtype=i64)
@@ -1998,14 +1997,15 @@ class _FusedChunk:
         put("NSPEC", nspec)
         motion = self._motion_tables(dec)
         for name, arr in (
-            ("VEC", st.vec.astype(u8)), ("LENGTH", st.length.astype(i64)), ("TIMEOUT", st.timeout.astype(float)),
-            ("HAS_C", st.has_c.astype(u8)), ("C_SHIFT", st.c_shift), ("C_MASK", st.c_mask),
+            ("VEC", st.vec.astype(u8)), ("LENGTH", st.length.astype(i64)),
+            ("TIMEOUT", st.timeout.astype(float)), ("HAS_C", st.has_c.astype(u8)), ("C_SHIFT", st.c_shift), ("C_MASK", st.c_mask),
             ("C_HALF", st.c_signed_half), ("C_FULL", st.c_full), ("SAMPLE", st.sample.astype(u8)),
             ("MOTION", motion), ("ROW_NODE", st.node),
             ("SHIFT", st.shift), ("MASK", st.mask), ("SIGNED", st.signed.astype(u8)), ("HALF", st.half),
             ("FULL", st.full), ("SCALE", st.scale), ("OFFSET", st.offset), ("LO", st.lo), ("HI", st.hi),
             ("SI", st.si), ("COL", st.col), ("VALID", st.valid.astype(u8)), ("HAS_S", st.has_s.astype(u8)),
-            ("S_SHIFT", st.s_shift), ("S_MASK", st.s_mask), ("S_HALF", st.s_signed_half), ("S_FULL", st.s_full),
+            ("S_SHIFT", st.s_shift), ("S_MASK", st.s_mask), ("S_HALF", st.s_signed_half),
+            ("S_FULL", st.s_full),
         ):
             put(name, arr)
         put("W", st.width)
