@@ -1998,7 +1998,8 @@ class _FusedChunk:
         motion = self._motion_tables(dec)
         for name, arr in (
             ("VEC", st.vec.astype(u8)), ("LENGTH", st.length.astype(i64)),
-            ("TIMEOUT", st.timeout.astype(float)), ("HAS_C", st.has_c.astype(u8)), ("C_SHIFT", st.c_shift), ("C_MASK", st.c_mask),
+            ("TIMEOUT", st.timeout.astype(float)), ("HAS_C", st.has_c.astype(u8)),
+            ("C_SHIFT", st.c_shift), ("C_MASK", st.c_mask),
             ("C_HALF", st.c_signed_half), ("C_FULL", st.c_full), ("SAMPLE", st.sample.astype(u8)),
             ("MOTION", motion), ("ROW_NODE", st.node),
             ("SHIFT", st.shift), ("MASK", st.mask), ("SIGNED", st.signed.astype(u8)), ("HALF", st.half),
