@@ -944,8 +944,107 @@ class BatchDecoder:
                 self._counter_pieces.append((idx, counter))
                 pieces.append((idx, t, st.node[p], vals, np.full(t.shape[0], np.nan)))
         if mo:
-            pieces.extend(st._others(f.ot_idx[:mo], f.ot_t[:mo], f.ot_words[:mo], f.ot_p[:mo]))
+            if ri[_R_CODE] == _FUSED_PARTIAL:
+                pieces.extend(st._others(f.ot_idx[:mo], f.ot_t[:mo], f.ot_words[:mo], f.ot_p[:mo]))
+            else:
+                self._others_fused(f, mo)
         return ms
+
+    def _others_fused(self, f: _FusedChunk, mo: int) -> None:
+        """``_StackedTables._others`` for a fused call: the status and GNSS frames kept (grouped by
+        row, arrival order within) with what ``_decode_other`` does for them -- counts, health, the
+        position, the latest fix -- from the fields the kernel decoded (GNSS) or from the payload
+        (status), with the same values; the GNSS motion items are the kernel's already."""
+        ref, st = self.ref, self._stack
+        rows = f.ot_p[:mo].tolist()
+        ts = f.ot_t[:mo].tolist()
+        first: dict[int, int] = {}
+        last: dict[int, int] = {}
+        for k, r in enumerate(rows):
+            first.setdefault(r, k)
+            last[r] = k + 1
+        fv = bad = idx = None
+        mw = len(GNSS_MOTION_FIELDS)
+        for i in st.others:
+            lo = first.get(i)
+            if lo is None:
+                continue
+            hi = last[i]
+            spec = st.specs[i]
+            node = spec.node
+            if spec.kind == "status":
+                sigs = f.health[i]
+                if sigs is None:  # a layout read the reference way
+                    sl = slice(lo, hi)
+                    self._decode_other(spec, f.ot_idx[sl], f.ot_t[sl], f.ot_words[sl])
+                    continue
+                ref.count(node, "accepted", hi - lo)
+                word = int(f.ot_words[hi - 1])
+                health: dict[str, Any] = {}
+                for name, start, mask, half, full, conv in sigs:
+                    raw = (word >> start) & mask
+                    if half and raw >= half:
+                        raw -= full
+                    v = conv.raw_to_scaled(raw, False)  # the exact cantools value and type
+                    health[name] = float(v) if isinstance(v, float) else int(v)
+                health["t"] = ts[hi - 1]
+                ref.health[node] = health
+                continue
+            if fv is None:
+                fv = f.ot_f[: mo * mw].tolist()
+                bad = f.ot_bad[:mo].tolist()
+                idx = f.ot_idx[:mo].tolist()
+            kept = [k for k in range(lo, hi) if not bad[k]]
+            n_bad = hi - lo - len(kept)
+            if n_bad:
+                ref.count(node, "out_of_range", n_bad, detail=f.detail[i])
+            if kept:
+                ref.count(node, "accepted", len(kept))
+            names = f.fields[i]
+            if spec.kind == "gnss_position":
+                self._positions = ([idx[k] for k in kept], kept)  # (arrival indices, frames here)
+                if kept:
+                    k = kept[-1]
+                    ref._position = (ts[k], fv[k * mw], fv[k * mw + 1])
+                continue
+            if not kept:
+                continue
+            k = kept[-1]
+            col = {name: fv[k * mw + j] for j, name in enumerate(names)}
+            ref.latest_fix = self._last_fix_fused(ts[k], idx[k], col, ts, fv, mw)
+
+    def _last_fix_fused(
+        self, t: float, at: int, col: dict[str, float], ts: list, fv: list, mw: int
+    ) -> GnssFix:
+        """:meth:`_last_fix` of the last GNSS motion frame of a fused call (time ``t``, arrival index
+        ``at``, its fields ``col``), paired with the last position that arrived before it."""
+        from edge.decode.frame import POSITION_MAX_AGE
+
+        lat = lon = None
+        if self._positions is not None and self._positions[0]:
+            p_idx, p_k = self._positions
+            j = sum(1 for x in p_idx if x < at) - 1  # (np.searchsorted(p_idx, at) - 1)
+            if j >= 0:
+                k = p_k[j]
+                pos = (ts[k], fv[k * mw], fv[k * mw + 1])
+            else:
+                pos = self._pos_before
+        else:
+            pos = self.ref._position
+        if pos is not None and 0.0 <= t - pos[0] <= POSITION_MAX_AGE:
+            _, lat, lon = pos
+        md = int(col["FixMode"]) if "FixMode" in col else 0
+        sats = col.get("Satellites")
+        return GnssFix(
+            timestamp=t,
+            lat=lat,
+            lon=lon,
+            mode=md,
+            speed=col.get("Speed") if md >= 2 else None,
+            heading=col.get("Heading") if md >= 2 else None,
+            hdop=col.get("HDOP"),
+            satellites=int(sats) if sats is not None else None,
+        )
 
     def _count_unknown(self, fa: FrameArrays, uidx: np.ndarray) -> None:
         """The frames of unknown ids (arrival indices ``uidx``), counted per id in order of first arrival."""
@@ -1956,7 +2055,7 @@ class _FusedChunk:
         "CAP", "POS", "KNOWN", "KNOWN_LEN", "NODE_CODE", "CRC_OK", "USABLE", "TL_OK", "GEN", "S_IDX",
         "RARE", "UNK", "KEEP", "O_IDX", "O_T", "O_WORDS", "O_P", "SM_IDX", "SM_T", "SM_WORDS", "SM_P",
         "OT_IDX", "OT_T", "OT_WORDS", "OT_P", "VALS", "ANY_OK", "SM_STATUS", "SM_COUNTER", "PLACE",
-        "A_COUNTER", "G_KEEP", "OT_SPEED", "OT_ITEM",
+        "A_COUNTER", "G_KEEP", "OT_SPEED", "OT_ITEM", "OT_F", "OT_BAD",
         "REP_I", "REP_F",
     )
     # per-frame scratch: (slot, dtype, values per frame)
@@ -1970,6 +2069,7 @@ class _FusedChunk:
         ("VALS", np.float64, 6), ("ANY_OK", np.uint8, 1), ("SM_STATUS", np.int64, 1),
         ("SM_COUNTER", np.int64, 1), ("PLACE", np.int64, 1), ("A_COUNTER", np.int64, 1),
         ("G_KEEP", np.uint8, 1), ("OT_SPEED", np.float64, 1), ("OT_ITEM", np.uint8, 1),
+        ("OT_F", np.float64, len(GNSS_MOTION_FIELDS)), ("OT_BAD", np.uint8, 1),
     )
 
     def __init__(self, dec: BatchDecoder) -> None:
@@ -2040,8 +2140,9 @@ class _FusedChunk:
         self.codes = [0, 0, 0, 0]  # calls per report code (done, fallback, no sample id, partial)
 
     def _motion_tables(self, dec: BatchDecoder) -> np.ndarray:
-        """The GNSS motion rows' checked fields for the kernel (``_decode_other``'s fields, layouts
-        and limits); per row 1 where tabulated, 2 where the kernel must leave the chunk to Python."""
+        """The GNSS rows' checked fields for the kernel (``_decode_other``'s fields, layouts and
+        limits); per row 1 for a GNSS motion row tabulated, 2 for one the kernel must leave to Python.
+        Also the status rows' health signals as :meth:`BatchDecoder._others_fused` reads them."""
         st = dec._stack
         nspec, w = len(st.specs), len(GNSS_MOTION_FIELDS)
         motion = np.zeros(nspec, dtype=np.uint8)
@@ -2051,11 +2152,28 @@ class _FusedChunk:
         scale, offset = np.zeros((nspec, w)), np.zeros((nspec, w))
         lo, hi = np.full((nspec, w), -np.inf), np.full((nspec, w), np.inf)
         f_mode, f_speed = np.full(nspec, -1, dtype=np.int64), np.full(nspec, -1, dtype=np.int64)
+        self.fields: dict[int, list[str]] = {}  # GNSS row -> its checked fields, in the kernel's order
+        self.health: dict[int, list | None] = {}  # status row -> (name, start, mask, half, full, conversion)
         for i, sp in enumerate(st.specs):
-            if sp.kind != "gnss_motion" or not st.vec[i]:
+            if not st.vec[i]:
                 continue
-            motion[i] = 1
-            names = [f for f in GNSS_MOTION_FIELDS if f in sp.limits]
+            if sp.kind == "status":
+                sigs = [g for g in sp.message.signals if g.name not in (sp.counter, "CRC")]
+                fds = [_field(g) for g in sigs]
+                ok = all(fd is not None and fd.length < 64 for fd in fds)  # (int64 as _raw gives it)
+                self.health[i] = [
+                    (g.name, fd.start, fd.mask, 1 << (fd.length - 1) if fd.signed else 0, 1 << fd.length,
+                     g.conversion) for g, fd in zip(sigs, fds, strict=True)
+                ] if ok else None
+                continue
+            if sp.kind not in ("gnss_motion", "gnss_position"):
+                continue
+            if sp.kind == "gnss_motion":
+                motion[i] = 1
+                names = [f for f in GNSS_MOTION_FIELDS if f in sp.limits]
+            else:
+                names = ["Latitude", "Longitude"]
+            self.fields[i] = names
             nf[i] = len(names)
             for k, name in enumerate(names):
                 fd = dec._sig_field(sp, name)
@@ -2067,7 +2185,7 @@ class _FusedChunk:
                 lo[i, k] = -np.inf if low is None else low
                 hi[i, k] = np.inf if high is None else high
                 if not (isinstance(fd.scale, float | int) and isinstance(fd.offset, float | int)):
-                    motion[i] = 2
+                    motion[i] = 2  # (any GNSS row: the chunk goes the reference way)
             f_mode[i] = names.index("FixMode") if "FixMode" in names else -1
             f_speed[i] = names.index("Speed") if "Speed" in names else -1
         put = self.put

@@ -66,9 +66,9 @@ def _state(dec: BatchDecoder) -> tuple:
         ids,
         dict(ref.last_seen),
         ref.now,
-        ref.health,
-        ref.latest_fix,
-        ref._position,
+        repr(ref.health),  # (repr: the types too, 1 against 1.0)
+        repr(ref.latest_fix),
+        repr(ref._position),
         (tl.now, tl.generation, tl._cand_now),
         grads,
         dict(gate._yaw),
@@ -92,7 +92,9 @@ def _run(cfg, fa: FrameArrays, splits: list[int], compiled: bool):
     out = []
     for a, b in zip(splits[:-1], splits[1:], strict=True):
         d = dec.decode(fa.slice(a, b))
-        out.append((d.ts, d.node_idx, d.values, d.speed, d.status))
+        ref = dec.ref
+        after = (dec.stats(), repr(ref.latest_fix), repr(ref._position), ref.timeline.now)  # (not the gate)
+        out.append((d.ts, d.node_idx, d.values, d.speed, d.status, after))
     return dec, out, lines
 
 
@@ -107,6 +109,7 @@ def _compare(cfg, fa: FrameArrays, splits: list[int]) -> list[int]:
         assert (x[4] is None) == (y[4] is None)
         if y[4] is not None:
             assert x[4].dtype == y[4].dtype and np.array_equal(x[4], y[4])
+        assert x[5] == y[5]  # the counters, the fix and the timeline after every call
     assert _state(dec) == _state(ref)
     assert lines == ref_lines
     return [0, 0, 0, 0] if dec._fused is None else dec._fused.codes

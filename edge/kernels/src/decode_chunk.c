@@ -191,15 +191,16 @@ int ae_decode_chunk(const int64_t *ctx, int64_t n, const double *ts, const int64
     }
     for (int64_t r = 0; r < nspec; r++)
         rows[r * 10 + 9] = acc[r];
-    /* GNSS motion frames (BatchDecoder._decode_other): every checked field in range, else no
-     * item; the item's speed where the fix mode is at least 2 */
     if (partial) {
         ri[R_CODE] = C_PARTIAL;
         return 0;
     }
-    double *ot_speed = P(double, S_OT_SPEED);
-    uint8_t *ot_item = P(uint8_t, S_OT_ITEM);
-    if (any_motion) {
+    /* GNSS frames (BatchDecoder._decode_other): the checked fields' values (ot_f, (mo, S_MOT_W))
+     * and whether one is out of its range (ot_bad: the frame is dropped); a GNSS motion frame in
+     * range is an item, with the speed where the fix mode is at least 2 */
+    double *ot_speed = P(double, S_OT_SPEED), *ot_f = P(double, S_OT_F);
+    uint8_t *ot_item = P(uint8_t, S_OT_ITEM), *ot_bad = P(uint8_t, S_OT_BAD);
+    {
         const int64_t mw = ctx[S_MOT_W];
         const int64_t *nf = P(int64_t, S_MOT_NF), *fmode = P(int64_t, S_MOT_MODE);
         const int64_t *fspeed = P(int64_t, S_MOT_SPEED);
@@ -210,7 +211,8 @@ int ae_decode_chunk(const int64_t *ctx, int64_t n, const double *ts, const int64
         for (int64_t k = 0; k < mo; k++) {
             int64_t r = ot_p[k];
             ot_item[k] = 0;
-            if (!motion[r])
+            ot_bad[k] = 0;
+            if (!nf[r])
                 continue;
             int bad = 0;
             double mode_v = 0.0, speed_v = NAN;
@@ -220,6 +222,7 @@ int ae_decode_chunk(const int64_t *ctx, int64_t n, const double *ts, const int64
                 if (fhalf[c] > 0 && raw >= fhalf[c])
                     raw -= ffull[c];
                 double v = (double)raw * fscale[c] + foff[c];
+                ot_f[k * mw + f] = v;
                 if (isnan(v) || v < flo[c] || v > fhi[c])
                     bad = 1;
                 if (f == fmode[r])
@@ -227,7 +230,8 @@ int ae_decode_chunk(const int64_t *ctx, int64_t n, const double *ts, const int64
                 if (f == fspeed[r])
                     speed_v = v;
             }
-            if (bad)
+            ot_bad[k] = (uint8_t)bad;
+            if (bad || !motion[r])
                 continue;
             ot_item[k] = 1;
             int64_t mode = fmode[r] >= 0 ? (int64_t)mode_v : 0;

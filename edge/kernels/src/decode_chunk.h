@@ -71,8 +71,8 @@ enum {
     S_NN, S_ST_LAST, S_ST_TIMEOUT, S_ST_SEEN, S_ST_PER,
     /* timeline: lag, lead (float64 [2]) */
     S_TL_PRM,
-    /* GNSS motion rows: per row (nspec, S_MOT_W) the fields _decode_other checks (count MOT_NF),
-     * their layouts and limits (-inf / inf: none), the FixMode and Speed fields (-1: none) */
+    /* GNSS rows: per row (nspec, S_MOT_W) the fields _decode_other checks (count MOT_NF, 0: not a
+     * GNSS row), their layouts and limits (-inf / inf: none), the FixMode and Speed fields (-1: none) */
     S_MOT_W, S_MOT_NF, S_MOT_SHIFT, S_MOT_MASK, S_MOT_HALF, S_MOT_FULL, S_MOT_SCALE, S_MOT_OFFSET,
     S_MOT_LO, S_MOT_HI, S_MOT_MODE, S_MOT_SPEED,
     /* the gate: on, then ae_plaus_check's arguments from nn on (PlausibilityGate._k_fixed) */
@@ -81,7 +81,7 @@ enum {
     S_CAP = S_G0 + 29, S_POS, S_KNOWN, S_KNOWN_LEN, S_NODE_CODE, S_CRC_OK, S_USABLE, S_TL_OK,
     S_GEN, S_S_IDX, S_RARE, S_UNK, S_KEEP, S_O_IDX, S_O_T, S_O_WORDS, S_O_P, S_SM_IDX, S_SM_T,
     S_SM_WORDS, S_SM_P, S_OT_IDX, S_OT_T, S_OT_WORDS, S_OT_P, S_VALS, S_ANY_OK, S_SM_STATUS,
-    S_SM_COUNTER, S_PLACE, S_A_COUNTER, S_G_KEEP, S_OT_SPEED, S_OT_ITEM,
+    S_SM_COUNTER, S_PLACE, S_A_COUNTER, S_G_KEEP, S_OT_SPEED, S_OT_ITEM, S_OT_F, S_OT_BAD,
     /* the report: int64 (R_ROWS + 10 * nspec + 2 * nn), float64 (2 + nspec + nn) */
     S_REP_I, S_REP_F,
     S_N_SLOTS
