@@ -31,9 +31,11 @@ from __future__ import annotations
 import binascii
 import logging
 import math
+import operator
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
+from itertools import chain
 from pathlib import Path
 from typing import Any
 
@@ -807,17 +809,22 @@ class BatchDecoder:
         f.st_last[:] = [math.nan if (x := ref.last_seen.get(q)) is None else x for q in self._k_names]
         gate._k_acquire()
         f.ctx[f.gate_on_slot] = 1 if gate.p.enabled else 0
-        i64, u8, a = np.int64, np.uint8, fast_ptr
-        ts = np.ascontiguousarray(fa.ts, dtype=float)
-        key = np.ascontiguousarray(fa.key, dtype=i64)
-        flen = np.ascontiguousarray(fa.length, dtype=i64)
-        data = np.ascontiguousarray(fa.data, dtype=u8)
-        err = np.ascontiguousarray(fa.error, dtype=bool)
-        rem = np.ascontiguousarray(fa.remote, dtype=bool)
+        i64, a = np.int64, fast_ptr
+        data = fa.data
+        try:
+            inputs = (a(fa.ts), a(fa.key, i64), a(fa.length, i64), a(data, np.uint8))
+            flags = (a(fa.error, np.bool_), a(fa.remote, np.bool_))
+        except TypeError:  # another dtype or layout: as the kernels take them
+            data = np.ascontiguousarray(data, dtype=np.uint8)
+            keep = (np.ascontiguousarray(fa.ts, dtype=float), np.ascontiguousarray(fa.key, dtype=i64),
+                    np.ascontiguousarray(fa.length, dtype=i64), data,
+                    np.ascontiguousarray(fa.error, dtype=bool), np.ascontiguousarray(fa.remote, dtype=bool))
+            inputs = (a(keep[0]), a(keep[1], i64), a(keep[2], i64), a(data, np.uint8))
+            flags = (a(keep[4], np.bool_), a(keep[5], np.bool_))
         buf = np.empty(10 * n)  # the result's arrays (fresh: the caller may keep them)
         f.fn(
-            f.ctx_ptr, n, a(ts), a(key, i64), a(flen, i64), a(data, u8), data.shape[1], a(err, np.bool_),
-            a(rem, np.bool_), math.nan if tl.now is None else tl.now, tl.generation, a(buf),
+            f.ctx_ptr, n, *inputs, data.shape[1], *flags, math.nan if tl.now is None else tl.now,
+            tl.generation, a(buf),
         )
         ri = f.rep_i.tolist()
         code = ri[_R_CODE]
@@ -895,8 +902,9 @@ class BatchDecoder:
             if not ri[r]:
                 continue
             sx = states[i]
-            if sx is None:
+            if sx is _NO_STATE:
                 sx = states[i] = ids[specs[i].key] = _IdState()
+                f.missing.remove(i)
             if ri[r + 1]:
                 has_last_any = True
                 tt = rf[2 + i]
@@ -2026,6 +2034,9 @@ class _StackedTables:
         return idx, t, self.node[p], vals, np.full(t.shape[0], np.nan)
 
 
+_ID_FIELDS = operator.attrgetter("last_ts", "gen", "last_counter", "last_counter_ts")
+_NO_STATE = _IdState()  # the state of an id the decoder has not seen (never changed)
+
 # ae_decode_chunk's report (edge/kernels/src/decode_chunk.h): codes and the int64 header's fields
 _FUSED_DONE, _FUSED_FALLBACK, _FUSED_NO_VEC, _FUSED_PARTIAL = 0, 1, 2, 3
 (_R_CODE, _R_N_ERR, _R_N_REM, _R_TL_K, _R_N_S, _R_N_R, _R_N_U, _R_M, _R_ANY_CNT, _R_MS, _R_MO, _R_BAD,
@@ -2135,7 +2146,8 @@ class _FusedChunk:
         self.detail = [f"({sp.message.name})" for sp in st.specs]
         self.has_c = st.has_c.tolist()
         self.keys = [sp.key for sp in st.specs]
-        self.states: list[_IdState | None] = [None] * nspec
+        self.states: list[_IdState] = [_NO_STATE] * nspec  # (_NO_STATE: none in the decoder yet)
+        self.missing = list(range(nspec))
         self.cap = 0
         self.codes = [0, 0, 0, 0]  # calls per report code (done, fallback, no sample id, partial)
 
@@ -2215,21 +2227,17 @@ class _FusedChunk:
         self.cap = cap
 
     def pack_ids(self, ids: dict[int, _IdState]) -> None:
-        """The ids' carried time and counter state, per row (last time, -inf: none; timeline
-        generation; last counter, -1: none; its time), as ``_StackedTables.decode_compiled`` packs it."""
+        """The ids' carried time and counter state, per row: the fields of its :class:`_IdState`
+        (None as NaN; an id without a state yet as a fresh one), which the kernel reads as
+        ``_StackedTables.decode_compiled`` packs them."""
         states = self.states
-        flat: list[float] = []
-        add = flat.extend
-        for i, sx in enumerate(states):
-            if sx is None:
-                sx = states[i] = ids.get(self.keys[i])
-                if sx is None:
-                    add((-math.inf, 0, -1, 0.0))
-                    continue
-            lc = sx.last_counter
-            add((-math.inf if sx.last_ts is None else sx.last_ts, sx.gen,
-                 -1 if lc is None else lc, 0.0 if lc is None else sx.last_counter_ts))
-        self.idstate[:] = flat
+        if self.missing:
+            for i in list(self.missing):
+                sx = ids.get(self.keys[i])
+                if sx is not None:
+                    states[i] = sx
+                    self.missing.remove(i)
+        self.idstate[:] = list(chain.from_iterable(map(_ID_FIELDS, states)))
 
 
 def arrays_from_columns(

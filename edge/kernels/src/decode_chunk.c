@@ -88,11 +88,12 @@ int ae_decode_chunk(const int64_t *ctx, int64_t n, const double *ts, const int64
     const double *ids = P(double, S_IDSTATE);
     double *last_ts = P(double, S_LAST_TS), *prev_c_ts = P(double, S_PREV_C_TS);
     int64_t *st_gen = P(int64_t, S_ST_GEN), *prev_c = P(int64_t, S_PREV_C);
-    for (int64_t r = 0; r < nspec; r++) {
-        last_ts[r] = ids[r * 4];
+    for (int64_t r = 0; r < nspec; r++) { /* NaN: None in the _IdState */
+        double lt = ids[r * 4], lc = ids[r * 4 + 2];
+        last_ts[r] = isnan(lt) ? -INFINITY : lt;
         st_gen[r] = (int64_t)ids[r * 4 + 1];
-        prev_c[r] = (int64_t)ids[r * 4 + 2];
-        prev_c_ts[r] = ids[r * 4 + 3];
+        prev_c[r] = isnan(lc) ? -1 : (int64_t)lc;
+        prev_c_ts[r] = isnan(lc) ? 0.0 : ids[r * 4 + 3];
     }
 
     /* checks */

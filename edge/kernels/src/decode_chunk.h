@@ -62,8 +62,8 @@ enum {
     /* sample layouts (nspec, w) */
     S_W, S_SHIFT, S_MASK, S_SIGNED, S_HALF, S_FULL, S_SCALE, S_OFFSET, S_LO, S_HI, S_SI, S_COL,
     S_VALID, S_HAS_S, S_S_SHIFT, S_S_MASK, S_S_HALF, S_S_FULL,
-    /* the ids' carried state in: (nspec, 4) float64 last_ts (-inf none), gen, counter (-1 none),
-     * counter time; unpacked into the next four */
+    /* the ids' carried state in: (nspec, 4) float64 last_ts, gen, counter, counter time (the
+     * _IdState's fields, NaN for None); unpacked into the next four as decode_compiled packs them */
     S_IDSTATE, S_LAST_TS, S_ST_GEN, S_PREV_C, S_PREV_C_TS,
     /* per-row results of the checks and samples */
     S_PRESENT, S_CNT, S_HAS_LAST, S_LAST_T, S_LAST_C, S_PER_NAN, S_PER_RNG, S_ACC, S_COUNT,
