@@ -65,6 +65,8 @@ _NO_YAW = (np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0)
 STACKED_MAX_ITEMS = 8192  # check_arrays: every node at once up to this many items, node by node above
 # PlausibilityGate._k_owner: where the current carried state is
 _OBJECTS, _BOTH, _ARRAYS = "objects", "both", "arrays"
+
+
 class TimelineGuard:
     """Frame-time sanity over the arrival order of every frame of a known id (see the module doc)."""
 
@@ -473,8 +475,9 @@ class PlausibilityGate:
         counter: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`check_arrays` by the compiled kernel ``ae_plaus_check`` (edge/kernels/src/decode.c):
-        the rules of :meth:`check_frame` item by item, the gradient and yaw-rate state passed in and
-        out of this object's :class:`_Grad` and ``_yaw`` (so the per-frame and numpy paths carry on)."""
+        the rules of :meth:`check_frame` item by item, on the gradient and yaw-rate state held in this
+        object's arrays (:meth:`_k_acquire`; the per-frame and numpy paths read it back into the
+        :class:`_Grad` objects and ``_yaw`` through :attr:`_grad` / :attr:`_yaw`, so they carry on)."""
         self._k_acquire()
         m = ts.shape[0]
         a, i64 = fast_ptr, np.int64
