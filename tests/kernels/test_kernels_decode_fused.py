@@ -283,3 +283,29 @@ def test_context_slots_agree_with_the_kernel(compiled, sim):
     import edge.kernels as kernels
 
     assert kernels.function("ae_decode_chunk_slots", [])() == len(f.SLOTS)
+
+
+def test_layouts_left_to_python_give_the_reference_bits(compiled, sim):
+    """A GNSS layout the kernel's tables do not cover (``partial``: Python's scatter and gate finish)
+    and a status layout read the reference way (``_decode_other``), forced here on the shipped DBC."""
+    cfg, frames, fa = sim
+    g = _damage("implausible", fa, frames, cfg)
+    splits = _chunks(len(g))
+    ref, ref_out, ref_lines = _run(cfg, g, splits, False)
+    dec = BatchDecoder(cfg, compiled=True)
+    lines = _record(dec)
+    for k, (a, b) in enumerate(zip(splits[:-1], splits[1:], strict=True)):
+        d = dec.decode(g.slice(a, b))
+        f = dec._fused
+        if k == 0:  # the first half: the status layouts the reference way
+            for i in list(f.health):
+                f.health[i] = None
+        if k == len(splits) // 2:  # the second half: the GNSS motion layout too
+            rows = {sp.kind: i for i, sp in enumerate(dec._stack.specs)}
+            f._alive["MOTION"][rows["gnss_motion"]] = 2
+        y = ref_out[k]
+        for u, v in zip((d.ts, d.node_idx, d.values, d.speed, d.status), y[:5], strict=True):
+            assert np.array_equal(u, v, equal_nan=True)
+    assert _state(dec) == _state(ref)
+    assert lines == ref_lines
+    assert dec._fused.codes[DONE] > 5 and dec._fused.codes[3] > 5  # done and partial
