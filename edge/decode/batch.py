@@ -681,6 +681,11 @@ class BatchDecoder:
             dbl = kernels.DBL
             self._k_timeline = kernels.function("ae_decode_timeline", [N, A, A, A, A, dbl, dbl, dbl, A, A])
             self._k_stale = kernels.function("ae_decode_staleness", [N, A, A, N, A, A, A, A])
+            self._k_chunk = kernels.function("ae_decode_chunk", [A, N, A, A, A, A, N, A, A, dbl, N, A])
+            n_slots = kernels.function("ae_decode_chunk_slots", [])()
+            if n_slots != len(_FusedChunk.SLOTS):
+                why = f"ae_decode_chunk has {n_slots} context slots, not {len(_FusedChunk.SLOTS)} (rebuild)"
+                raise kernels.KernelsUnavailableError(why)
 
     def stats(self) -> dict[str, Any]:
         return self.ref.stats()
@@ -2084,12 +2089,7 @@ class _FusedChunk:
     )
 
     def __init__(self, dec: BatchDecoder) -> None:
-        A, N = kernels.F64, kernels.I64  # noqa: N806 - the ctypes argument kinds: address, integer
-        self.fn = kernels.function("ae_decode_chunk", [A, N, A, A, A, A, N, A, A, kernels.DBL, N, A])
-        n_slots = kernels.function("ae_decode_chunk_slots", [])()
-        if n_slots != len(self.SLOTS):
-            why = f"ae_decode_chunk has {n_slots} context slots, this code {len(self.SLOTS)} (rebuild)"
-            raise kernels.KernelsUnavailableError(why)
+        self.fn = dec._k_chunk  # (its slot count checked when the decoder was built)
         self.slot = {name: i for i, name in enumerate(self.SLOTS)}
         self.ctx = np.zeros(len(self.SLOTS), dtype=np.int64)
         self.ctx_ptr = fast_ptr(self.ctx, np.int64)
