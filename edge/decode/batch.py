@@ -730,7 +730,7 @@ class BatchDecoder:
 
     def decode(self, fa: FrameArrays) -> DecodedArrays:
         n = len(fa)
-        if self.compiled and 0 < n <= STACKED_MAX_FRAMES:
+        if self.compiled and n > 0:  # every size: a replay's chunks too
             gate = self.ref.gate
             # (a gate whose check_arrays was replaced, e.g. by a test, is called the step-by-step way)
             if gate.compiled and "check_arrays" not in gate.__dict__:

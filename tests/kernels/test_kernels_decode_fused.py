@@ -228,8 +228,8 @@ def test_damaged_chunks_give_the_reference_bits(compiled, sim, kind):
 
 
 def test_chunk_sizes_empty_one_frame_and_above_the_stacked_limit(compiled, sim):
-    """0-frame calls, runs of 1-frame calls, and a call of more than STACKED_MAX_FRAMES frames (the
-    per-id path), between fused calls, with damage around them."""
+    """0-frame calls, runs of 1-frame calls, and a call of more than STACKED_MAX_FRAMES frames (fused
+    as well: the kernel takes every size, as a replay's chunks), with damage around them."""
     cfg, frames, fa = sim
     g = _damage("crc", _damage("counter_jump", fa, frames, cfg), frames, cfg)
     n = len(g)
