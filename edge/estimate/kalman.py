@@ -490,13 +490,21 @@ class StackedConstantGain:
         self.has_prev[:] = True
         return x
 
-    def _run_kernel(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """:meth:`run` as the compiled kernel: the state arrays advance in place (copied first if they
-        are not C-contiguous arrays of their dtype, e.g. after an assignment from outside)."""
+    def kernel_state(self) -> tuple[int, int, int, int]:
+        """The data pointers of the state arrays (xi, x, u_prev, has_prev) as the compiled kernel updates
+        them in place (copied first if they are not C-contiguous arrays of their dtype, e.g. after an
+        assignment from outside); for a caller that runs ``ae_kalman_stacked_run`` itself (the fused
+        estimator block). Requires the kernel (:attr:`compiled`)."""
         if not self._kernel.holds(self.xi, self.x, self.u_prev, self.has_prev):
             self.xi = _own(self.xi, np.complex128)
             self.x = _own(self.x, np.float64)
             self.u_prev = _own(self.u_prev, np.float64)
             self.has_prev = _own(self.has_prev, np.bool_)
+        return self._kernel._state_ptrs(self.xi, self.x, self.u_prev, self.has_prev)
+
+    def _run_kernel(self, u: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """:meth:`run` as the compiled kernel: the state arrays advance in place (copied first if they
+        are not C-contiguous arrays of their dtype, e.g. after an assignment from outside)."""
+        self.kernel_state()
         lfilter_form = first_order_lfilter(u.shape[1], self.LOOP_MAX)
         return self._kernel.run(self.xi, self.x, self.u_prev, self.has_prev, u, z, lfilter_form)

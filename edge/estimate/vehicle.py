@@ -44,10 +44,11 @@ import logging
 import numpy as np
 
 import edge.kernels as kernels
-from edge.assess.adhesion import CLASS_CODES, Assessor, Classifier, StackedAssessor
+from edge.assess.adhesion import CLASS_CODES, NCOL, Assessor, Classifier, StackedAssessor
 from edge.assess.calibration import Lookup, load_lookup
 from edge.config import EdgeConfig
 from edge.estimate.conditioning import Conditioner
+from edge.estimate.iir import first_order_lfilter
 from edge.estimate.kalman import ConstantGainFilter, StackedConstantGain, TimeVaryingFilter
 from edge.estimate.model import I_F, I_M, wheelset_model
 from edge.records import AdhesionEstimate, AlignedBlock, Quality
@@ -90,6 +91,7 @@ class VehicleEstimator:
     """Pure numerics: knows nothing of CAN or Zenoh."""
 
     POOL_ROWS = 1024  # ticks of pooling history appended before the kept rows are moved to the front
+    FUSED_MAX = 256  # ticks: longer blocks take the step-by-step calls (the fused path's buffers stay small)
 
     def __init__(
         self,
@@ -99,12 +101,15 @@ class VehicleEstimator:
         lookup: Lookup | None = None,
         stacked: bool = True,
         compiled: bool | None = None,
+        fused: bool | None = None,
     ) -> None:
         """``stacked=False``: the per-wheelset reference path (one filter and assessor object per
         wheelset, as before the stacked path); the same estimates, several times the CPU per call.
         ``compiled``: the stacked path's input masks and pooling by the compiled kernels
         (edge/kernels/src/vehicle.c) instead of their numpy reference (None: ``ADHESION_EDGE_KERNELS``,
-        see :func:`kernels.wanted`)."""
+        see :func:`kernels.wanted`). ``fused`` (compiled only): a block of up to ``FUSED_MAX`` ticks as
+        one kernel call (edge/kernels/src/estimator.c) where every stage it calls is compiled, the same
+        bits as the step-by-step compiled calls (None or True: wherever it applies; False: never)."""
         self.cfg = cfg
         self.stacked = stacked
         self.dt = cfg.align.step
@@ -169,6 +174,9 @@ class VehicleEstimator:
         self._compiled = kernels.wanted(compiled)  # decided once (see edge.kernels)
         self._init_stacked()
         self.reset()
+        self._fz: _FusedBlock | None = None
+        if fused is not False and self._compiled:
+            self._fz = _FusedBlock.build(self)
 
     def _init_stacked(self) -> None:
         """Index arrays and stacked state of the stacked path (wheelset i = row i, in sorted order)."""
@@ -362,6 +370,9 @@ class VehicleEstimator:
         # the per-wheelset path when asked for, or when a study hooks its per-wheelset assessment
         if not self.stacked or "_assess" in self.__dict__:
             return self._process_per_wheelset(block, n)
+        fz = self._fz
+        if fz is not None and self._compiled and n <= self.FUSED_MAX and not self.keep_series:
+            return fz.process(self, block, n)
         return self._process_stacked(block, n)
 
     def _process_per_wheelset(self, block: AlignedBlock, n: int) -> list[AdhesionEstimate]:
@@ -631,14 +642,15 @@ class VehicleEstimator:
         }
 
     # --- the stacked path: all wheelsets at once ------------------------------------------------
-    def _process_stacked(self, block: AlignedBlock, n: int) -> list[AdhesionEstimate]:
+    def _process_stacked(self, block: AlignedBlock, n: int, masks: tuple | None = None) -> list[AdhesionEstimate]:
         """All wheelsets at once: one conditioning call per segment, one stacked constant-gain run, one
         band-pass and window update over all wheelsets' columns, one pooling, one classifier call.
 
         Without ``keep_series`` the measure, mu, class and confidence (pure per-tick functions of the
-        pooled moments) are computed at the output ticks only; every stateful stage runs every tick."""
+        pooled moments) are computed at the output ticks only; every stateful stage runs every tick.
+        ``masks``: this block's :meth:`_node_masks_stacked`, already taken (by the fused kernel)."""
         t = np.asarray(block.t, dtype=float)
-        data, restart, wsm = self._node_masks_stacked(block, n)
+        data, restart, wsm = self._node_masks_stacked(block, n) if masks is None else masks
         speed = self._speed(block, n)
         names = self.node_names
         ws_restart = wsm[2]
@@ -656,6 +668,12 @@ class VehicleEstimator:
             parts = segs[0]
         else:
             parts = {k: np.concatenate([g[k] for g in segs], axis=0 if k == "speed" else 1) for k in segs[0]}
+        return self._finish_stacked(block, n, t, parts, wsm)
+
+    def _finish_stacked(
+        self, block: AlignedBlock, n: int, t: np.ndarray, parts: dict, wsm: np.ndarray
+    ) -> list[AdhesionEstimate]:
+        """_process_stacked after the Kalman filters and moments: input flags, assessment, estimates."""
         # MISSING where either box of a wheelset had no usable sample, HELD where either was held
         badw, heldw = wsm[0], wsm[1]
         q = parts["quality"]
@@ -982,19 +1000,8 @@ class VehicleEstimator:
         keep = self._pool_keep
         mm = parts["mm"]
         c = mm.shape[2]
+        p0 = self._pool_reserve(n, c)
         buf = self._pbuf
-        if buf is None or buf.shape[2] != c + 3 or keep + n > buf.shape[1]:
-            grown = np.zeros((len(self._pool_sources), keep + max(n, self.POOL_ROWS), c + 3))
-            if buf is not None and buf.shape[2] == c + 3:
-                grown[:, :keep] = buf[:, self._pend - keep : self._pend]
-            self._pbuf = buf = grown
-            self._pbuf_p = grown.ctypes.data
-            self._pend = keep
-        elif self._pend + n > buf.shape[1]:  # full: the kept rows to the front
-            buf[:, :keep] = buf[:, self._pend - keep : self._pend]
-            self._pend = keep
-        p0 = self._pend
-        self._pend = p0 + n
         r_last = (
             int(np.flatnonzero(block.reset)[-1]) if block.reset.shape[0] == n and block.reset.any() else -1
         )
@@ -1029,6 +1036,26 @@ class VehicleEstimator:
         np.multiply(parts["quality"][p] & int(Quality.RESET), use, out=new[:, :, c + 2])
         if r_last >= 0:
             buf[:, p0 - keep : p0 + r_last] = 0.0  # nothing from before a reset (long gap, time backwards)
+        return p0
+
+    def _pool_reserve(self, n: int, c: int) -> int:
+        """Rows for ``n`` more ticks of ``c`` moment columns in the pooling history (grown, or the kept
+        rows moved to the front, as needed): the first one's index. Setting ``_pend`` back to it undoes
+        the reservation (the same rows are then reserved again)."""
+        keep = self._pool_keep
+        buf = self._pbuf
+        if buf is None or buf.shape[2] != c + 3 or keep + n > buf.shape[1]:
+            grown = np.zeros((len(self._pool_sources), keep + max(n, self.POOL_ROWS), c + 3))
+            if buf is not None and buf.shape[2] == c + 3:
+                grown[:, :keep] = buf[:, self._pend - keep : self._pend]
+            self._pbuf = buf = grown
+            self._pbuf_p = grown.ctypes.data
+            self._pend = keep
+        elif self._pend + n > buf.shape[1]:  # full: the kept rows to the front
+            buf[:, :keep] = buf[:, self._pend - keep : self._pend]
+            self._pend = keep
+        p0 = self._pend
+        self._pend = p0 + n
         return p0
 
     def _assess_stacked(
@@ -1187,6 +1214,227 @@ class VehicleEstimator:
                     )
                 )
         return out
+
+
+# --- the fused compiled path: a whole block in one kernel call (edge/kernels/src/estimator.c) ----------
+# the layouts of the kernel's constant arrays and pointer table (EP_*, ED_*, ET_* there, in this order)
+_EP = ("K", "W", "NNODES", "NCOL", "NS", "NM", "NP", "IF", "IM", "STRIDE", "S", "P", "SMAX", "KEEP",
+       "MISSING", "HELD", "RESET", "WARMUP", "FLOOR", "KFLAGS", "BSTRIDE", "NK")  # fmt: skip
+_ED = ("DT", "LIMIT", "WINDOW", "VMIN")
+_ET = ("IP", "DP", "X", "QA", "RESET", "SPEED", "T", "PREV_BAD", "WS_NODES", "PLAN", "PAR", "BSEC", "BSOS",
+       "BUNIT", "BSTATE", "BUNPRIMED", "SOFF", "SOS", "ZUNIT", "ZI", "UNPRIMED", "PIDX", "PLEV",
+       *(f"KMAT{i}" for i in range(8)), "KXI", "KX", "KUP", "KHP", "ROWS", "SA_STATE", "RESET_AGE",
+       "START_AGE", "POOL_SRC", "PBUF", "PROW", "PSRC", "PGAP", "MEAS_IP", "MEAS_DP", "CLS_ON", "CLS_OFF",
+       "WSNUM", "F64", "I64", "U8", "EMIT_F", "EMIT_I")  # fmt: skip
+_T = {name: i for i, name in enumerate(_ET)}
+_T_KXI, _T_SA, _T_PBUF, _T_PREV, _T_AGE = _T["KXI"], _T["SA_STATE"], _T["PBUF"], _T["PREV_BAD"], _T["RESET_AGE"]
+_T_CLS = _T["CLS_ON"]
+
+
+class _FusedBlock:
+    """The compiled estimator's block as one call of ``ae_estimator_block``: the stage kernels of the
+    step-by-step compiled path (masks, conditioning, Kalman, moments, pooling, measure, classify) in
+    the same order on the same numbers, so the same bits, without the Python between them.
+
+    Built once per estimator where every stage is compiled and all wheelsets are one constant-gain
+    group with a finite divergence limit (:meth:`build`, else None). It owns its input, scratch and
+    output buffers (grown to the longest block seen, up to ``VehicleEstimator.FUSED_MAX`` ticks) and one
+    table of every address the kernel needs; a call copies the block's arrays into the input buffers
+    (one ``concatenate`` for the nodes' samples, one for their quality), refreshes the few table entries
+    whose arrays a stage may have replaced (checked by identity), calls the kernel and turns its rows
+    into estimates. A block the kernel hands back (a restart inside it, a divergence, a tick time that
+    is not finite) carries on in the step-by-step code from the point the kernel reached."""
+
+    def __init__(self, est: VehicleEstimator, kept: tuple) -> None:
+        kg, acc = est._kg_all
+        cond, sa, cl = est.conditioner, est._sa, est.classifier
+        I64, F64 = kernels.I64, kernels.F64
+        self.fn = kernels.function("ae_estimator_block", [I64] * 6 + [F64])
+        self._sizes_fn = kernels.function("ae_estimator_sizes", [I64, F64, F64, F64])
+        counts, sizes = np.zeros(3, dtype=np.int64), np.zeros(5, dtype=np.int64)
+        self._sizes_fn(0, None, counts.ctypes.data, sizes.ctypes.data)
+        if tuple(counts.tolist()) != (len(_EP), len(_ED), len(_ET)):
+            raise kernels.KernelsUnavailableError(
+                f"ae_estimator_block's tables have {counts.tolist()} entries, this code "
+                f"{[len(_EP), len(_ED), len(_ET)]} (rebuild: pip install -e .)"
+            )
+        self.k = len(est.node_names)
+        self.w = len(est.wheelsets)
+        self.names = list(est.node_names)
+        ncol = NCOL if sa.fast is None else 2 * NCOL
+        ip = {
+            "K": self.k, "W": self.w, "NNODES": len(cond.names), "NCOL": ncol, "NS": kg.n,
+            "NM": kg.Gt.shape[1], "NP": kg.Dt.shape[2], "IF": I_F, "IM": I_M, "STRIDE": est.stride,
+            "S": len(est._pool_sources), "P": len(est._k_prow), "SMAX": est._k_psrc.shape[1],
+            "KEEP": est._pool_keep, "MISSING": int(Quality.MISSING), "HELD": int(Quality.HELD),
+            "RESET": int(Quality.RESET), "WARMUP": int(Quality.WARMUP), "FLOOR": int(kept[3]),
+            "KFLAGS": 2 if kg._kernel.complex_v else 0, "BSTRIDE": cond._p_blend[4], "NK": cond._p_bank[0],
+        }  # fmt: skip
+        self.ncol = ncol
+        self.pooled = ip["S"] > 0  # a pooling history to append to
+        self.ip = np.array([ip[k] for k in _EP], dtype=np.int64)
+        dp = {"DT": est.dt, "LIMIT": est.cfg.estimator.divergence_limit, "WINDOW": float(est.window_len),
+              "VMIN": est._v_min}  # fmt: skip
+        self.dp = np.array([dp[k] for k in _ED], dtype=np.float64)
+        self.wsnum = np.array(est.wheelsets, dtype=np.int64)
+        tab = np.zeros(len(_ET), dtype=np.int64)
+        ptr = kernels.ptr
+        _, _, _, pplan = cond._axes_args(np.zeros((self.k, 1, 6)), self.names)
+        pidx, _ = cond._pairs_args(est._pair_list)
+        bl, bank = cond._p_blend, cond._p_bank
+        fixed = {
+            "IP": ptr(self.ip, np.int64), "DP": ptr(self.dp), "WS_NODES": est._k_ws_nodes_p,
+            "PLAN": pplan[0], "PAR": pplan[1], "BSEC": bl[0], "BSOS": bl[1], "BUNIT": bl[2], "BSTATE": bl[3],
+            "BUNPRIMED": bl[5], "SOFF": bank[1], "SOS": bank[2], "ZUNIT": bank[3], "ZI": bank[4],
+            "UNPRIMED": bank[5], "PIDX": pidx[0], "PLEV": pidx[1], "ROWS": ptr(sa._every, np.int64),
+            "POOL_SRC": est._k_src_p, "PROW": est._k_static[0], "PSRC": est._k_static[1],
+            "PGAP": est._k_static[2], "MEAS_IP": ptr(cl._measure_par[0], np.int64),
+            "MEAS_DP": ptr(cl._measure_par[1]), "WSNUM": ptr(self.wsnum, np.int64),
+        }  # fmt: skip
+        for i, a in enumerate(kg._kernel.ptrs):
+            fixed[f"KMAT{i}"] = a
+        for key, a in fixed.items():
+            tab[_T[key]] = a
+        self.tab = tab
+        self.tab_p = ptr(tab, np.int64)
+        self.cap = 0
+        self._views: dict[int, tuple] = {}
+        self._lfilter: dict[int, int] = {}
+        self._tracked: tuple = ()
+        self._kept = None
+        self._grow(32)
+
+    @classmethod
+    def build(cls, est: VehicleEstimator) -> _FusedBlock | None:
+        """The fused block of ``est``, or None where its configuration or stages are outside it."""
+        if est._kg_all is None:
+            return None
+        kg, acc = est._kg_all
+        cond, sa, cl = est.conditioner, est._sa, est.classifier
+        if kg._kernel is None or not (cond.compiled and sa.compiled and cl.compiled):
+            return None
+        kept = cl._classify_tables()
+        if kept is None or kg.Gt.shape[1] != 4 or kg.Dt.shape[2] != (5 if acc else 4):
+            return None
+        return cls(est, kept)
+
+    def _grow(self, n: int) -> None:
+        """Buffers for blocks of up to ``n`` ticks (their addresses into the table)."""
+        cap = max(n, 2 * self.cap)
+        counts, sizes = np.zeros(3, dtype=np.int64), np.zeros(5, dtype=np.int64)
+        self._sizes_fn(cap, self.ip.ctypes.data, counts.ctypes.data, sizes.ctypes.data)
+        nf, ni, nu, nef, nei = sizes.tolist()
+        k = self.k
+        self.x = np.empty(k * cap * 6)
+        self.qa = np.empty(k * cap, dtype=np.int64)
+        self.reset = np.zeros(cap, dtype=bool)
+        self.speed = np.empty(cap)
+        self.t = np.empty(cap)
+        self.f64, self.i64, self.u8 = np.empty(nf), np.empty(ni, dtype=np.int64), np.zeros(nu, dtype=bool)
+        self.ef, self.ei = np.empty(nef), np.empty(nei, dtype=np.int64)
+        for key, a in (("X", self.x), ("QA", self.qa), ("RESET", self.reset), ("SPEED", self.speed),
+                       ("T", self.t), ("F64", self.f64), ("I64", self.i64), ("U8", self.u8),
+                       ("EMIT_F", self.ef), ("EMIT_I", self.ei)):  # fmt: skip
+            self.tab[_T[key]] = a.ctypes.data
+        self.cap = cap
+        self._views.clear()
+
+    def _views_of(self, n: int) -> tuple:
+        """The input buffers' views for an n-tick block: samples (K n, 6), quality, reset, speed, t."""
+        v = self._views.get(n)
+        if v is None:
+            k = self.k
+            v = (self.x[: k * n * 6].reshape(k * n, 6), self.qa[: k * n], self.reset[:n], self.speed[:n],
+                 self.t[:n])  # fmt: skip
+            if len(self._views) > 64:
+                self._views.clear()
+            self._views[n] = v
+        return v
+
+    def _refresh(self, est: VehicleEstimator) -> bool:
+        """The table entries of arrays a stage may have replaced since the last call; False where the
+        classifier's tables are no longer ones the kernel takes."""
+        tab = self.tab
+        kg = est._kg_all[0]
+        ker = kg._kernel
+        if not ker.holds(kg.xi, kg.x, kg.u_prev, kg.has_prev):
+            tab[_T_KXI : _T_KXI + 4] = kg.kernel_state()
+        tracked = self._tracked
+        if not (tracked and tracked[0] is est._node_bad_rows and tracked[1] is est._reset_age
+                and tracked[2] is est._start_age):  # fmt: skip
+            tab[_T_PREV] = kernels.ptr(est._node_bad_rows, np.bool_)
+            tab[_T_AGE] = kernels.ptr(est._reset_age)
+            tab[_T_AGE + 1] = kernels.ptr(est._start_age, np.int64)
+            self._tracked = (est._node_bad_rows, est._reset_age, est._start_age)
+        tab[_T_SA] = est._sa._state_table()
+        kept = est.classifier._classify_tables()
+        if kept is not self._kept:
+            if kept is None or bool(kept[3]) != bool(self.ip[_EP.index("FLOOR")]):
+                return False
+            tab[_T_CLS], tab[_T_CLS + 1] = kept[1], kept[2]
+            self._kept = kept
+        return True
+
+    def process(self, est: VehicleEstimator, block: AlignedBlock, n: int) -> list[AdhesionEstimate]:
+        """:meth:`VehicleEstimator._process_stacked` of ``block`` (n >= 1 ticks, no series)."""
+        data, quality = block.data, block.quality
+        try:
+            xs = [data[k] for k in self.names]
+            qs = [quality[k] for k in self.names]
+        except KeyError:  # an absent box: the step-by-step path fills it in
+            return est._process_stacked(block, n)
+        if not self._refresh(est):
+            return est._process_stacked(block, n)
+        if n > self.cap:
+            self._grow(n)
+        x2, qa, reset, speed, t = self._views_of(n)
+        np.concatenate(xs, out=x2)
+        np.concatenate(qs, out=qa, casting="unsafe")  # the reference's astype(int64)
+        has_reset = block.reset.shape[0] == n
+        if has_reset:
+            np.copyto(reset, block.reset, casting="unsafe")
+        if block.speed.shape[0] == n:
+            np.copyto(speed, block.speed, casting="unsafe")
+        else:
+            speed.fill(np.nan)
+        np.copyto(t, block.t, casting="unsafe")
+        pooled = self.pooled
+        p0 = est._pool_reserve(n, self.ncol) if pooled else 0
+        cap = est._pbuf.shape[1] if pooled else 0
+        self.tab[_T_PBUF] = est._pbuf_p if pooled else 0
+        lf = self._lfilter.get(n)
+        if lf is None:
+            lf = self._lfilter[n] = int(first_order_lfilter(n, StackedConstantGain.LOOP_MAX))
+        cond = est.conditioner
+        cond._last_f = None
+        m = self.fn(n, p0, cap, lf, cond._fma_sum[n > 1], int(has_reset), self.tab_p)
+        if m > 0:
+            mw = m * self.w
+            fl = self.ef[: 9 * mw].reshape(mw, 9).tolist()
+            il = self.ei[: 3 * mw].reshape(mw, 3).tolist()
+            codes = CLASS_CODES
+            return [
+                AdhesionEstimate(f[0], g[0], f[1], f[2], f[3], f[4], f[5], f[6], codes[g[1]], f[7], g[2], f[8])
+                for f, g in zip(fl, il, strict=True)
+            ]
+        if m == 0:
+            return []
+        if pooled:
+            est._pend = p0  # the step-by-step code reserves the same rows again
+        if m == -3:  # a tick time that is not finite: nothing was done
+            return est._process_stacked(block, n)
+        k, w, wn = self.k, self.w, self.w * n
+        masks = self.u8[: 3 * k * n + 3 * wn]
+        restart = masks[2 * k * n : 3 * k * n].reshape(k, n)
+        wsm = masks[3 * k * n :].reshape(3, w, n)
+        x3 = self.x[: k * n * 6].reshape(k, n, 6)
+        if m == -1:  # a restart inside the block: on from the masks
+            return est._process_stacked(block, n, masks=(x3, restart, wsm.copy()))
+        if m == -2:  # a divergence: on from the conditioned signals, the Kalman state as before
+            sig = Conditioner._signals_from(self.f64[: 10 * wn].copy(), w, n)
+            parts = est._run_stacked_general(sig, est._speed(block, n), w, n)
+            return est._finish_stacked(block, n, np.asarray(block.t, dtype=float), parts, wsm.copy())
+        raise RuntimeError(f"ae_estimator_block returned {m}")
 
 
 def block_from_streams(
