@@ -1356,16 +1356,16 @@ class _FusedBlock:
         classifier's tables are no longer ones the kernel takes."""
         tab = self.tab
         kg = est._kg_all[0]
-        ker = kg._kernel
-        if not ker.holds(kg.xi, kg.x, kg.u_prev, kg.has_prev):
-            tab[_T_KXI : _T_KXI + 4] = kg.kernel_state()
         tracked = self._tracked
         if not (tracked and tracked[0] is est._node_bad_rows and tracked[1] is est._reset_age
-                and tracked[2] is est._start_age):  # fmt: skip
+                and tracked[2] is est._start_age and tracked[3] is kg.xi and tracked[4] is kg.x
+                and tracked[5] is kg.u_prev and tracked[6] is kg.has_prev):  # fmt: skip
+            tab[_T_KXI : _T_KXI + 4] = kg.kernel_state()  # (made C-contiguous arrays of their dtype)
             tab[_T_PREV] = kernels.ptr(est._node_bad_rows, np.bool_)
             tab[_T_AGE] = kernels.ptr(est._reset_age)
             tab[_T_AGE + 1] = kernels.ptr(est._start_age, np.int64)
-            self._tracked = (est._node_bad_rows, est._reset_age, est._start_age)
+            self._tracked = (est._node_bad_rows, est._reset_age, est._start_age, kg.xi, kg.x, kg.u_prev,
+                             kg.has_prev)  # fmt: skip
         tab[_T_SA] = est._sa._state_table()
         kept = est.classifier._classify_tables()
         if kept is not self._kept:
