@@ -642,7 +642,9 @@ class VehicleEstimator:
         }
 
     # --- the stacked path: all wheelsets at once ------------------------------------------------
-    def _process_stacked(self, block: AlignedBlock, n: int, masks: tuple | None = None) -> list[AdhesionEstimate]:
+    def _process_stacked(
+        self, block: AlignedBlock, n: int, masks: tuple | None = None
+    ) -> list[AdhesionEstimate]:
         """All wheelsets at once: one conditioning call per segment, one stacked constant-gain run, one
         band-pass and window update over all wheelsets' columns, one pooling, one classifier call.
 
@@ -1227,8 +1229,8 @@ _ET = ("IP", "DP", "X", "QA", "RESET", "SPEED", "T", "PREV_BAD", "WS_NODES", "PL
        "START_AGE", "POOL_SRC", "PBUF", "PROW", "PSRC", "PGAP", "MEAS_IP", "MEAS_DP", "CLS_ON", "CLS_OFF",
        "WSNUM", "F64", "I64", "U8", "EMIT_F", "EMIT_I")  # fmt: skip
 _T = {name: i for i, name in enumerate(_ET)}
-_T_KXI, _T_SA, _T_PBUF, _T_PREV, _T_AGE = _T["KXI"], _T["SA_STATE"], _T["PBUF"], _T["PREV_BAD"], _T["RESET_AGE"]
-_T_CLS = _T["CLS_ON"]
+_T_KXI, _T_SA, _T_PBUF, _T_CLS = _T["KXI"], _T["SA_STATE"], _T["PBUF"], _T["CLS_ON"]
+_T_PREV, _T_AGE = _T["PREV_BAD"], _T["RESET_AGE"]
 
 
 class _FusedBlock:
@@ -1298,6 +1300,7 @@ class _FusedBlock:
         self.tab = tab
         self.tab_p = ptr(tab, np.int64)
         self.cap = 0
+        self.max_ticks = est.FUSED_MAX
         self._views: dict[int, tuple] = {}
         self._lfilter: dict[int, int] = {}
         self._tracked: tuple = ()
@@ -1320,7 +1323,7 @@ class _FusedBlock:
 
     def _grow(self, n: int) -> None:
         """Buffers for blocks of up to ``n`` ticks (their addresses into the table)."""
-        cap = max(n, 2 * self.cap)
+        cap = max(n, min(2 * self.cap, self.max_ticks))
         counts, sizes = np.zeros(3, dtype=np.int64), np.zeros(5, dtype=np.int64)
         self._sizes_fn(cap, self.ip.ctypes.data, counts.ctypes.data, sizes.ctypes.data)
         nf, ni, nu, nef, nei = sizes.tolist()
@@ -1414,7 +1417,9 @@ class _FusedBlock:
             il = self.ei[: 3 * mw].reshape(mw, 3).tolist()
             codes = CLASS_CODES
             return [
-                AdhesionEstimate(f[0], g[0], f[1], f[2], f[3], f[4], f[5], f[6], codes[g[1]], f[7], g[2], f[8])
+                AdhesionEstimate(
+                    f[0], g[0], f[1], f[2], f[3], f[4], f[5], f[6], codes[g[1]], f[7], g[2], f[8]
+                )
                 for f, g in zip(fl, il, strict=True)
             ]
         if m == 0:
