@@ -39,7 +39,9 @@ per-tick values, so any split of the same ticks gives the same estimates (to flo
 
 from __future__ import annotations
 
+import dataclasses
 import logging
+import operator
 
 import numpy as np
 
@@ -1233,6 +1235,28 @@ _T_KXI, _T_SA, _T_PBUF, _T_CLS = _T["KXI"], _T["SA_STATE"], _T["PBUF"], _T["CLS_
 _T_PREV, _T_AGE = _T["PREV_BAD"], _T["RESET_AGE"]
 
 
+_ESTIMATE_FIELDS = ("t", "wheelset", "lateral_force", "yaw_moment", "lateral_force_rms", "yaw_moment_rms",
+                    "measure", "mu", "adhesion_class", "confidence", "quality", "speed")  # fmt: skip
+
+
+def _direct_estimates_ok() -> bool:
+    """Whether an AdhesionEstimate whose ``__dict__`` is filled in is the one its ``__init__`` makes: a
+    frozen dataclass with these fields in this order, no ``__post_init__``, no slots (checked on a
+    probe: equal, same hash, same ``__dict__``)."""
+    cls = AdhesionEstimate
+    names = tuple(f.name for f in dataclasses.fields(cls))
+    if names != _ESTIMATE_FIELDS or hasattr(cls, "__post_init__") or hasattr(cls, "__slots__"):
+        return False
+    values = (1.5, 2, -3.0, 4.0, 5.0, 6.0, 7.0, float("nan"), CLASS_CODES[1], 0.5, 9, 10.0)
+    made = cls(*values)
+    direct = object.__new__(cls)
+    direct.__dict__.update(zip(names, values, strict=True))
+    return made == direct and hash(made) == hash(direct) and vars(made) == vars(direct)
+
+
+_DIRECT_ESTIMATES = _direct_estimates_ok()
+
+
 class _FusedBlock:
     """The compiled estimator's block as one call of ``ae_estimator_block``: the stage kernels of the
     step-by-step compiled path (masks, conditioning, Kalman, moments, pooling, measure, classify) in
@@ -1263,6 +1287,9 @@ class _FusedBlock:
         self.k = len(est.node_names)
         self.w = len(est.wheelsets)
         self.names = list(est.node_names)
+        # the nodes' entries of a block's dict, in node order, as a tuple (one call)
+        of_nodes = operator.itemgetter(*self.names)
+        self._of_nodes = of_nodes if len(self.names) > 1 else (lambda d: (of_nodes(d),))
         ncol = NCOL if sa.fast is None else 2 * NCOL
         ip = {
             "K": self.k, "W": self.w, "NNODES": len(cond.names), "NCOL": ncol, "NS": kg.n,
@@ -1378,12 +1405,40 @@ class _FusedBlock:
             self._kept = kept
         return True
 
+    def _estimates(self, rows: int) -> list[AdhesionEstimate]:
+        """The kernel's first ``rows`` estimate rows as AdhesionEstimates (Python floats and ints as
+        ``tolist`` gives them, as the step-by-step path builds them). Where AdhesionEstimate is the
+        plain frozen dataclass (:data:`_DIRECT_ESTIMATES`), each is made as its ``__init__`` makes it,
+        its fields set in its ``__dict__``, without ``__init__``'s one ``object.__setattr__`` per field."""
+        fl = self.ef[: 9 * rows].tolist()
+        il = self.ei[: 3 * rows].tolist()
+        codes = CLASS_CODES
+        out = []
+        if _DIRECT_ESTIMATES:
+            new, cls = object.__new__, AdhesionEstimate
+            for r in range(rows):
+                a, b = 9 * r, 3 * r
+                e = new(cls)
+                e.__dict__.update(
+                    t=fl[a], wheelset=il[b], lateral_force=fl[a + 1], yaw_moment=fl[a + 2],
+                    lateral_force_rms=fl[a + 3], yaw_moment_rms=fl[a + 4], measure=fl[a + 5], mu=fl[a + 6],
+                    adhesion_class=codes[il[b + 1]], confidence=fl[a + 7], quality=il[b + 2], speed=fl[a + 8],
+                )  # fmt: skip
+                out.append(e)
+            return out
+        for r in range(rows):
+            a, b = 9 * r, 3 * r
+            out.append(
+                AdhesionEstimate(
+                    fl[a], il[b], *fl[a + 1 : a + 7], codes[il[b + 1]], fl[a + 7], il[b + 2], fl[a + 8]
+                )
+            )
+        return out
+
     def process(self, est: VehicleEstimator, block: AlignedBlock, n: int) -> list[AdhesionEstimate]:
         """:meth:`VehicleEstimator._process_stacked` of ``block`` (n >= 1 ticks, no series)."""
-        data, quality = block.data, block.quality
         try:
-            xs = [data[k] for k in self.names]
-            qs = [quality[k] for k in self.names]
+            xs, qs = self._of_nodes(block.data), self._of_nodes(block.quality)
         except KeyError:  # an absent box: the step-by-step path fills it in
             return est._process_stacked(block, n)
         if not self._refresh(est):
@@ -1412,16 +1467,7 @@ class _FusedBlock:
         cond._last_f = None
         m = self.fn(n, p0, cap, lf, cond._fma_sum[n > 1], int(has_reset), self.tab_p)
         if m > 0:
-            mw = m * self.w
-            fl = self.ef[: 9 * mw].reshape(mw, 9).tolist()
-            il = self.ei[: 3 * mw].reshape(mw, 3).tolist()
-            codes = CLASS_CODES
-            return [
-                AdhesionEstimate(
-                    f[0], g[0], f[1], f[2], f[3], f[4], f[5], f[6], codes[g[1]], f[7], g[2], f[8]
-                )
-                for f, g in zip(fl, il, strict=True)
-            ]
+            return self._estimates(m * self.w)
         if m == 0:
             return []
         if pooled:

@@ -110,8 +110,8 @@ enum {
 #define MOM_NCOL 7 /* edge/assess/adhesion.py NCOL */
 #define AT(T, tab, i) ((T *)(intptr_t)(tab)[i])
 
-/* the scratch of one block of n ticks, carved from the three buffers in this order (NULL bases:
- * only the lengths) */
+/* the scratch of one block of n ticks with m output ticks, carved from the three buffers in this
+ * order (NULL bases: only the lengths) */
 typedef struct {
     double *sig, *cscr, *xk, *z5, *ksave, *F, *M, *psi, *mom, *mm_s, *cnt_s, *spd_s, *mm_p, *cnt_p, *used,
         *xir, *meas, *spr, *mc;
@@ -120,9 +120,9 @@ typedef struct {
     int64_t nf, ni, nu;
 } layout_t;
 
-static void layout(int64_t n, const int64_t *ip, double *f, int64_t *i, uint8_t *u, layout_t *L) {
+static void layout(int64_t n, int64_t m, const int64_t *ip, double *f, int64_t *i, uint8_t *u, layout_t *L) {
     const int64_t K = ip[EP_K], W = ip[EP_W], ncol = ip[EP_NCOL], ns = ip[EP_NS], nm = ip[EP_NM];
-    const int64_t np_ = ip[EP_NP], ccol = 2 * ip[EP_NNODES], wn = W * n;
+    const int64_t np_ = ip[EP_NP], ccol = 2 * ip[EP_NNODES], wn = W * n, wm = W * m;
     int64_t of = 0, oi = 0, ou = 0;
 #define TAKE_F(name, len) (L->name = f ? f + of : NULL, of += (len))
 #define TAKE_I(name, len) (L->name = i ? i + oi : NULL, oi += (len))
@@ -136,28 +136,28 @@ static void layout(int64_t n, const int64_t *ip, double *f, int64_t *i, uint8_t 
     TAKE_F(M, wn);
     TAKE_F(psi, wn);
     TAKE_F(mom, wn * (3 + ncol) + n * (MOM_NCOL + 2));
-    TAKE_F(mm_s, wn * ncol);
-    TAKE_F(cnt_s, wn);
-    TAKE_F(spd_s, n);
-    TAKE_F(mm_p, wn * ncol);
-    TAKE_F(cnt_p, wn);
-    TAKE_F(used, wn);
-    TAKE_F(xir, wn);
-    TAKE_F(meas, wn);
-    TAKE_F(spr, wn);
-    TAKE_F(mc, 2 * wn);
+    TAKE_F(mm_s, wm * ncol); /* the output ticks' values */
+    TAKE_F(cnt_s, wm);
+    TAKE_F(spd_s, m);
+    TAKE_F(mm_p, wm * ncol);
+    TAKE_F(cnt_p, wm);
+    TAKE_F(used, wm);
+    TAKE_F(xir, wm);
+    TAKE_F(meas, wm);
+    TAKE_F(spr, wm);
+    TAKE_F(mc, 2 * wm);
+    TAKE_I(idx, n); /* first: filled before m is known */
     TAKE_I(miout, wn + W);
-    TAKE_I(idx, n);
-    TAKE_I(q_s, wn);
-    TAKE_I(at, n);
-    TAKE_I(q_out, wn);
+    TAKE_I(q_s, wm);
+    TAKE_I(at, m);
+    TAKE_I(q_out, wm);
     TAKE_U(bad, K * n);
     TAKE_U(held, K * n);
     TAKE_U(rst, K * n);
     TAKE_U(wsm, 3 * wn);
     TAKE_U(hp_save, W);
-    TAKE_U(badw_s, wn);
-    TAKE_U(cls, wn);
+    TAKE_U(badw_s, wm);
+    TAKE_U(cls, wm);
 #undef TAKE_F
 #undef TAKE_I
 #undef TAKE_U
@@ -175,7 +175,7 @@ int ae_estimator_sizes(int64_t n, const int64_t *ip, int64_t *counts, int64_t *s
     counts[2] = ET_COUNT;
     if (ip == NULL || n < 0) return 0;
     layout_t L;
-    layout(n, ip, NULL, NULL, NULL, &L);
+    layout(n, n, ip, NULL, NULL, NULL, &L);
     sizes[0] = L.nf;
     sizes[1] = L.ni;
     sizes[2] = L.nu;
@@ -212,16 +212,16 @@ int ae_estimator_block(int64_t n, int64_t p0, int64_t cap, int64_t lfilter, int6
     const double *t = AT(const double, tab, ET_T);
     int rc;
     if (n < 1 || stride < 1) return -10;
-    layout_t L;
-    layout(n, ip, AT(double, tab, ET_F64), AT(int64_t, tab, ET_I64), AT(uint8_t, tab, ET_U8), &L);
 
     /* the output instants: rint(t / dt) cast to int64, a multiple of the stride */
-    int64_t m = 0;
+    int64_t *idx = AT(int64_t, tab, ET_I64), m = 0;
     for (int64_t k = 0; k < n; k++) {
         const double r = rint(t[k] / dt);
         if (!(fabs(r) < 9.2e18)) return -3; /* NaN, inf or beyond int64: numpy's cast is undefined */
-        if ((int64_t)r % stride == 0) L.idx[m++] = k;
+        if ((int64_t)r % stride == 0) idx[m++] = k;
     }
+    layout_t L; /* the output ticks' arrays sized for the m of this block */
+    layout(n, m, ip, AT(double, tab, ET_F64), idx, AT(uint8_t, tab, ET_U8), &L);
 
     /* the input masks */
     double *x = AT(double, tab, ET_X);
