@@ -356,3 +356,20 @@ def test_fused_block_against_the_numpy_reference(cfg, sim_run, compiled, monkeyp
         else:
             assert _close(a, b, RTOL_STATES if f in STATES else RTOL), f
     assert [e.adhesion_class for e in out_ref] == [e.adhesion_class for e in out_new]
+
+
+def test_estimates_made_either_way_are_the_same(cfg, sim_run, compiled, monkeypatch):
+    """The estimates from the kernel's rows: filled in directly (AdhesionEstimate is the plain frozen
+    dataclass) or through its constructor, the same objects."""
+    import edge.estimate.vehicle as vehicle
+
+    assert vehicle._direct_estimates_ok() and vehicle._DIRECT_ESTIMATES
+    blk = _block(cfg, sim_run, faults=False)
+    blocks = _split(blk, _cuts(len(blk), 18, sizes=(10, 37)))
+    _, _, _, direct, _ = _pair(cfg, blocks)
+    monkeypatch.setattr(vehicle, "_DIRECT_ESTIMATES", False)
+    _, _, ref, made, _ = _pair(cfg, blocks)
+    _identical(ref, made)
+    _identical(made, direct)
+    assert made == direct and [hash(e) for e in made] == [hash(e) for e in direct]
+    assert [vars(e) for e in made] == [vars(e) for e in direct]
