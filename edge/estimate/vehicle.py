@@ -33,6 +33,10 @@ Kalman estimates in the conditioning band W (compare with truth passed through
 ``mu``, ``confidence``, ``quality``, ``creepage`` (xi_y), ``creepage_rms`` (the windowed band-limited
 creepage RMS behind the measure, pooled like it), ``yaw_accel``, ``speed``.
 
+Compiled path: with every stage compiled, a block of up to ``FUSED_MAX`` ticks is one C call
+(``ae_estimator_block``, edge/kernels/src/estimator.c, :class:`_FusedBlock`) that calls the stage kernels
+of the step-by-step compiled path in the same order, the same bits (docs/kernels-vehicle.md).
+
 Chunk invariance: every filter carries its state across calls and the decisions above depend only on
 per-tick values, so any split of the same ticks gives the same estimates (to floating-point rounding).
 """
