@@ -1333,7 +1333,6 @@ class _FusedBlock:
         self.cap = 0
         self.max_ticks = est.FUSED_MAX
         self._views: dict[int, tuple] = {}
-        self._lfilter: dict[int, int] = {}
         self._tracked: tuple = ()
         self._kept = None
         self._grow(32)
@@ -1373,13 +1372,15 @@ class _FusedBlock:
         self.cap = cap
         self._views.clear()
 
-    def _views_of(self, n: int) -> tuple:
-        """The input buffers' views for an n-tick block: samples (K n, 6), quality, reset, speed, t."""
+    def _views_of(self, n: int, est: VehicleEstimator) -> tuple:
+        """For an n-tick block: the input buffers' views (samples (K n, 6), quality, reset, speed, t),
+        the Kalman recursion's form and the rotations' summation order for n ticks."""
         v = self._views.get(n)
         if v is None:
             k = self.k
+            lf = int(first_order_lfilter(n, StackedConstantGain.LOOP_MAX))
             v = (self.x[: k * n * 6].reshape(k * n, 6), self.qa[: k * n], self.reset[:n], self.speed[:n],
-                 self.t[:n])  # fmt: skip
+                 self.t[:n], lf, int(est.conditioner._fma_sum[n > 1]))  # fmt: skip
             if len(self._views) > 64:
                 self._views.clear()
             self._views[n] = v
@@ -1449,7 +1450,7 @@ class _FusedBlock:
             return est._process_stacked(block, n)
         if n > self.cap:
             self._grow(n)
-        x2, qa, reset, speed, t = self._views_of(n)
+        x2, qa, reset, speed, t, lf, fma = self._views_of(n, est)
         np.concatenate(xs, out=x2)
         np.concatenate(qs, out=qa, casting="unsafe")  # the reference's astype(int64)
         has_reset = block.reset.shape[0] == n
@@ -1464,12 +1465,8 @@ class _FusedBlock:
         p0 = est._pool_reserve(n, self.ncol) if pooled else 0
         cap = est._pbuf.shape[1] if pooled else 0
         self.tab[_T_PBUF] = est._pbuf_p if pooled else 0
-        lf = self._lfilter.get(n)
-        if lf is None:
-            lf = self._lfilter[n] = int(first_order_lfilter(n, StackedConstantGain.LOOP_MAX))
-        cond = est.conditioner
-        cond._last_f = None
-        m = self.fn(n, p0, cap, lf, cond._fma_sum[n > 1], int(has_reset), self.tab_p)
+        est.conditioner._last_f = None  # as signals_stacked leaves it
+        m = self.fn(n, p0, cap, lf, fma, int(has_reset), self.tab_p)
         if m > 0:
             return self._estimates(m * self.w)
         if m == 0:
