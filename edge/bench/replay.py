@@ -14,8 +14,10 @@ Figures depend on what else runs on the machine: both wall and CPU time are prin
 ``python -m edge.bench.replay stages LOG`` prints the CPU seconds of each stage of the streaming
 replay of ``LOG`` (config, set-up, read, decode, align, estimator, CSV) in this process;
 ``calls LOG [120,400,2000]`` the CPU per call of each stage when the chunked path gets that many
-frames at a time; ``break-even LOG [10,17,34]`` frame-by-frame against vectorised ``feed_batch`` for
-those ``align.block_ticks``.
+frames at a time; ``cold LOG [325] [0.02]`` the same for the live consumer's column batches of that
+size with the thread asleep that long between calls (as between blocks on the live path);
+``break-even LOG [10,17,34]`` frame-by-frame against vectorised ``feed_batch`` for those
+``align.block_ticks``.
 """
 
 from __future__ import annotations
@@ -198,6 +200,49 @@ def call_costs(path: str | Path, sizes: list[int], frames: int = 48_000) -> dict
     return out
 
 
+def cold_calls(
+    path: str | Path, size: int, pause: float, frames: int = 96_000, warm: int = 20
+) -> dict[str, float]:
+    """CPU ms per call of each stage of the live consumer (the reader's column batches of ``size``
+    frames -> arrays, decode, align, estimator) over the first ``frames`` frames of ``path``, with the
+    thread asleep ``pause`` s between calls as the live consumer is between blocks (its caches and
+    branch predictors then start cold: on a small VM a 20 ms pause doubles the cost of a call);
+    the first ``warm`` calls are not counted. ``pause`` 0: back-to-back calls."""
+    from edge.align import ChunkAligner
+    from edge.decode.batch import BatchDecoder, LogChunks, arrays_from_columns
+    from edge.pipeline import make_estimator
+    from edge.sources.bus import FrameColumns
+
+    cfg = load_config()
+    fa = next(iter(LogChunks(path, frames)))
+    msgs = [fa.message(i) for i in range(len(fa))]
+    cols = [FrameColumns.of(msgs[i : i + size]) for i in range(0, len(msgs), size)]
+    dec, al, est = BatchDecoder(cfg), ChunkAligner(cfg), make_estimator(cfg)
+    tt = time.thread_time
+    tot = dict.fromkeys(("arrays", "decode", "align", "estimator"), 0.0)
+    calls = 0
+    for k, c in enumerate(cols):
+        a = tt()
+        part = arrays_from_columns(c.timestamp, c.arbitration_id, c.flags, c.data)
+        b = tt()
+        items = dec.decode(part)
+        d0 = tt()
+        blocks = al.push(items.ts, items.node_idx, items.values, items.speed)
+        d1 = tt()
+        for blk in blocks:
+            est.process(blk)
+        e = tt()
+        if k >= warm:
+            for key, v in zip(tot, (b - a, d0 - b, d1 - d0, e - d1), strict=True):
+                tot[key] += v
+            calls += 1
+        if pause:
+            time.sleep(pause)
+    out = {f"{k}_ms_per_call": round(1e3 * v / max(calls, 1), 3) for k, v in tot.items()}
+    out["us_per_frame"] = round(1e6 * sum(tot.values()) / max(calls * size, 1), 2)
+    return out
+
+
 def break_even(path: str | Path, block_ticks: list[int], batch: int = 9, frames: int = 36_000) -> dict:
     """CPU us per frame of ``Pipeline.feed_batch`` fed ``batch`` frames at a time, frame by frame
     (``vector_min_frames`` huge) and vectorised per block (0), for several ``align.block_ticks``:
@@ -294,7 +339,7 @@ def bench_replay(path: Path, cfg: EdgeConfig, duration: float) -> dict[str, Any]
 def main() -> dict:
     import sys
 
-    if len(sys.argv) > 2 and sys.argv[1] in ("stages", "calls", "break-even"):
+    if len(sys.argv) > 2 and sys.argv[1] in ("stages", "calls", "cold", "break-even"):
         logging.disable(logging.WARNING)
         load0 = os.getloadavg()[0]
         if sys.argv[1] == "stages":  # python -m edge.bench.replay stages LOG
@@ -302,6 +347,12 @@ def main() -> dict:
             print(f"streaming replay of {sys.argv[2]}, CPU s per stage (load {load0:.2f}): "
                   + ", ".join(f"{k} {v:.2f}" for k, v in st.items()) + f"; sum {sum(st.values()):.2f}")
             return st
+        if sys.argv[1] == "cold":  # python -m edge.bench.replay cold LOG [SIZE] [PAUSE]
+            size = int(sys.argv[3]) if len(sys.argv) > 3 else 325
+            pause = float(sys.argv[4]) if len(sys.argv) > 4 else 0.02
+            res = cold_calls(sys.argv[2], size, pause)
+            print(f"cold {size} frames per call, {pause:g} s between calls: {res} (load {load0:.2f})")
+            return res
         if sys.argv[1] == "calls":  # python -m edge.bench.replay calls LOG [SIZES]
             sizes = [int(x) for x in (sys.argv[3] if len(sys.argv) > 3 else "120,400,2000").split(",")]
             res = call_costs(sys.argv[2], sizes)
