@@ -164,6 +164,25 @@ def stages(path: str | Path, cfg: EdgeConfig | None = None) -> dict[str, float]:
     return {k: round(v, 3) for k, v in out.items()}
 
 
+STAGES = ("arrays", "decode", "align", "estimator")
+
+
+def _stage_times(arrays: Any, dec: Any, al: Any, est: Any) -> tuple[float, float, float, float]:
+    """CPU s of this thread for each of :data:`STAGES` on one call: ``arrays()`` makes the frame
+    arrays, then decode, align and the estimator on the blocks that became due."""
+    tt = time.thread_time
+    a = tt()
+    part = arrays()
+    b = tt()
+    items = dec.decode(part)
+    c = tt()
+    blocks = al.push(items.ts, items.node_idx, items.values, items.speed)
+    d = tt()
+    for blk in blocks:
+        est.process(blk)
+    return b - a, c - b, d - c, tt() - d
+
+
 def call_costs(path: str | Path, sizes: list[int], frames: int = 48_000) -> dict[int, dict[str, float]]:
     """CPU ms per call of each stage of the chunked path when it is handed ``size`` frames at a time
     (the first ``frames`` frames of ``path``): frame arrays, decode, align, estimator (per call that
@@ -175,24 +194,15 @@ def call_costs(path: str | Path, sizes: list[int], frames: int = 48_000) -> dict
     cfg = load_config()
     fa = next(iter(LogChunks(path, frames)))
     msgs = [fa.message(i) for i in range(len(fa))]
-    tt = time.thread_time
     out = {}
     for size in sizes:
         dec, al, est = BatchDecoder(cfg), ChunkAligner(cfg), make_estimator(cfg)
-        tot = dict.fromkeys(("arrays", "decode", "align", "estimator"), 0.0)
+        tot = dict.fromkeys(STAGES, 0.0)
         calls = 0
         for i in range(0, len(msgs), size):
-            a = tt()
-            part = arrays_from_messages(msgs[i : i + size])
-            b = tt()
-            items = dec.decode(part)
-            c = tt()
-            blocks = al.push(items.ts, items.node_idx, items.values, items.speed)
-            d = tt()
-            for blk in blocks:
-                est.process(blk)
-            e = tt()
-            for k, v in zip(tot, (b - a, c - b, d - c, e - d), strict=True):
+            part = msgs[i : i + size]
+            times = _stage_times(lambda p=part: arrays_from_messages(p), dec, al, est)
+            for k, v in zip(tot, times, strict=True):
                 tot[k] += v
             calls += 1
         out[size] = {f"{k}_ms_per_call": round(1e3 * v / calls, 2) for k, v in tot.items()}
@@ -218,22 +228,13 @@ def cold_calls(
     msgs = [fa.message(i) for i in range(len(fa))]
     cols = [FrameColumns.of(msgs[i : i + size]) for i in range(0, len(msgs), size)]
     dec, al, est = BatchDecoder(cfg), ChunkAligner(cfg), make_estimator(cfg)
-    tt = time.thread_time
-    tot = dict.fromkeys(("arrays", "decode", "align", "estimator"), 0.0)
+    tot = dict.fromkeys(STAGES, 0.0)
     calls = 0
     for k, c in enumerate(cols):
-        a = tt()
-        part = arrays_from_columns(c.timestamp, c.arbitration_id, c.flags, c.data)
-        b = tt()
-        items = dec.decode(part)
-        d0 = tt()
-        blocks = al.push(items.ts, items.node_idx, items.values, items.speed)
-        d1 = tt()
-        for blk in blocks:
-            est.process(blk)
-        e = tt()
+        times = _stage_times(lambda c=c: arrays_from_columns(c.timestamp, c.arbitration_id, c.flags, c.data),
+                             dec, al, est)  # fmt: skip
         if k >= warm:
-            for key, v in zip(tot, (b - a, d0 - b, d1 - d0, e - d1), strict=True):
+            for key, v in zip(tot, times, strict=True):
                 tot[key] += v
             calls += 1
         if pause:

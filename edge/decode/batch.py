@@ -1201,18 +1201,7 @@ class BatchDecoder:
         if pieces is None:
             return None
         if n_u:
-            uidx = unk[:n_u]
-            ukeys = fa.key[uidx]
-            unknown_order = []
-            for key in _distinct(ukeys).tolist():
-                sel = np.flatnonzero(ukeys == key)
-                unknown_order.append((int(uidx[sel[0]]), key, int(sel.shape[0])))
-            for _, key, cnt in sorted(unknown_order):
-                ref.totals["unknown_id"] += cnt
-                hid = f"0x{key & ~EXTENDED_FLAG:X}"
-                if hid in ref.unknown_ids or len(ref.unknown_ids) < 64:
-                    ref.unknown_ids[hid] = ref.unknown_ids.get(hid, 0) + cnt
-                ref._log("-", "unknown_id", f"unknown frame id {hid}")
+            self._count_unknown(fa, unk[:n_u])
         if n_r:
             pieces.append(self._decode_rare(fa, rare[:n_r]))
         return self._assemble(n, pieces)
