@@ -35,7 +35,8 @@ creepage RMS behind the measure, pooled like it), ``yaw_accel``, ``speed``.
 
 Compiled path: with every stage compiled, a block of up to ``FUSED_MAX`` ticks is one C call
 (``ae_estimator_block``, edge/kernels/src/estimator.c, :class:`_FusedBlock`) that calls the stage kernels
-of the step-by-step compiled path in the same order, the same bits (docs/kernels-vehicle.md).
+of the step-by-step compiled path in the same order, the same bits (docs/kernels-vehicle.md); a longer
+block (a replay's chunk) is such calls on ``FUSED_MAX``-tick pieces.
 
 Chunk invariance: every filter carries its state across calls and the decisions above depend only on
 per-tick values, so any split of the same ticks gives the same estimates (to floating-point rounding).
@@ -97,7 +98,7 @@ class VehicleEstimator:
     """Pure numerics: knows nothing of CAN or Zenoh."""
 
     POOL_ROWS = 1024  # ticks of pooling history appended before the kept rows are moved to the front
-    FUSED_MAX = 256  # ticks: longer blocks take the step-by-step calls (the fused path's buffers stay small)
+    FUSED_MAX = 256  # ticks per fused call: a longer block goes in pieces of this size (small buffers)
 
     def __init__(
         self,
@@ -377,8 +378,15 @@ class VehicleEstimator:
         if not self.stacked or "_assess" in self.__dict__:
             return self._process_per_wheelset(block, n)
         fz = self._fz
-        if fz is not None and self._compiled and n <= self.FUSED_MAX and not self.keep_series:
-            return fz.process(self, block, n)
+        if fz is not None and self._compiled and not self.keep_series:
+            if n <= self.FUSED_MAX:
+                return fz.process(self, block, n)
+            # a longer block (a replay's chunk): FUSED_MAX ticks at a time, the state carried from
+            # piece to piece as from block to block (how the ticks are split does not change them)
+            out: list[AdhesionEstimate] = []
+            for a in range(0, n, self.FUSED_MAX):
+                out.extend(self.process(_ticks(block, a, min(a + self.FUSED_MAX, n))))
+            return out
         return self._process_stacked(block, n)
 
     def _process_per_wheelset(self, block: AlignedBlock, n: int) -> list[AdhesionEstimate]:
@@ -1241,6 +1249,23 @@ _T_PREV, _T_AGE = _T["PREV_BAD"], _T["RESET_AGE"]
 
 _ESTIMATE_FIELDS = ("t", "wheelset", "lateral_force", "yaw_moment", "lateral_force_rms", "yaw_moment_rms",
                     "measure", "mu", "adhesion_class", "confidence", "quality", "speed")  # fmt: skip
+
+
+def _ticks(block: AlignedBlock, a: int, b: int) -> AlignedBlock:
+    """Ticks ``a`` to ``b`` of ``block`` (its per-tick arrays sliced; a speed or reset array of
+    another length, e.g. the empty default, is kept as it is)."""
+    n = len(block)
+
+    def cut(x: np.ndarray) -> np.ndarray:
+        return x[a:b] if x.shape[0] == n else x
+
+    return AlignedBlock(
+        t=block.t[a:b],
+        data={k: v[a:b] for k, v in block.data.items()},
+        quality={k: q[a:b] for k, q in block.quality.items()},
+        speed=cut(block.speed),
+        reset=cut(block.reset),
+    )
 
 
 def _direct_estimates_ok() -> bool:

@@ -131,8 +131,8 @@ def _state(est: VehicleEstimator) -> list[np.ndarray]:
         out += list(sa.fast.state())
     if kg is not None:
         out += [kg.xi, kg.x, kg.u_prev, kg.has_prev]
-    if est._pbuf is not None:
-        out.append(est._pbuf[:, : est._pend])
+    if est._pbuf is not None:  # the history rows a later block reads (where they sit may differ)
+        out.append(est._pbuf[:, max(0, est._pend - est._pool_keep) : est._pend])
     return out
 
 
@@ -221,10 +221,10 @@ def test_an_absent_box_and_long_blocks(cfg, sim_run, compiled):
     ref, new, out_ref, out_new, codes = _pair(cfg, blocks)
     _identical(out_ref, out_new)
     _same_state(ref, new)
-    # the blocks longer than FUSED_MAX and those without BG2 went step by step
-    fused = [j for j, b in enumerate(blocks) if 0 < len(b) <= longest and j not in (3, 4)]
-    assert len(codes) == len(fused) == 3
-    assert 40 <= new._fz.cap <= longest
+    # the blocks without BG2 went step by step; those longer than FUSED_MAX as FUSED_MAX-tick pieces
+    calls = [-(-len(b) // longest) for j, b in enumerate(blocks) if len(b) and j not in (3, 4)]
+    assert max(calls) > 1 and len(codes) == sum(calls)
+    assert new._fz.cap == longest
 
 
 def test_paths_alternate_call_by_call(cfg, sim_run, compiled):
