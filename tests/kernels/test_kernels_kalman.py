@@ -279,14 +279,15 @@ def test_single_and_stacked_kernels_give_the_same_bits(compiled, cfgs):
 
 
 def _estimator_inputs(cfg, scenario: str, seconds: float):
-    """The (u, z) blocks a VehicleEstimator hands its stacked filter over a simulated run."""
+    """The (u, z) blocks a VehicleEstimator hands its stacked filter over a simulated run (the
+    step-by-step calls, where the filter is called from Python)."""
     from edge.estimate.vehicle import VehicleEstimator, block_from_streams
     from edge.sim.run import simulate
     from edge.sim.scenario import load_scenario
 
     res = simulate(load_scenario(scenario, overrides={"duration": seconds}), cfg, frames=False)
     blk = block_from_streams(cfg, res.sensors, speed=res.scenario.speed)
-    est = VehicleEstimator(cfg)
+    est = VehicleEstimator(cfg, fused=False)
     seen: list[tuple[np.ndarray, np.ndarray]] = []
     for _, kg, _ in est._kgroups:
         if kg is not None:

@@ -140,13 +140,14 @@ def test_kernel_and_numpy_alternate_between_calls(cfg, sim_run, compiled):
 
 
 def test_history_growth_and_moves(cfg, sim_run, compiled):
-    # one long block (the history grows past POOL_ROWS), then 1-tick blocks (it moves to the front)
+    # one long block (the history grows past POOL_ROWS), then 1-tick blocks (it moves to the front);
+    # the step-by-step compiled calls (the fused call takes a long block in FUSED_MAX-tick pieces)
     blk = _faulty(cfg, sim_run)
     n = len(blk)
     cuts = [0, 1200, *range(1201, n), n]
     blocks = _split(blk, cuts)
     ref_est, ref = _run(cfg, blocks, compiled=False)
-    est, new = _run(cfg, blocks, compiled=True)
+    est, new = _run(cfg, blocks, compiled=True, fused=False)
     assert est._pbuf.shape[1] > est._pool_keep + VehicleEstimator.POOL_ROWS  # grown by the long block
     _same(ref, new)
 
