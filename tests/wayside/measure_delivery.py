@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import sqlite3
 import subprocess
 import sys
 import tempfile
@@ -40,6 +41,18 @@ def validation_cost() -> None:
         print(f"validate {name:<8} {len(payload):5d} B: {t / n * 1e6:7.1f} us/message")
 
 
+FLOOD_MESSAGES = 3000  # rejected messages sent before the SIGTERM
+
+
+def _stored_events(db: Path) -> int:
+    """Events the watcher has stored in its database so far (0 while it has none or no table yet)."""
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True) as c:
+            return int(c.execute("SELECT COUNT(*) FROM events").fetchone()[0])
+    except sqlite3.Error:
+        return 0
+
+
 def rss_kb(pid: int, field: str = "VmHWM:") -> int:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith(field):
@@ -63,10 +76,15 @@ def flood_and_sigterm() -> None:
     big = b"x" * 5_000_000
     for _ in range(20):
         peer.put(tv.EV_KEY, big, congestion_control=zenoh.CongestionControl.BLOCK)
-    time.sleep(2.0)
+    # a valid event after them: the watcher handles messages in order, so once it has stored this one
+    # it has handled the 20 large ones
+    peer.put(tv.EV_KEY, json.dumps(tv.event_doc()).encode(), congestion_control=zenoh.CongestionControl.BLOCK)
+    if not ws.wait_for(lambda: _stored_events(tmp / "w.sqlite") > 0, 60.0):
+        raise SystemExit("the watcher did not store the marker event within 60 s")
     print(f"watch RSS at start {base / 1024:.0f} MB; peak after 20 x 5 MB messages "
           f"{rss_kb(p.pid) / 1024:.0f} MB")
     stop = threading.Event()
+    flooded = threading.Event()  # FLOOD_MESSAGES sent: SIGTERM goes in while the flood goes on
     sent = [0]
 
     def flood():
@@ -75,11 +93,14 @@ def flood_and_sigterm() -> None:
         while not stop.is_set():
             pub.put(payloads[sent[0] % 3])
             sent[0] += 1
+            if sent[0] == FLOOD_MESSAGES:
+                flooded.set()
         pub.undeclare()
 
     th = threading.Thread(target=flood, daemon=True)
     th.start()
-    time.sleep(3.0)
+    if not flooded.wait(120.0):
+        raise SystemExit(f"fewer than {FLOOD_MESSAGES} flood messages sent in 120 s")
     peak = rss_kb(p.pid)
     t0 = time.monotonic()
     p.send_signal(signal.SIGTERM)
@@ -88,8 +109,8 @@ def flood_and_sigterm() -> None:
     stop.set()
     th.join(10)
     tail = p.stdout.read().strip().splitlines()[-1]
-    print(f"flood: {sent[0]} messages sent before SIGTERM (3 s); exit code {rc} {dt:.2f} s after SIGTERM; "
-          f"peak RSS {peak / 1024:.0f} MB")
+    print(f"flood: {sent[0]} messages sent before SIGTERM ({FLOOD_MESSAGES} first); exit code {rc} "
+          f"{dt:.2f} s after SIGTERM; peak RSS {peak / 1024:.0f} MB")
     print(f"watch's last line: {tail[:300]}")
     peer.close()
 
