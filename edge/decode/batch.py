@@ -739,15 +739,7 @@ class BatchDecoder:
                     return done
                 # a chunk the fused kernel does not finish: nothing was counted or changed
         ref = self.ref
-        ref.totals["frames"] += n
-        n_err = int(fa.error.sum())
-        n_rem = int((fa.remote & ~fa.error).sum())
-        if n_err:
-            ref.totals["error_frame"] += n_err
-            ref._log("-", "error_frame", f"{n_err} error frames")
-        if n_rem:
-            ref.totals["remote_frame"] += n_rem
-            ref._log("-", "remote_frame", f"{n_rem} remote frames")
+        self._count_frames(n, int(fa.error.sum()), int((fa.remote & ~fa.error).sum()))
         usable = ~fa.error & ~fa.remote
         usable_idx = np.flatnonzero(usable)
         self._lookup(fa)
@@ -869,14 +861,7 @@ class BatchDecoder:
             return None
         # -- from here on the chunk is decoded here: counts and state in the reference's order
         rf = f.rep_f.tolist()
-        ref.totals["frames"] += n
-        n_err, n_rem = ri[_R_N_ERR], ri[_R_N_REM]
-        if n_err:
-            ref.totals["error_frame"] += n_err
-            ref._log("-", "error_frame", f"{n_err} error frames")
-        if n_rem:
-            ref.totals["remote_frame"] += n_rem
-            ref._log("-", "remote_frame", f"{n_rem} remote frames")
+        self._count_frames(n, ri[_R_N_ERR], ri[_R_N_REM])
         if ri[_R_TL_K]:  # TimelineGuard.advance
             top = rf[0]
             tl.now = top if tl.now is None or top > tl.now else tl.now
@@ -1089,6 +1074,17 @@ class BatchDecoder:
             hdop=col.get("HDOP"),
             satellites=int(sats) if sats is not None else None,
         )
+
+    def _count_frames(self, n: int, n_err: int, n_rem: int) -> None:
+        """A chunk's ``n`` frames counted, its error and remote frames counted and logged."""
+        ref = self.ref
+        ref.totals["frames"] += n
+        if n_err:
+            ref.totals["error_frame"] += n_err
+            ref._log("-", "error_frame", f"{n_err} error frames")
+        if n_rem:
+            ref.totals["remote_frame"] += n_rem
+            ref._log("-", "remote_frame", f"{n_rem} remote frames")
 
     def _count_unknown(self, fa: FrameArrays, uidx: np.ndarray) -> None:
         """The frames of unknown ids (arrival indices ``uidx``), counted per id in order of first arrival."""
