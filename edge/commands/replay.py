@@ -89,15 +89,23 @@ class CsvWriter:
     The usual row (every float field a ``float``, the wheelset and the quality bits ``int``) is
     formatted directly, as ``csv.writer`` would write :func:`_fmt` of its fields (a float's ``repr``,
     empty for NaN; the class and flag names quoted when they must be, looked up once per value);
-    any other row goes through ``csv.writer`` itself. The bytes are the same either way."""
+    any other row goes through ``csv.writer`` itself. The bytes are the same either way. With the
+    compiled kernels (``compiled``, as :func:`edge.kernels.wanted`) the usual rows are formatted by
+    one C call per batch (``csv_rows``, edge/kernels/src/csvrows.c), each float by the function
+    ``float.__repr__`` calls; a row it cannot take comes back to the Python code here."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, compiled: bool | None = None) -> None:
+        from edge import kernels
+
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(path, "w", newline="", encoding="utf-8")  # noqa: SIM115 - closed in close()
         self._w = csv.writer(self._fh)
         self._w.writerow(COLUMNS)
         self._flags: dict[int, str] = {}  # quality bits -> names, once per distinct value (as as_dict)
-        self._text: dict[tuple[Any, int], str] = {}  # (class, quality bits) -> their two CSV fields
+        self._text: dict[tuple[Any, int], tuple[str, str]] = {}  # (class, quality bits) -> their CSV fields
+        # the compiled row formatter (edge/kernels/src/csvrows.c): the same bytes, floats by the
+        # function float.__repr__ calls
+        self._rows_fn = kernels.extension("csv_rows") if kernels.wanted(compiled) else None
         self.rows = 0
 
     def _names(self, q: int) -> str:
@@ -109,6 +117,23 @@ class CsvWriter:
         return names
 
     def write(self, estimates: list) -> None:
+        fn = self._rows_fn
+        if fn is None:
+            self._fh.write(self._lines(estimates))
+        else:
+            if type(estimates) is not list:
+                estimates = list(estimates)
+            start, n, parts = 0, len(estimates), []
+            while start < n:
+                text, stop = fn(estimates, start, self._text)
+                parts.append(text)
+                if stop < n:  # a row it leaves to Python (this also caches a new class/bits pair)
+                    parts.append(self._lines(estimates[stop : stop + 1]))
+                start = stop + 1
+            self._fh.write("".join(parts))
+        self.rows += len(estimates)
+
+    def _lines(self, estimates: list) -> str:
         text, rows, r = self._text, [], repr
         for e in estimates:
             t, lf, ym, lfr, ymr, me, mu, conf, sp = (
@@ -132,8 +157,7 @@ class CsvWriter:
                 f"{r(mu) if mu == mu else ''},{tail[0]},{r(conf) if conf == conf else ''},{tail[1]},"
                 f"{r(sp) if sp == sp else ''}\r\n"
             )
-        self._fh.write("".join(rows))
-        self.rows += len(estimates)
+        return "".join(rows)
 
     def _row(self, e: Any) -> str:
         """One estimate's line through ``csv.writer`` (the fields as :func:`_fmt` gives them)."""

@@ -133,6 +133,21 @@ def function(name: str, argtypes: Sequence[type], restype: type | None = ctypes.
     return fn
 
 
+def extension(name: str):
+    """The Python-level function ``name`` of the compiled module (called with the GIL held, unlike the
+    ctypes kernels; e.g. ``csv_rows``); raises :class:`KernelsUnavailableError` when the kernels
+    cannot be used or the build lacks it."""
+    lib, why = _load()
+    if lib is None:
+        raise KernelsUnavailableError(why)
+    from edge.kernels import _compiled  # already loaded by _load's ctypes.CDLL: the same object file
+
+    fn = getattr(_compiled, name, None)
+    if fn is None:
+        raise KernelsUnavailableError(f"the compiled kernels lack {name} (rebuild: pip install -e .)")
+    return fn
+
+
 _DTYPES = {t: np.dtype(t) for t in (np.float64, np.int64, np.uint64, np.uint8, np.bool_)}
 
 

@@ -1,9 +1,11 @@
 /* The Python module shell of the compiled kernels. The kernels themselves are plain C functions
- * called through ctypes (edge/kernels/__init__.py); this shell only makes the shared object an
- * importable extension module, which is what setuptools builds. */
+ * called through ctypes (edge/kernels/__init__.py); this shell makes the shared object an importable
+ * extension module, which is what setuptools builds, and holds the few Python-level functions
+ * (csvrows.c). */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
+#include "csvrows.h"
 #include "kernels.h"
 
 static PyObject *abi_version(PyObject *self, PyObject *args) {
@@ -14,6 +16,8 @@ static PyObject *abi_version(PyObject *self, PyObject *args) {
 
 static PyMethodDef methods[] = {
     {"abi_version", abi_version, METH_NOARGS, "The kernels' ABI version (edge.kernels.ABI_VERSION)."},
+    {"csv_rows", (PyCFunction)(void (*)(void))ae_csv_rows, METH_FASTCALL,
+     "csv_rows(estimates, start, tails) -> (text, stop): the replay CSV's usual rows (csvrows.c)."},
     {NULL, NULL, 0, NULL},
 };
 
