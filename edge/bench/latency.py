@@ -74,8 +74,17 @@ def main(argv: list[str] | float | None = None) -> dict:
     svc.start()
     if args.vector_min_frames is not None:
         svc.pipeline.vector_min_frames = args.vector_min_frames
-    current: dict = {"arrival": 0.0, "dequeued": 0.0, "batch": None}
+    current: dict = {"arrival": 0.0, "dequeued": 0.0, "batch": None, "block_end": None}
     orig_handle, orig_pub = svc.handle_frame, svc.publisher.publish_estimates
+    orig_on_block = svc.pipeline.on_block
+
+    def on_block(block):
+        # the newest tick of the block the estimator is given: the frame that made it due completed it
+        current["block_end"] = float(block.t[-1])
+        if orig_on_block is not None:
+            orig_on_block(block)
+
+    svc.pipeline.on_block = on_block
     orig_batch = svc.handle_frames
     lat = cfg.align.latency
 
@@ -89,13 +98,16 @@ def main(argv: list[str] | float | None = None) -> dict:
 
     def arrival_of(estimates) -> float:
         """The arrival of the frame that made these estimates due. Per frame: that frame. In a batch:
-        the earliest frame of the batch late enough to make the newest estimate's tick due
-        (t + align.latency); the frame that completed the block is that one or a later one, so this
-        errs long, never short."""
+        the earliest frame of the batch late enough to make the newest tick of the estimator's block
+        due (tick + align.latency), as on the per-frame path the frame that completes the block; the
+        frame that completed it is that one or a later one, so this errs long, never short. (An
+        estimate's own tick can lie earlier in the block: the wait for the rest of the block is in
+        the estimate's tick -> received figure on both paths.)"""
         batch = current["batch"]
         if batch is None:
             return current["arrival"]
-        need = max(e.t for e in estimates) + lat
+        end = current["block_end"]
+        need = (end if end is not None else max(e.t for e in estimates)) + lat
         late_enough = [t for t in batch if t >= need - 1e-9]
         return min(late_enough) if late_enough else batch[0]
 

@@ -17,7 +17,7 @@ replay of ``LOG`` (config, set-up, read, decode, align, estimator, CSV) in this 
 frames at a time; ``cold LOG [325] [0.02]`` the same for the live consumer's column batches of that
 size with the thread asleep that long between calls (as between blocks on the live path);
 ``break-even LOG [10,17,34]`` frame-by-frame against vectorised ``feed_batch`` for those
-``align.block_ticks``.
+``align.block_ticks``; ``csv LOG`` the CPU per row of the CSV writer, Python and compiled.
 """
 
 from __future__ import annotations
@@ -244,6 +244,35 @@ def cold_calls(
     return out
 
 
+def csv_costs(path: str | Path, rounds: int = 3, batch: int = 1100) -> dict[str, Any]:
+    """CPU us per row of the replay CSV writer on the estimates of ``path`` (written ``batch`` rows
+    per call, as the replay hands them over): the Python formatter and the compiled one
+    (``csv_rows``, when built), alternately for ``rounds`` rounds; and whether their bytes agree."""
+    from edge import kernels
+    from edge.commands.replay import CsvWriter
+    from edge.pipeline import replay
+
+    est: list = []
+    replay(path, load_config(), on_estimates=est.extend)
+    ways = [False] + ([True] if kernels.wanted() else [])
+    out: dict[str, Any] = {"rows": len(est)}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(rounds):
+            for compiled in ways:
+                w = CsvWriter(Path(tmp) / f"{compiled}.csv", compiled=compiled)
+                c0 = time.process_time()
+                for a in range(0, len(est), batch):
+                    w.write(est[a : a + batch])
+                cpu = time.process_time() - c0
+                w.close()
+                key = "compiled_us_per_row" if compiled else "python_us_per_row"
+                out.setdefault(key, []).append(round(1e6 * cpu / max(len(est), 1), 2))
+        if len(ways) == 2:
+            files = [(Path(tmp) / f"{c}.csv").read_bytes() for c in ways]
+            out["same_bytes"] = files[0] == files[1]
+    return out
+
+
 def break_even(path: str | Path, block_ticks: list[int], batch: int = 9, frames: int = 36_000) -> dict:
     """CPU us per frame of ``Pipeline.feed_batch`` fed ``batch`` frames at a time, frame by frame
     (``vector_min_frames`` huge) and vectorised per block (0), for several ``align.block_ticks``:
@@ -340,7 +369,7 @@ def bench_replay(path: Path, cfg: EdgeConfig, duration: float) -> dict[str, Any]
 def main() -> dict:
     import sys
 
-    if len(sys.argv) > 2 and sys.argv[1] in ("stages", "calls", "cold", "break-even"):
+    if len(sys.argv) > 2 and sys.argv[1] in ("stages", "calls", "cold", "break-even", "csv"):
         logging.disable(logging.WARNING)
         load0 = os.getloadavg()[0]
         if sys.argv[1] == "stages":  # python -m edge.bench.replay stages LOG
@@ -353,6 +382,10 @@ def main() -> dict:
             pause = float(sys.argv[4]) if len(sys.argv) > 4 else 0.02
             res = cold_calls(sys.argv[2], size, pause)
             print(f"cold {size} frames per call, {pause:g} s between calls: {res} (load {load0:.2f})")
+            return res
+        if sys.argv[1] == "csv":  # python -m edge.bench.replay csv LOG
+            res = csv_costs(sys.argv[2])
+            print(f"CSV writer on the estimates of {sys.argv[2]}: {res} (load {load0:.2f})")
             return res
         if sys.argv[1] == "calls":  # python -m edge.bench.replay calls LOG [SIZES]
             sizes = [int(x) for x in (sys.argv[3] if len(sys.argv) > 3 else "120,400,2000").split(",")]
