@@ -61,6 +61,8 @@ dbc:
   files: [../dbc/adhesion_sensors.dbc]   # CAN databases, relative to this file (then the embedded dbc/)
   strict: true                # cantools strict mode: overlapping signals are an error
   gnss: {position_message: GNSS_Position, motion_message: GNSS_Motion}   # GNSS messages on the bus; null = none
+  cache: true                 # keep what the decoder reads from each DBC in a file cache (start-up without importing cantools); false = parse with cantools at each start
+  cache_dir: null             # folder of that cache; null = $CACHE_DIRECTORY/dbc-layout under systemd, else ~/.cache/adhesion-edge/dbc-layout
 
 # One 6-axis box per axlebox (one instrumented axlebox per wheelset) and per bogie frame, by name.
 # A wheelset may carry two boxes, one per axlebox (position y of opposite sign): config/two-boxes.yaml.

@@ -653,6 +653,10 @@ class DbcConfig:
     files: list[str] = field(default_factory=lambda: ["../dbc/adhesion_sensors.dbc"], metadata={"path": True})
     strict: bool = True
     gnss: GnssCanConfig | None = field(default_factory=GnssCanConfig)
+    # keep what the decoder reads from each DBC in a file cache (edge.decode.dbc_cache): no cantools import
+    cache: bool = True
+    # the cache's folder; null = dbc-layout beside the estimator design cache's default folder
+    cache_dir: str | None = field(default=None, metadata={"path": True})
 
 
 # --------------------------------------------------------------------------------------------

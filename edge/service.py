@@ -136,10 +136,12 @@ class EdgeService:
     def start(self) -> None:
         cfg = self.cfg
         if self._pipeline is None:
+            from edge.decode import dbc_cache
             from edge.estimate import design_cache
             from edge.pipeline import Pipeline, make_estimator  # loads and checks the DBC
 
             design_cache.configure_from(cfg)  # the estimator's design from the cache: no scipy.linalg import
+            dbc_cache.configure_from(cfg)  # the decoder's DBC layout from the cache: no cantools import
             # the bus reader starts as soon as the DBC gives the frame ids: frames wait in its bounded
             # queue (counted drops if it overflows) while the estimator is designed and the store and
             # Zenoh open, so start-up costs no frames; the estimator is in place before the loop runs

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from edge.config import load_config
+from edge.decode import dbc_cache
 from edge.errors import SourceError
 from edge.estimate import design_cache
 from edge.pipeline import replay
@@ -214,6 +215,7 @@ def summary(stats: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.set)
     design_cache.configure_from(cfg)  # the estimator's design from the cache: no scipy.linalg import
+    dbc_cache.configure_from(cfg)  # the decoder's DBC layout from the cache: no cantools import
     if not Path(args.log).is_file():
         raise SourceError(f"{args.log}: log file not found")
     # SIGINT/SIGTERM stop a replay cleanly (between chunks or frames): what was estimated so far is written

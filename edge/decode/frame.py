@@ -42,9 +42,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import cantools
-
 from edge.config import EdgeConfig
+from edge.decode import dbc_cache
 from edge.decode.integrity import counter_step, frame_crc
 from edge.decode.plausibility import INFO as PLAUSIBILITY_INFO
 from edge.decode.plausibility import REASONS as PLAUSIBILITY_REASONS
@@ -93,7 +92,7 @@ def frame_key(arbitration_id: int, is_extended: bool) -> int:
 @dataclass
 class ChannelSpec:
     channel: str  # canonical channel name (ax ... gz)
-    signal: Any  # cantools Signal
+    signal: Any  # cantools Signal (or its edge.decode.dbc_cache.SignalView)
     scale: float  # DBC physical value -> SI
     minimum: float | None
     maximum: float | None
@@ -107,7 +106,7 @@ class MessageSpec:
     frame_id: int
     kind: str  # "sample" | "status" | "gnss_position" | "gnss_motion"
     node: str
-    message: Any  # cantools Message
+    message: Any  # cantools Message (or its edge.decode.dbc_cache.MessageView)
     channels: list[ChannelSpec] = field(default_factory=list)
     counter: str | None = None
     crc: bool = False
@@ -124,6 +123,15 @@ class MessageSpec:
 def _conversion(sig: Any) -> tuple[Any, Any] | None:
     """(scale, offset) of a signal's raw -> scaled conversion as cantools applies it with
     ``decode_choices=False``, (None, None) for the identity, or None when it is of another kind."""
+    conv = sig.conversion
+    if isinstance(conv, dbc_cache.ConversionView):  # from the DBC layout cache: no cantools import
+        if conv.kind == "named":
+            conv = conv._conversion  # choices are not decoded (decode_choices=False)
+        if conv.kind == "identity":
+            return None, None
+        if conv.kind in ("linear", "linear_integer"):
+            return conv.scale, conv.offset
+        return None
     from cantools.database.conversion import (
         IdentityConversion,
         LinearConversion,
@@ -131,7 +139,6 @@ def _conversion(sig: Any) -> tuple[Any, Any] | None:
         NamedSignalConversion,
     )
 
-    conv = sig.conversion
     if isinstance(conv, NamedSignalConversion):
         conv = conv._conversion  # choices are not decoded (decode_choices=False)
     if type(conv) is IdentityConversion:
@@ -183,14 +190,17 @@ def _message_index(dbs: list[Any]) -> dict[str, Any]:
 
 
 def load_databases(cfg: EdgeConfig) -> list[Any]:
-    """Load every DBC of ``cfg.dbc.files`` (config folder first, then the repo's dbc/)."""
+    """Load every DBC of ``cfg.dbc.files`` (config folder first, then the repo's dbc/): cantools
+    databases, or their views from the DBC layout cache when :mod:`edge.decode.dbc_cache` is
+    configured and holds them (then cantools is imported only if something the views do not hold is
+    asked for)."""
     dbs = []
     for i, rel in enumerate(cfg.dbc.files):
         path = cfg.resolve(rel)
         if not path.exists() and (DBC_DIR / rel).exists():
             path = DBC_DIR / rel
         try:
-            db = cantools.database.load_file(str(path), strict=cfg.dbc.strict)
+            db = dbc_cache.load(path, cfg.dbc.strict)
         except FileNotFoundError:
             raise ConfigError(
                 f"DBC file not found: {path}", file=cfg.source_file, key=f"dbc.files[{i}]"

@@ -40,14 +40,16 @@ import time
 from collections import deque
 from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any
-
-import can
+from typing import TYPE_CHECKING, Any
 
 from edge.config import CanBusConfig
 from edge.errors import SourceError
 from edge.records import Frame
 from edge.sources.logformats import LogFormatError, MalformedLineError, blf_start, iter_blf, iter_candump
+
+if TYPE_CHECKING:
+    import can  # python-can is imported where a bus or an ASC reader is opened: a candump or BLF replay
+    # needs none of it (~0.2 s of start-up)
 
 log = logging.getLogger(__name__)
 
@@ -71,6 +73,7 @@ def open_bus(can_cfg: CanBusConfig, frame_ids: list[int] | None = None) -> can.B
 
     ``frame_ids`` items are ints (ids above 0x7FF are extended) or ``(id, is_extended)`` pairs.
     """
+    import can
     kwargs: dict[str, Any] = dict(can_cfg.extra)
     kwargs.update(
         interface=can_cfg.interface,
@@ -106,6 +109,8 @@ def open_bus(can_cfg: CanBusConfig, frame_ids: list[int] | None = None) -> can.B
 def open_virtual_sender(channel: str) -> can.BusABC:
     """A sending end of python-can's in-process virtual bus ``channel`` that keeps the frames' own
     timestamps (the demo and the benches play simulated frames onto it)."""
+    import can
+
     return can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
 
 
@@ -622,8 +627,13 @@ class LogFrames:
         self._shift = 0.0
         try:
             if suffix == ".asc":
+                import can
+
                 # python-can's public ASCReader; relative_timestamp=False adds the measurement start
-                self._reader = can.ASCReader(str(self.path), relative_timestamp=not absolute_timestamps)
+                try:
+                    self._reader = can.ASCReader(str(self.path), relative_timestamp=not absolute_timestamps)
+                except can.CanError as exc:
+                    raise SourceError(f"{self.path}: cannot read log: {exc}") from exc
                 self._shift = asc_start_correction(self.path) if absolute_timestamps else 0.0
                 self._malformed.extend(asc_unreadable_frame_lines(self.path))
                 self._it: Iterator[Any] | None = (frame_from_message(m) for m in self._reader)
@@ -633,7 +643,7 @@ class LogFrames:
                 self._it = iter_blf(self.path)
             else:
                 self._it = iter_candump(self.path, self._malformed)
-        except (OSError, UnicodeError, ValueError, can.CanError) as exc:  # unreadable header etc.
+        except (OSError, UnicodeError, ValueError) as exc:  # unreadable header etc.
             raise SourceError(f"{self.path}: cannot read log: {exc}") from exc
         self._t0: float | None = None
 
