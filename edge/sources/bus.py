@@ -47,9 +47,10 @@ from edge.errors import SourceError
 from edge.records import Frame
 from edge.sources.logformats import LogFormatError, MalformedLineError, blf_start, iter_blf, iter_candump
 
+# python-can is imported where a bus or an ASC reader is opened: a candump or BLF replay needs none of
+# it (~0.1-0.2 s of start-up)
 if TYPE_CHECKING:
-    import can  # python-can is imported where a bus or an ASC reader is opened: a candump or BLF replay
-    # needs none of it (~0.2 s of start-up)
+    import can
 
 log = logging.getLogger(__name__)
 
