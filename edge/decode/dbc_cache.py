@@ -52,13 +52,16 @@ log = logging.getLogger(__name__)
 
 FORMAT = 1  # bump when what is stored, or how it is keyed, changes
 SUBDIR = "dbc-layout"
-MAX_FILES = 64  # one file of ~5-20 kB per DBC (and per edit of it); beyond this the oldest are removed
-# the cantools sources whose change could change what a parse gives (size and mtime go into the key)
+MAX_FILES = 64  # one file of ~5-50 kB per DBC (and per edit of it); beyond this the oldest are removed
+# the cantools sources whose change could change what a parse gives (size and mtime go into the key;
+# a file absent in this version is keyed as absent)
 _CANTOOLS_FILES = (
     "database/__init__.py",
     "database/conversion.py",
     "database/utils.py",
-    "database/can/formats/dbc.py",
+    "database/can/database.py",
+    "database/can/formats/dbc/dbc_loader.py",
+    "database/can/formats/dbc.py",  # (the DBC parser's place in older cantools)
     "database/can/message.py",
     "database/can/signal.py",
 )

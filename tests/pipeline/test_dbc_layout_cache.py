@@ -161,7 +161,10 @@ def test_the_key_covers_the_bytes_the_suffix_the_strictness_and_the_format(monke
     assert dbc_cache.key(data, ".dbc", True) != k
     monkeypatch.setattr(dbc_cache, "_CANTOOLS_ID", None)
     ident = dbc_cache.cantools_identity()
-    assert f"cantools-{cantools.__version__}.dist-info" in ident and "formats/dbc.py" in ident
+    assert f"cantools-{cantools.__version__}.dist-info" in ident
+    parsers = ("database/can/formats/dbc/dbc_loader.py", "database/can/formats/dbc.py")
+    # the DBC parser's size and mtime are keyed
+    assert any(f"'{p}'" in ident and f"'{p}', None" not in ident for p in parsers)
 
 
 # ------------------------------------------------------------------------------------------------
