@@ -236,7 +236,32 @@ def summary(stats: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters (malloc.h)
+
+
+def keep_freed_heap(trim: int = 256 << 20, mmap: int = 64 << 20) -> bool:
+    """Ask glibc's allocator to keep freed memory for reuse (``mallopt``): each chunk of a replay
+    allocates arrays of hundreds of kB, which glibc would otherwise map and unmap, or trim, each
+    time, so the next chunk takes its pages afresh (page faults: a fifth of the 600 s replay's CPU).
+    Not done when ``GLIBC_TUNABLES`` or ``MALLOC_*_`` already set the allocator, or on another C
+    library. True when applied. See docs/performance-kernels.md."""
+    import ctypes
+    import os
+
+    if "glibc.malloc." in os.environ.get("GLIBC_TUNABLES", "") or any(
+        k.startswith("MALLOC_") and k.endswith("_") for k in os.environ
+    ):
+        return False
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return bool(mallopt(M_TRIM_THRESHOLD, trim)) and bool(mallopt(M_MMAP_THRESHOLD, mmap))
+
+
 def run(args: argparse.Namespace) -> int:
+    keep_freed_heap()
     cfg = load_config(args.config, args.set)
     design_cache.configure_from(cfg)  # the estimator's design from the cache: no scipy.linalg import
     dbc_cache.configure_from(cfg)  # the decoder's DBC layout from the cache: no cantools import

@@ -198,3 +198,4 @@ def test_direct_rows_are_the_bytes_csv_writer_gives(tmp_path, compiled):
     w.close()
     assert w.rows == len(est)
     assert path.read_bytes().decode("utf-8") == _reference(est)
+
