@@ -51,7 +51,7 @@ from edge.decode.plausibility import _ARRAYS as _GATE_ARRAYS
 from edge.errors import SourceError
 from edge.kernels import ptr as fast_ptr
 from edge.records import CHANNELS, DecodedFrame, Frame, GnssFix
-from edge.sources.bus import read_log
+from edge.sources.bus import FLAG_ERROR, FLAG_EXTENDED, FLAG_REMOTE, read_log
 from edge.sources.logformats import (
     BLF_V1_CAN,
     LogFormatError,
@@ -2256,18 +2256,73 @@ class _FusedChunk:
         self.idstate[:] = list(chain.from_iterable(map(_ID_FIELDS, states)))
 
 
+@cache
+def _columns_fill_env() -> Any:
+    """The compiled ``columns_fill`` when the environment wants the kernels (decided at first use,
+    as a stage decides when it is built; ``_columns_fill_env.cache_clear()`` decides again), else None."""
+    return _columns_fill(None)
+
+
+def _columns_fill(compiled: bool | None) -> Any:
+    """The compiled ``columns_fill`` (edge/kernels/src/columns.c) if ``kernels.wanted(compiled)``, else
+    None; a build without it is refused as :func:`edge.kernels.function` refuses a missing kernel."""
+    if not kernels.wanted(compiled):
+        return None
+    from edge.kernels import _compiled
+
+    fill = getattr(_compiled, "columns_fill", None)
+    if fill is None and (compiled or kernels.mode() == "compiled"):
+        raise kernels.KernelsUnavailableError("the compiled kernels lack columns_fill (rebuild: pip install -e .)")
+    return fill
+
+
+def _arrays_from_columns_compiled(
+    fill: Any, timestamp: list, arbitration_id: list, flags: list, data: list, read_stats: dict | None
+) -> FrameArrays | None:
+    """:func:`arrays_from_columns` in one C call on arrays allocated here; None where the C code
+    declines (anything but the reader's own types: exact floats, ints, bytes/bytearray, one length)."""
+    n = len(timestamp)
+    ts = np.empty(n)
+    key = np.empty(n, dtype=np.int64)
+    length = np.empty(n, dtype=np.int64)
+    payload = np.empty((n, 8), dtype=np.uint8)
+    error = np.empty(n, dtype=bool)
+    remote = np.empty(n, dtype=bool)
+    args = (FLAG_EXTENDED, FLAG_ERROR, FLAG_REMOTE, EXTENDED_FLAG, ts, key, length)
+    width = fill(timestamp, arbitration_id, flags, data, *args, payload, error, remote)
+    if width is not None and width != 8:  # a longer (CAN FD) payload: rows of its width
+        payload = np.empty((n, width), dtype=np.uint8)
+        width = fill(timestamp, arbitration_id, flags, data, *args, payload, error, remote)
+    if width is None:
+        return None
+    return FrameArrays(
+        ts, key, length, payload, error, remote,
+        read_stats or {"frames": n, "read_errors": 0, "malformed": 0, "error": None},
+    )  # fmt: skip
+
+
 def arrays_from_columns(
     timestamp: list[float],
     arbitration_id: list[int],
     flags: list[int],
     data: list[bytes | bytearray],
     read_stats: dict[str, Any] | None = None,
+    *,
+    compiled: bool | None = None,
 ) -> FrameArrays:
     """Frames given as columns (the live reader's :class:`edge.sources.bus.FrameColumns` lists: times,
     ids, ``FLAG_*`` bits, payloads) as :class:`FrameArrays`: the arrays :func:`arrays_from_messages`
-    makes of the same frames, without a record per frame."""
-    from edge.sources.bus import FLAG_ERROR, FLAG_EXTENDED, FLAG_REMOTE  # (imported above already)
+    makes of the same frames, without a record per frame.
 
+    With the compiled kernels (``compiled`` as :func:`edge.kernels.wanted`; None: the environment's
+    choice, made at first use) one C call fills the arrays (~10 numpy calls here, whose fixed cost
+    dominates a live block's conversion); lists holding anything but what the reader appends go
+    through the numpy code below, the reference, which converts or raises as it always has."""
+    fill = _columns_fill_env() if compiled is None else _columns_fill(compiled)
+    if fill is not None:
+        fa = _arrays_from_columns_compiled(fill, timestamp, arbitration_id, flags, data, read_stats)
+        if fa is not None:
+            return fa
     n = len(timestamp)
     lengths, payload = _payload_matrix(data)
     f = np.array(flags, dtype=np.int64).reshape(n)

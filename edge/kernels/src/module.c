@@ -12,8 +12,13 @@ static PyObject *abi_version(PyObject *self, PyObject *args) {
     return PyLong_FromLong(ae_abi_version());
 }
 
+/* columns.c: the one extension function that reads Python objects (the live reader's lists) */
+PyObject *ae_columns_fill(PyObject *self, PyObject *const *args, Py_ssize_t nargs);
+
 static PyMethodDef methods[] = {
     {"abi_version", abi_version, METH_NOARGS, "The kernels' ABI version (edge.kernels.ABI_VERSION)."},
+    {"columns_fill", (PyCFunction)(void (*)(void))ae_columns_fill, METH_FASTCALL,
+     "The live reader's frame columns into caller-owned arrays (edge.decode.batch.arrays_from_columns)."},
     {NULL, NULL, 0, NULL},
 };
 
