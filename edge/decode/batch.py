@@ -2272,7 +2272,8 @@ def _columns_fill(compiled: bool | None) -> Any:
 
     fill = getattr(_compiled, "columns_fill", None)
     if fill is None and (compiled or kernels.mode() == "compiled"):
-        raise kernels.KernelsUnavailableError("the compiled kernels lack columns_fill (rebuild: pip install -e .)")
+        why = "the compiled kernels lack columns_fill (rebuild: pip install -e .)"
+        raise kernels.KernelsUnavailableError(why)
     return fill
 
 
