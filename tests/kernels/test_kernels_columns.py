@@ -297,3 +297,35 @@ def test_the_environment_decides_once_and_explicit_arguments_override(compiled, 
         assert batch._columns_fill(False) is None and batch._columns_fill(True) is not None
     finally:
         batch._columns_fill_env.cache_clear()
+
+
+def test_pipeline_estimates_from_columns_are_the_same_either_way(compiled, monkeypatch):
+    """The live path end to end: the reader's columns of real Messages in live-sized batches through
+    ``Pipeline.feed_batch`` (vectorised), the columns made into arrays by the C code or by numpy:
+    the same estimates, bit for bit (the arrays are, and everything after them is the same code)."""
+    from edge.bench.replay import synth_frames
+    from edge.config import load_config
+    from edge.pipeline import Pipeline
+
+    cfg = load_config()
+    msgs = synth_frames(cfg, 4.0)
+    for m in msgs[::2]:  # python-can's receive type, as the live reader sees it, and bytes
+        m.data = bytearray(m.data)
+    fill, calls = batch._columns_fill(True), []
+
+    def counted(*args):
+        calls.append(len(args[0]))
+        return fill(*args)
+
+    rows = {}
+    for way in ("compiled", "numpy"):
+        monkeypatch.setattr(batch, "_columns_fill_env", lambda w=way: counted if w == "compiled" else None)
+        pipe = Pipeline(cfg)
+        pipe.vector_min_frames = 0
+        out = []
+        for start in range(0, len(msgs), 347):
+            out.extend(pipe.feed_batch(FrameColumns.of(msgs[start : start + 347])))
+        out.extend(pipe.finish())
+        rows[way] = [e.as_dict() for e in out]
+    assert len(rows["compiled"]) > 100 and sum(calls) == len(msgs)  # every frame went through C once
+    assert repr(rows["compiled"]) == repr(rows["numpy"])  # (repr: NaN fields compare equal too)
