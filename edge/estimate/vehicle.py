@@ -1306,6 +1306,10 @@ class _FusedBlock:
         I64, F64 = kernels.I64, kernels.F64
         self.fn = kernels.function("ae_estimator_block", [I64] * 6 + [F64])
         self._sizes_fn = kernels.function("ae_estimator_sizes", [I64, F64, F64, F64])
+        try:  # the rows as objects in one call (estimates.c), where they are made as _estimates makes them
+            self._rows_fn = kernels.extension("estimates_from_rows") if _DIRECT_ESTIMATES else None
+        except kernels.KernelsUnavailableError:  # a build older than this code: the Python loop
+            self._rows_fn = None
         counts, sizes = np.zeros(3, dtype=np.int64), np.zeros(5, dtype=np.int64)
         self._sizes_fn(0, None, counts.ctypes.data, sizes.ctypes.data)
         if tuple(counts.tolist()) != (len(_EP), len(_ED), len(_ET)):
@@ -1439,7 +1443,11 @@ class _FusedBlock:
         """The kernel's first ``rows`` estimate rows as AdhesionEstimates (Python floats and ints as
         ``tolist`` gives them, as the step-by-step path builds them). Where AdhesionEstimate is the
         plain frozen dataclass (:data:`_DIRECT_ESTIMATES`), each is made as its ``__init__`` makes it,
-        its fields set in its ``__dict__``, without ``__init__``'s one ``object.__setattr__`` per field."""
+        its fields set in its ``__dict__``, without ``__init__``'s one ``object.__setattr__`` per field:
+        by one C call (``estimates_from_rows``, edge/kernels/src/estimates.c) where it is built, else
+        by the loop below, which it follows step for step."""
+        if self._rows_fn is not None:
+            return self._rows_fn(AdhesionEstimate, CLASS_CODES, self.ef, self.ei, rows)
         fl = self.ef[: 9 * rows].tolist()
         il = self.ei[: 3 * rows].tolist()
         codes = CLASS_CODES

@@ -16,6 +16,8 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "pyfuncs.h"
+
 enum { OUT_TS, OUT_KEY, OUT_LENGTH, OUT_DATA, OUT_ERROR, OUT_REMOTE, N_OUT };
 
 static const char *const OUT_NAME[N_OUT] = {"ts", "key", "length", "data", "error", "remote"};

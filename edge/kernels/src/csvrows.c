@@ -16,7 +16,7 @@
 #include <stdint.h>
 #include <string.h>
 
-#include "csvrows.h"
+#include "pyfuncs.h"
 
 enum { F_T, F_WS, F_LF, F_YM, F_LFR, F_YMR, F_ME, F_MU, F_CLS, F_CONF, F_Q, F_SP, N_FIELDS };
 

@@ -1,11 +1,11 @@
 /* The Python module shell of the compiled kernels. The kernels themselves are plain C functions
  * called through ctypes (edge/kernels/__init__.py); this shell makes the shared object an importable
  * extension module, which is what setuptools builds, and holds the few Python-level functions
- * (csvrows.c, columns.c). */
+ * (pyfuncs.h). */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 
-#include "csvrows.h"
+#include "pyfuncs.h"
 #include "kernels.h"
 
 static PyObject *abi_version(PyObject *self, PyObject *args) {
@@ -14,15 +14,14 @@ static PyObject *abi_version(PyObject *self, PyObject *args) {
     return PyLong_FromLong(ae_abi_version());
 }
 
-/* columns.c: the live reader's lists into arrays */
-PyObject *ae_columns_fill(PyObject *self, PyObject *const *args, Py_ssize_t nargs);
-
 static PyMethodDef methods[] = {
     {"abi_version", abi_version, METH_NOARGS, "The kernels' ABI version (edge.kernels.ABI_VERSION)."},
     {"csv_rows", (PyCFunction)(void (*)(void))ae_csv_rows, METH_FASTCALL,
      "csv_rows(estimates, start, tails) -> (text, stop): the replay CSV's usual rows (csvrows.c)."},
     {"columns_fill", (PyCFunction)(void (*)(void))ae_columns_fill, METH_FASTCALL,
      "The live reader's frame columns into caller-owned arrays (edge.decode.batch.arrays_from_columns)."},
+    {"estimates_from_rows", (PyCFunction)(void (*)(void))ae_estimates_from_rows, METH_FASTCALL,
+     "estimates_from_rows(cls, codes, floats, ints, rows): the fused estimator's rows as objects (estimates.c)."},
     {NULL, NULL, 0, NULL},
 };
 
