@@ -43,10 +43,11 @@ import io
 import json
 import logging
 import os
-import tempfile
 import threading
 from pathlib import Path
 from typing import Any
+
+from edge.cachefolder import CacheFolder
 
 log = logging.getLogger(__name__)
 
@@ -66,76 +67,38 @@ _CANTOOLS_FILES = (
     "database/can/signal.py",
 )
 
-_lock = threading.Lock()
-_dir: Path | None = None
-_warned: set[str] = set()
+_folder = CacheFolder("DBC layout cache", SUBDIR, log)
 stats = {"hits": 0, "misses": 0, "rejected": 0, "write_failures": 0, "uncacheable": 0, "real_loads": 0}
 
 
 # ------------------------------------------------------------------------------------------------
-# configuration (as edge.estimate.design_cache)
+# configuration (edge.cachefolder, as the estimator design cache)
 
 
 def default_dir() -> Path | None:
     """``dbc-layout`` beside the estimator design cache's default folder (``$CACHE_DIRECTORY`` under
     systemd, else ``$XDG_CACHE_HOME/adhesion-edge`` or ``~/.cache/adhesion-edge``); None without a
     home to put it in."""
-    from edge.estimate.design_cache import default_dir as design_default
-
-    folder = design_default()
-    return None if folder is None else folder.parent / SUBDIR
+    return _folder.default_dir()
 
 
 def configure(directory: str | Path | None) -> Path | None:
     """Use ``directory`` for the cache (created if missing), or no cache when it is None or unusable.
     Returns the directory in use."""
-    global _dir
-    with _lock:
-        _dir = None
-        if directory is None:
-            return None
-        try:
-            path = Path(directory).expanduser()
-            path.mkdir(parents=True, exist_ok=True)
-        except (OSError, RuntimeError) as exc:  # RuntimeError: a '~' with no home
-            path = Path(directory)
-            _note(
-                f"mkdir:{path}",
-                "DBC layout cache off: cannot create %s (%s)",
-                path,
-                getattr(exc, "strerror", None) or exc,
-            )
-            return None
-        _dir = path
-        return path
+    return _folder.configure(directory)
 
 
 def configure_from(cfg: Any) -> Path | None:
     """:func:`configure` from a loaded config: ``dbc.cache`` (on/off) and ``dbc.cache_dir``
     (null = :func:`default_dir`)."""
-    dbc = cfg.dbc
-    if not dbc.cache:
-        return configure(None)
-    if dbc.cache_dir:
-        try:
-            return configure(cfg.resolve(str(Path(dbc.cache_dir).expanduser())))
-        except RuntimeError:  # a '~' with no home
-            return configure(cfg.resolve(dbc.cache_dir))
-    folder = default_dir()
-    if folder is None:
-        _note("nohome", "DBC layout cache off: no $CACHE_DIRECTORY, $XDG_CACHE_HOME or home folder")
-    return configure(folder)
+    return _folder.configure_from(cfg, cfg.dbc.cache, cfg.dbc.cache_dir)
 
 
 def directory() -> Path | None:
-    return _dir
+    return _folder.path
 
 
-def _note(tag: str, msg: str, *args: Any) -> None:
-    """Log a cache problem once per kind and place (a read-only cache must not flood the log)."""
-    if tag not in _warned:
-        _warned.add(tag)
-        log.warning(msg, *args)
+_note = _folder.note
 
 
 # ------------------------------------------------------------------------------------------------
@@ -536,37 +499,12 @@ def _read(path: Path, k: str) -> dict | None:
         return None
 
 
-def _store(directory: Path, path: Path, doc: dict) -> None:
-    try:
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".json")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                json.dump(doc, fh, separators=(",", ":"))
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        _prune(directory)
-    except OSError as exc:
+def _store(path: Path, doc: dict) -> None:
+    def write(fh) -> None:
+        fh.write(json.dumps(doc, separators=(",", ":")).encode("utf-8"))
+
+    if not _folder.store(path, write, MAX_FILES, "cantools at each start"):
         stats["write_failures"] += 1
-        _note(
-            f"write:{directory}",
-            "DBC layout cache not written in %s (%s): cantools at each start",
-            directory,
-            exc.strerror or exc,
-        )
-
-
-def _prune(directory: Path) -> None:
-    try:
-        files = [(f.stat().st_mtime, f) for f in directory.glob("*.json")]
-        if len(files) <= MAX_FILES:
-            return
-        files.sort()
-        for _, f in files[: len(files) - MAX_FILES]:
-            f.unlink(missing_ok=True)
-    except OSError as exc:
-        _note(f"prune:{directory}", "DBC layout cache: cannot prune %s (%s)", directory, exc)
 
 
 def load(path: Path, strict: bool) -> Any:
@@ -574,7 +512,7 @@ def load(path: Path, strict: bool) -> Any:
     database (stored for the next start). Raises what reading and parsing raise (FileNotFoundError,
     cantools' parser errors), as ``cantools.database.load_file`` would."""
     path = Path(path)
-    folder = _dir
+    folder = _folder.path
     if folder is None:
         import cantools.database as cdb
 
@@ -614,5 +552,5 @@ def load(path: Path, strict: bool) -> Any:
             ", ".join(bad[:3]),
         )
         return db
-    _store(folder, file, doc)
+    _store(file, doc)
     return db

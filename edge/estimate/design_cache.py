@@ -34,12 +34,12 @@ import logging
 import os
 import platform
 import sys
-import tempfile
-import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from edge.cachefolder import CacheFolder
 
 log = logging.getLogger(__name__)
 
@@ -47,9 +47,7 @@ FORMAT = 1  # bump when what is stored, or how it is keyed, changes
 SUBDIR = "estimator-design"
 MAX_FILES = 512  # a design is 7 files of ~1-3 kB; beyond this the oldest files are removed at a write
 
-_lock = threading.Lock()
-_dir: Path | None = None
-_warned: set[str] = set()
+_folder = CacheFolder("estimator design cache", SUBDIR, log)
 stats = {"hits": 0, "misses": 0, "rejected": 0, "write_failures": 0}
 
 
@@ -57,64 +55,26 @@ def default_dir() -> Path | None:
     """``$CACHE_DIRECTORY`` (systemd's ``CacheDirectory=``), else ``$XDG_CACHE_HOME/adhesion-edge``, else
     ``~/.cache/adhesion-edge``; with ``estimator-design`` under it. None when there is no home to
     put it in."""
-    systemd = os.environ.get("CACHE_DIRECTORY", "").split(":")[0]
-    if systemd:
-        return Path(systemd) / SUBDIR
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    if xdg and Path(xdg).is_absolute():
-        return Path(xdg) / "adhesion-edge" / SUBDIR
-    try:
-        return Path.home() / ".cache" / "adhesion-edge" / SUBDIR
-    except (RuntimeError, KeyError, OSError):  # no $HOME and no passwd entry
-        return None
+    return _folder.default_dir()
 
 
 def configure(directory: str | Path | None) -> Path | None:
     """Use ``directory`` for the cache (created if missing), or no cache when it is None or unusable.
     Returns the directory in use."""
-    global _dir
-    with _lock:
-        _dir = None
-        if directory is None:
-            return None
-        try:
-            path = Path(directory).expanduser()
-            path.mkdir(parents=True, exist_ok=True)
-        except (OSError, RuntimeError) as exc:  # RuntimeError: a '~' with no home
-            path = Path(directory)
-            _note(f"mkdir:{path}", "estimator design cache off: cannot create %s (%s)", path,
-                  getattr(exc, "strerror", None) or exc)
-            return None
-        _dir = path
-        return path
+    return _folder.configure(directory)
 
 
 def configure_from(cfg) -> Path | None:
     """:func:`configure` from a loaded config: ``estimator.design_cache`` (on/off) and
     ``estimator.design_cache_dir`` (null = :func:`default_dir`)."""
-    est = cfg.estimator
-    if not est.design_cache:
-        return configure(None)
-    if est.design_cache_dir:
-        try:
-            return configure(cfg.resolve(str(Path(est.design_cache_dir).expanduser())))
-        except RuntimeError:  # a '~' with no home
-            return configure(cfg.resolve(est.design_cache_dir))
-    folder = default_dir()
-    if folder is None:
-        _note("nohome", "estimator design cache off: no $CACHE_DIRECTORY, $XDG_CACHE_HOME or home folder")
-    return configure(folder)
+    return _folder.configure_from(cfg, cfg.estimator.design_cache, cfg.estimator.design_cache_dir)
 
 
 def directory() -> Path | None:
-    return _dir
+    return _folder.path
 
 
-def _note(tag: str, msg: str, *args) -> None:
-    """Log a cache problem once per kind and place (a read-only cache must not flood the log)."""
-    if tag not in _warned:
-        _warned.add(tag)
-        log.warning(msg, *args)
+_note = _folder.note
 
 
 def _build(module) -> tuple:
@@ -213,35 +173,12 @@ def _load(path: Path, k: str, spec: Spec) -> tuple[np.ndarray, ...] | None:
         return None
 
 
-def _store(directory: Path, path: Path, k: str, names: Sequence[str], arrays: Sequence[np.ndarray]) -> None:
-    try:
-        fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-", suffix=".npz")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, key=np.array(k), **dict(zip(names, arrays, strict=True)))
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        _prune(directory)
-    except OSError as exc:
+def _store(path: Path, k: str, names: Sequence[str], arrays: Sequence[np.ndarray]) -> None:
+    def write(fh) -> None:
+        np.savez(fh, key=np.array(k), **dict(zip(names, arrays, strict=True)))
+
+    if not _folder.store(path, write, MAX_FILES, "computing at each start"):
         stats["write_failures"] += 1
-        _note(f"write:{directory}", "estimator design cache not written in %s (%s): computing at each start",
-              directory, exc.strerror or exc)
-
-
-def _prune(directory: Path) -> None:
-    """Keep at most :data:`MAX_FILES` results (the most recently written); a race with another process
-    pruning the same folder is harmless."""
-    try:
-        files = [(f.stat().st_mtime, f) for f in directory.glob("*.npz")]
-        if len(files) <= MAX_FILES:
-            return
-        files.sort()
-        for _, f in files[: len(files) - MAX_FILES]:
-            f.unlink(missing_ok=True)
-    except OSError as exc:
-        _note(f"prune:{directory}", "estimator design cache: cannot prune %s (%s)", directory, exc)
 
 
 def cached(
@@ -252,7 +189,7 @@ def cached(
 ) -> tuple[np.ndarray, ...]:
     """The arrays ``compute()`` returns, laid out as ``spec`` says, from the cache when it holds them
     for ``what`` on ``inputs``; computed (and stored) otherwise."""
-    directory = _dir
+    directory = _folder.path
     if directory is None:
         return tuple(compute())
     k = key(what, inputs)
@@ -266,7 +203,7 @@ def cached(
     if [(n, a.dtype.str, a.shape) for (n, _, _), a in zip(spec, out, strict=True)] == [
         (n, d, tuple(sh)) for n, d, sh in spec
     ]:
-        _store(directory, path, k, [n for n, _, _ in spec], out)
+        _store(path, k, [n for n, _, _ in spec], out)
     else:  # not what the caller expects: computed each time, never stored
         _note(f"spec:{what}", "estimator design cache: %s gave an unexpected layout; not cached", what)
     return out

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from edge import cachefolder
 from edge.config import load_config
 from edge.estimate import design_cache
 from edge.estimate.kalman import ConstantGainFilter, steady_state
@@ -174,7 +175,7 @@ def test_an_unusable_folder_means_no_cache(tmp_path, caplog, monkeypatch):
             def refuse(*_a, **_k):
                 raise PermissionError(13, "Permission denied")
 
-            monkeypatch.setattr(design_cache.tempfile, "mkstemp", refuse)
+            monkeypatch.setattr(cachefolder.tempfile, "mkstemp", refuse)
         failures = design_cache.stats["write_failures"]
         caplog.clear()
         with caplog.at_level(logging.WARNING, logger="edge.estimate.design_cache"):

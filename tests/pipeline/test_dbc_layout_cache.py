@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from conftest import StandInEstimator, encode, make_frames, write_log
 
+from edge import cachefolder
 from edge.config import load_config
 from edge.decode import dbc_cache
 from edge.decode.batch import _field
@@ -37,7 +38,7 @@ SENSORS = DBC_DIR / "adhesion_sensors.dbc"
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
-    monkeypatch.setattr(dbc_cache, "_warned", set())
+    monkeypatch.setattr(dbc_cache._folder, "warned", set())
     folder = dbc_cache.configure(tmp_path / "dbc-layout")
     yield folder
     dbc_cache.configure(None)
@@ -339,7 +340,7 @@ def test_a_damaged_or_foreign_file_is_logged_and_parsed_again(kind, tmp_path, ca
 
 
 def test_a_folder_that_cannot_be_made_or_written_means_no_cache(tmp_path, monkeypatch, caplog):
-    monkeypatch.setattr(dbc_cache, "_warned", set())
+    monkeypatch.setattr(dbc_cache._folder, "warned", set())
     blocker = tmp_path / "file"
     blocker.write_text("x")
     with caplog.at_level(logging.WARNING, logger="edge.decode.dbc_cache"):
@@ -357,7 +358,7 @@ def test_a_folder_that_cannot_be_made_or_written_means_no_cache(tmp_path, monkey
             def refuse(*_a, **_k):
                 raise PermissionError(13, "Permission denied")
 
-            monkeypatch.setattr(dbc_cache.tempfile, "mkstemp", refuse)
+            monkeypatch.setattr(cachefolder.tempfile, "mkstemp", refuse)
         failures = dbc_cache.stats["write_failures"]
         caplog.clear()
         with caplog.at_level(logging.WARNING, logger="edge.decode.dbc_cache"):
@@ -409,7 +410,7 @@ def _blocks_equal(a, b) -> None:
 def test_per_frame_path_and_a_big_endian_message_decode_identically_with_views(
     batch, tmp_path, cfg, monkeypatch
 ):
-    monkeypatch.setattr(dbc_cache, "_warned", set())
+    monkeypatch.setattr(dbc_cache._folder, "warned", set())
     dbc = tmp_path / "big-endian.dbc"
     text = SENSORS.read_text(encoding="cp1252")
     old = " SG_ AccelX : 0|16@1- (0.0025,0) [-81.9175|81.9175]"
