@@ -6,7 +6,8 @@
   commands that open sessions, and the benchmarks;
 * the numerical core (``edge/estimate/``, ``edge/assess/``, and ``edge/kernels/``, the compiled
   kernels' loader) imports only the standard library, numpy, scipy and the project's own records,
-  configuration and errors; the one exception is the look-up's own file format (YAML) in
+  configuration, errors and start-up cache folder (``edge/cachefolder.py``, itself held to these
+  rules); the one exception is the look-up's own file format (YAML) in
   ``edge/assess/calibration.py``.
 
 Imports inside functions count too (a lazy import is still a dependency).
@@ -25,7 +26,8 @@ RULES: list[tuple[str, tuple[str, ...]]] = [
     ("can", ("sources", "sim", "bench")),
     ("zenoh", ("publish", "wayside", "commands", "bench")),
 ]
-CORE = ("estimate", "assess", "kernels")  # kernels: the compiled kernels' loader (stdlib + numpy)
+# kernels: the compiled kernels' loader (stdlib + numpy); cachefolder: the design cache's folder (stdlib)
+CORE = ("estimate", "assess", "kernels", "cachefolder")
 CORE_ALLOWED_THIRD_PARTY = {"numpy", "scipy"}
 CORE_FILE_FORMATS = {"assess/calibration.py": {"yaml"}}  # the look-up file's reader and writer
 CORE_ALLOWED_PROJECT = (
@@ -35,6 +37,7 @@ CORE_ALLOWED_PROJECT = (
     "edge.config",
     "edge.errors",
     "edge.records",
+    "edge.cachefolder",
 )
 
 
