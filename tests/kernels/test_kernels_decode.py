@@ -199,3 +199,38 @@ def test_compiled_aligner_on_items_back_in_time_and_gaps(compiled, logs):
     st = out[False][1]
     assert st["late_channel"] > 0 and st["late"] > 0 and st["gaps"] >= 1 and st["time_backwards"] >= 1
     assert math.isfinite(float(np.sum(x.data[cfg.nodes[0].name])))
+
+
+def test_compiled_aligner_on_samples_at_the_tick_instants(compiled, logs):
+    """Samples exactly on a tick's product ``k * dt``, and one ulp before and after it, at times
+    from near zero to absolute epoch seconds: the kernel's test of "at or before tick k" (a
+    comparison with the product) must pick the same samples as the reference's least-tick rule."""
+    cfg, _ = logs
+    dt = cfg.align.step
+    rng = np.random.default_rng(21)
+    nn = len(cfg.nodes)
+    for start in (0.0, 3.0, 1.7e9):
+        k0 = math.ceil(start / dt) + 5
+        m = 2400
+        k = k0 + np.arange(m) // (2 * nn)  # about two items per node and tick
+        on = k * dt  # the products the ticks compute
+        side = rng.integers(-1, 2, m)  # one ulp before, on, one ulp after the product
+        ts = np.where(side < 0, np.nextafter(on, -np.inf), np.where(side > 0, np.nextafter(on, np.inf), on))
+        ts = np.maximum.accumulate(ts)  # arrival order, as a clean bus gives it
+        node = np.tile(np.arange(nn), m // nn + 1)[:m]
+        vals = rng.normal(0.0, 1.0, (m, 6))
+        speed = np.full(m, np.nan)
+        out = {}
+        for c in (False, True):
+            al = ChunkAligner(cfg, compiled=c)
+            blocks = []
+            for a in range(0, m, 300):
+                part = slice(a, a + 300)
+                blocks.extend(al.push(ts[part], node[part], vals[part], speed[part]))
+            blocks.extend(al.flush())
+            out[c] = concat_blocks(blocks)
+        x, y = out[True], out[False]
+        assert len(y.t) > 100 and np.array_equal(x.t, y.t)
+        for n in y.data:
+            assert np.array_equal(x.data[n], y.data[n], equal_nan=True)
+            assert np.array_equal(x.quality[n], y.quality[n])

@@ -65,14 +65,6 @@ int ae_align_append(int64_t n_old, const double *s, const double *v, const int64
     return 0;
 }
 
-/* _first_tick_at_or_after: the least k with k * dt >= s, settled on the products */
-static int64_t first_tick(double s, double dt) {
-    int64_t k = (int64_t)ceil(s / dt);
-    k -= (double)(k - 1) * dt >= s;
-    k += (double)k * dt < s;
-    return k;
-}
-
 /* _emit_stacked: ticks k_next .. k_end (nt of them) of every series (s, v, sid: ns samples sorted
  * by series). series_node (nq): the node of each series, series_chan (nq) its channel column.
  * Outputs: arr (nn, nt, 6) and qual (nn, nt), both zeroed by the caller; keep (ns): the samples a
@@ -100,7 +92,11 @@ int ae_align_emit(int64_t ns, const double *s, const double *v, const int64_t *s
         int64_t J = 0; /* samples of the series at or before the tick */
         for (int64_t i = 0; i < nt; i++) {
             const int64_t k = k_next + i;
-            while (J < n_q && first_tick(s[base + J], dt) <= k)
+            /* the reference's _first_tick_at_or_after(s) <= k exactly when k * dt >= s: the
+             * products grow with k, and that tick is the least k whose product reaches s (no
+             * division per test) */
+            const double tk = (double)k * dt;
+            while (J < n_q && s[base + J] <= tk)
                 J++;
             if (n_q == 0) {
                 a[i * 6] = 0.0;
@@ -133,7 +129,8 @@ int ae_align_emit(int64_t ns, const double *s, const double *v, const int64_t *s
         }
         /* the pruning: samples at or before the next tick, all but the last of them dropped */
         int64_t jnext = J;
-        while (jnext < n_q && first_tick(s[base + jnext], dt) <= k_end + 1)
+        const double t_after = (double)(k_end + 1) * dt;
+        while (jnext < n_q && s[base + jnext] <= t_after)
             jnext++;
         const int64_t cut = jnext - 1 > 0 ? jnext - 1 : 0;
         for (int64_t j = 0; j < n_q; j++) {
