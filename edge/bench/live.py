@@ -1,7 +1,7 @@
 """The live path at a full bus, driven from another process: CPU per frame, drops, backlog, saturation.
 
     python -m edge.bench live                       # 8 000 frames/s for 10 s, then the saturation search
-    python -m edge.bench.live --rate 8000 --seconds 60 [--no-saturation]
+    python -m edge.bench.live --rate 8000 --seconds 60 [--no-saturation] [--pairs N]
 
 A load generator in its own process (:mod:`edge.bench._sender`, a socketcand-protocol hub on loopback)
 sends the 6-node synthetic log at ``--rate`` frames/s, each frame stamped with its send instant, and
@@ -33,6 +33,7 @@ import json
 import logging
 import os
 import socket
+import statistics
 import subprocess
 import sys
 import threading
@@ -229,20 +230,40 @@ def saturation(start: float = 8000.0, seconds: float = 5.0, max_rate: float = 64
 
 
 def main(
-    rate: float = RATE, seconds: float = SECONDS, search: bool = True, per_frame: bool = False
+    rate: float = RATE,
+    seconds: float = SECONDS,
+    search: bool = True,
+    per_frame: bool = False,
+    pairs: int = 1,
 ) -> dict[str, Any]:
+    """The yardstick and the pipeline ``pairs`` times in turn (plain, pipeline, plain, ...: a change
+    of the machine's speed hits both alike), each pair's CPU ratio and their median; then the
+    per-frame path and the saturation search if asked."""
     logging.disable(logging.WARNING)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     try:
         load = os.getloadavg()
         print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} (2-core machine: figures are noisy)")
-        plain = _run("plain", rate, seconds)
-        print(_line(plain), flush=True)
-        pipe = _run("pipeline", rate, seconds)
-        print(_line(pipe), flush=True)
-        ratio = pipe["cpu_us_per_frame"] / plain["cpu_us_per_frame"] if plain["cpu_us_per_frame"] else None
-        print(f"  CPU per frame, pipeline / plain python-can + cantools loop: {ratio:.2f} (target <= 1.0)")
-        out: dict[str, Any] = {"plain": plain, "pipeline": pipe, "ratio_cpu_per_frame": ratio}
+        runs = []
+        for _ in range(max(1, int(pairs))):
+            plain = _run("plain", rate, seconds)
+            print(_line(plain), flush=True)
+            pipe = _run("pipeline", rate, seconds)
+            print(_line(pipe), flush=True)
+            r = pipe["cpu_us_per_frame"] / plain["cpu_us_per_frame"] if plain["cpu_us_per_frame"] else None
+            print(f"  CPU per frame, pipeline / plain python-can + cantools loop: {r:.2f} (target <= 1.0)")
+            runs.append({"plain": plain, "pipeline": pipe, "ratio_cpu_per_frame": r})
+        ratios = [p["ratio_cpu_per_frame"] for p in runs if p["ratio_cpu_per_frame"] is not None]
+        ratio = statistics.median(ratios) if ratios else None
+        if len(runs) > 1:
+            print(
+                f"  {len(runs)} pairs: ratio median {ratio:.2f}, range {min(ratios):.2f}-{max(ratios):.2f}; "
+                f"dropped {sum(p['pipeline']['dropped'] for p in runs)} in all"
+            )
+        # the last pair's runs, and the median ratio of all pairs
+        out: dict[str, Any] = {**runs[-1], "ratio_cpu_per_frame": ratio}
+        if len(runs) > 1:
+            out["pairs"] = runs
         if per_frame:
             ref = _run("per-frame", rate, seconds)
             print(_line(ref), flush=True)
@@ -264,8 +285,11 @@ if __name__ == "__main__":
     ap.add_argument("--seconds", type=float, default=SECONDS)
     ap.add_argument("--no-saturation", action="store_true")
     ap.add_argument("--per-frame", action="store_true", help="also run the per-frame reference path")
+    ap.add_argument("--pairs", type=int, default=1,
+                    help="plain and pipeline runs in turn, this many pairs; the median ratio is printed")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="config override for the pipeline, e.g. align.block_ticks=40")
     a = ap.parse_args()
     OVERRIDES.extend(a.set)
-    print(json.dumps(main(a.rate, a.seconds, not a.no_saturation, a.per_frame), indent=2, default=float))
+    fig = main(a.rate, a.seconds, not a.no_saturation, a.per_frame, a.pairs)
+    print(json.dumps(fig, indent=2, default=float))
