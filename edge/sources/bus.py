@@ -281,6 +281,8 @@ class LiveFrameSource:
         self._queued = 0  # frames in the queue (under _qlock)
         self._qlock = threading.Lock()
         self._ready = threading.Condition(self._qlock)  # the consumer waits here for a wake-up
+        self._taken = threading.Condition(self._qlock)  # wait_taken waits here (reader progress)
+        self._taken_waiters = 0  # under _qlock; the reader notifies only when someone waits
         self._queued_top = -math.inf  # latest finite frame time queued (under _qlock)
         self._hold: tuple[float, float, int] | None = None  # the consumer's hold window, see get_batch
         # consumer side of get(): the batch being handed out, and the next row of it
@@ -407,6 +409,9 @@ class LiveFrameSource:
             if now - self._last_drop_log > 10.0:
                 self._last_drop_log = now
                 log.warning("receive queue full: %d frames dropped so far", self.counters["dropped"])
+        if self._taken_waiters:  # (read without the lock: a waiter checks the counters after joining)
+            with self._qlock:
+                self._taken.notify_all()
 
     def _shutdown_bus(self) -> None:
         with self._lock:
@@ -506,6 +511,23 @@ class LiveFrameSource:
     @property
     def alive(self) -> bool:
         return self._thread.is_alive()
+
+    def wait_taken(self, frames: int, timeout: float) -> bool:
+        """Block until the reader has taken at least ``frames`` frames off the bus since it started
+        (queued or dropped: ``received + dropped``), or ``timeout`` seconds have passed; True when
+        it has. For harnesses and tools that must know the bus was read, without polling."""
+        deadline = time.monotonic() + timeout
+        with self._qlock:
+            self._taken_waiters += 1
+            try:
+                while self.counters["received"] + self.counters["dropped"] < frames:
+                    left = deadline - time.monotonic()
+                    if left <= 0:
+                        return False
+                    self._taken.wait(left)
+                return True
+            finally:
+                self._taken_waiters -= 1
 
     def stats(self) -> dict[str, Any]:
         local = self._local

@@ -1,7 +1,8 @@
 """The reader thread's column hand-over (``LiveFrameSource.get_columns`` -> ``FrameColumns`` ->
 ``Pipeline.feed_batch``): the same frames, arrays, counts and estimates as the Frame hand-over.
 
-Real python-can virtual buses throughout; waits are on the reader's counters, never fixed sleeps."""
+Real python-can virtual buses throughout; waits are on the reader's progress signal (``wait_taken``)
+and the consumer's condition, never fixed sleeps."""
 
 from __future__ import annotations
 
@@ -21,9 +22,12 @@ from edge.pipeline import VECTOR_MIN_FRAMES, Pipeline, _concat_arrays
 from edge.records import Frame
 from edge.sources.bus import FrameColumns, LiveFrameSource, frame_from_message
 
+HANG_GUARD = 60.0  # seconds: the limit of every wait here, a guard against a hang, not a timing assertion
+
 
 def _wait(cond, what: str) -> None:
-    deadline = time.monotonic() + 60.0  # a guard against a hang, not a timing assertion
+    """Poll ``cond``: only for the service loop's frame count, which has no signal of its own."""
+    deadline = time.monotonic() + HANG_GUARD
     while not cond():
         assert time.monotonic() < deadline, f"timed out waiting for {what}"
         time.sleep(0.0005)
@@ -139,7 +143,7 @@ def test_a_full_queue_drops_and_counts_the_newest_frames(request):
             tx.send(
                 can.Message(timestamp=float(i), arbitration_id=0x100, data=bytes(8), is_extended_id=False)
             )
-        _wait(lambda: src.stats()["received"] + src.stats()["dropped"] == 12, "the reader")
+        assert src.wait_taken(12, HANG_GUARD), "timed out waiting for the reader"
         assert src.stats()["queued"] == 5
         cols = src.get_columns(1.0)
     finally:
@@ -159,7 +163,7 @@ def test_get_then_get_columns_hands_out_every_frame_once_in_order(request):
             tx.send(
                 can.Message(timestamp=float(i), arbitration_id=0x100 + i, data=bytes(8), is_extended_id=False)
             )
-        _wait(lambda: src.stats()["received"] == 6, "the reader")
+        assert src.wait_taken(6, HANG_GUARD), "timed out waiting for the reader"
         first = src.get(1.0)
         assert src.stats()["queued"] == 5
         rest = _take_all(src, 5)
@@ -222,14 +226,17 @@ def _live(frames, cfg, channel: str, columns: bool, vector_min_frames: int):
                 )
             n = min(i + 40, len(frames))
             if vector_min_frames:
-                _wait(lambda: taken[0] >= n, "the consumer")  # noqa: B023 (called before n changes)
+                with consumed:
+                    ok = consumed.wait_for(lambda: taken[0] >= n, HANG_GUARD)  # noqa: B023 (n is current)
+                assert ok, "timed out waiting for the consumer"
             else:
-                _wait(lambda: src.stats()["received"] >= n, "the reader")  # noqa: B023
+                assert src.wait_taken(n, HANG_GUARD), "timed out waiting for the reader"
 
     sender = threading.Thread(target=send)
     out = []
     got = 0
     taken = [0]
+    consumed = threading.Condition()  # the consumer's progress, for the sender
     take = src.get_columns if columns else src.get_batch
     try:
         sender.start()
@@ -241,7 +248,9 @@ def _live(frames, cfg, channel: str, columns: bool, vector_min_frames: int):
             assert isinstance(batch, FrameColumns if columns else list)
             got += len(batch)
             out += pipe.feed_batch(batch)
-            taken[0] = got
+            with consumed:
+                taken[0] = got
+                consumed.notify_all()
         out += pipe.finish()
     finally:
         sender.join()
@@ -330,7 +339,7 @@ def test_the_service_loop_gives_the_reference_estimates_with_or_without_recorder
                     )
                 )  # fmt: skip
             n = min(i + 40, len(frames))
-            _wait(lambda: service.source.stats()["received"] >= n, "the reader")  # noqa: B023
+            assert service.source.wait_taken(n, HANG_GUARD), "timed out waiting for the reader"
         _wait(lambda: service.frames == len(frames), "the service loop")
     finally:
         stop.set()

@@ -17,20 +17,11 @@ from edge.paths import SCENARIO_DIR
 from edge.pipeline import Pipeline
 from edge.sources.bus import LiveFrameSource
 
+HANG_GUARD = 60.0  # seconds: the limit of a wait on the reader, a guard against a hang only
 
-def wait_for(cond, timeout: float = 60.0) -> bool:
-    """Poll ``cond`` (a guard against hangs, not a timing assertion)."""
-    deadline = time.monotonic() + max(timeout, 60.0)
-    while not cond():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.0002)
-    return True
 
 def _received(src: LiveFrameSource, n: int) -> None:
-    deadline = time.monotonic() + 30.0  # guard against a hang only
-    while src.stats()["received"] < n and time.monotonic() < deadline:
-        src._stop.wait(0.01)
+    src.wait_taken(n, HANG_GUARD)
     assert src.stats()["received"] == n
 
 
@@ -110,7 +101,7 @@ def test_live_source_with_hold_gives_the_per_frame_estimates():
             # 40 frames at a time, each once the reader has taken the last ones, so the consumer catches
             # up and waits on the window
             n = min(i + 40, len(frames))
-            wait_for(lambda: src.stats()["received"] >= n)  # noqa: B023 (called before n changes)
+            src.wait_taken(n, HANG_GUARD)
 
     sender = threading.Thread(target=send)
     live = []

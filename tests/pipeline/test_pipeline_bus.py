@@ -5,7 +5,6 @@ from __future__ import annotations
 import csv
 import json
 import threading
-import time
 from pathlib import Path
 
 import can
@@ -20,16 +19,9 @@ from edge.config import CanBusConfig
 from edge.errors import SourceError
 from edge.sources.bus import LiveFrameSource, open_bus, paced
 
-
-def wait_for(cond, timeout=10.0):
-    """Poll ``cond`` (a guard against hangs; no assertion on the time it takes), so the limit is at
-    least 60 s whatever the caller asks: what takes 0.1 s idle can take seconds on a loaded machine."""
-    deadline = time.monotonic() + max(timeout, 60.0)
-    while time.monotonic() < deadline:
-        if cond():
-            return True
-        time.sleep(0.005)
-    return cond()
+# the reader's progress signal is waited on with this limit: a guard against a hang, not a timing
+# assertion (what takes 0.1 s idle can take seconds on a loaded machine)
+HANG_GUARD = 60.0
 
 
 def test_socketcan_without_kernel_support_is_a_clear_error():
@@ -73,7 +65,7 @@ def test_bounded_queue_counts_drops():
     try:
         for i in range(50):
             tx.send(can.Message(arbitration_id=0x100 + i, data=b"", is_extended_id=False))
-        assert wait_for(lambda: src.stats()["received"] + src.stats()["dropped"] == 50)
+        assert src.wait_taken(50, HANG_GUARD)
         st = src.stats()
         assert st["received"] == 10 and st["dropped"] == 40 and st["alive"]
         assert [src.get(0.1).arbitration_id for _ in range(10)] == [0x100 + i for i in range(10)]
@@ -91,18 +83,20 @@ class FlakyBus:
         self.fail = fail
         self.log = log
         self.n = 0
+        self._closed = threading.Event()
 
     def recv(self, timeout=None):
         if self.fail > 0:
             self.fail -= 1
             raise can.CanOperationError("bus-off")
         self.n += 1
-        if self.n > 3:
-            time.sleep(0.01)
+        if self.n > 3:  # an idle bus: recv waits out its timeout (or the shutdown), then None
+            self._closed.wait(timeout)
             return None
         return can.Message(arbitration_id=self.n, data=b"", is_extended_id=False)
 
     def shutdown(self):
+        self._closed.set()
         self.log.append(("shutdown", threading.current_thread().name))
 
 
@@ -112,7 +106,7 @@ def test_reader_survives_errors_and_reopens_its_bus(monkeypatch):
     monkeypatch.setattr(edge_bus, "open_bus", lambda *a, **k: buses.pop(0))
     src = LiveFrameSource(CanBusConfig(), backoff=(0.01, 0.05), recv_timeout=0.01)
     try:
-        assert wait_for(lambda: src.stats()["received"] == 3)
+        assert src.wait_taken(3, HANG_GUARD)
         st = src.stats()
         # the recv error is counted, the broken bus shut down and a new one opened
         assert st["bus_errors"] == 1 and st["reopens"] == 1 and st["alive"]
@@ -140,7 +134,7 @@ def test_reopen_failures_back_off_and_are_counted(monkeypatch):
     monkeypatch.setattr(edge_bus, "open_bus", flaky_open)
     src = LiveFrameSource(CanBusConfig(), backoff=(0.01, 0.02), recv_timeout=0.01)
     try:
-        assert wait_for(lambda: src.stats()["received"] == 3)
+        assert src.wait_taken(3, HANG_GUARD)
         st = src.stats()
         assert st["bus_errors"] == 1 and st["reopen_failures"] == 2 and st["reopens"] == 1
     finally:
@@ -152,7 +146,7 @@ def test_reader_with_a_borrowed_bus_retries_without_dying():
     bus = FlakyBus(3, log)
     src = LiveFrameSource(CanBusConfig(), bus=bus, backoff=(0.01, 0.02), recv_timeout=0.01)
     try:
-        assert wait_for(lambda: src.stats()["received"] == 3)
+        assert src.wait_taken(3, HANG_GUARD)
         assert src.stats()["bus_errors"] == 3 and src.stats()["reopens"] == 0
     finally:
         src.close()
@@ -236,3 +230,24 @@ def test_replay_command_stops_cleanly_on_sigterm(tmp_path):
     assert "interrupted" in stdout
     rows = out.read_text().splitlines()
     assert rows[0].startswith("t,wheelset") and 1 < len(rows) < 20 * 20
+
+
+def test_wait_taken_returns_when_the_reader_has_taken_the_frames():
+    cfg = CanBusConfig(interface="virtual", channel="bus-wait-taken-test", receive_queue=2)
+    src = LiveFrameSource(cfg)
+    tx = can.Bus(interface="virtual", channel="bus-wait-taken-test")
+    try:
+        assert src.wait_taken(0, 0.0)  # nothing asked: at once
+        assert not src.wait_taken(1, 0.05)  # nothing sent: the limit passes, False
+        waiter = threading.Thread(target=lambda: result.append(src.wait_taken(5, HANG_GUARD)))
+        result: list[bool] = []
+        waiter.start()  # waiting before the frames exist: woken by the reader, not by polling
+        for i in range(5):
+            tx.send(can.Message(arbitration_id=0x100 + i, data=b"", is_extended_id=False))
+        waiter.join(HANG_GUARD + 5)
+        assert result == [True]
+        st = src.stats()
+        assert (st["received"], st["dropped"]) == (2, 3)  # dropped frames were taken off the bus too
+    finally:
+        tx.shutdown()
+        src.close()

@@ -264,7 +264,7 @@ def replay_when_ready(out: Path, timeout: float = 600.0) -> None:
     while not (out / "replay.go").exists():
         if time.monotonic() > t_end:
             raise SystemExit("guest: FAIL replay-when-ready: no replay.go")
-        time.sleep(0.2)
+        time.sleep(0.2)  # the host's file over the shared folder has no signal to wait on: polled
     log = Path((out / "replay.go").read_text().strip())
     result = replay(log, cfg, batch=False)
     write_jsonl(result.estimates, out / "guest-replay.jsonl")

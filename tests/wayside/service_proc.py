@@ -41,7 +41,7 @@ def main() -> int:
             tx.send(ws.mu_frame(0.0, state["mu"]))
             lat += 1.0 / 111_000.0  # 50 m/s at 50 Hz
             k += 1
-            time.sleep(0.02)
+            time.sleep(0.02)  # the boxes' 50 Hz frame rate, not a wait
 
     def commands():
         for line in sys.stdin:
