@@ -2265,16 +2265,8 @@ def _columns_fill_env() -> Any:
 
 def _columns_fill(compiled: bool | None) -> Any:
     """The compiled ``columns_fill`` (edge/kernels/src/columns.c) if ``kernels.wanted(compiled)``, else
-    None; a build without it is refused as :func:`edge.kernels.function` refuses a missing kernel."""
-    if not kernels.wanted(compiled):
-        return None
-    from edge.kernels import _compiled
-
-    fill = getattr(_compiled, "columns_fill", None)
-    if fill is None and (compiled or kernels.mode() == "compiled"):
-        why = "the compiled kernels lack columns_fill (rebuild: pip install -e .)"
-        raise kernels.KernelsUnavailableError(why)
-    return fill
+    None; a build without it is refused (:func:`edge.kernels.extension`)."""
+    return kernels.extension("columns_fill") if kernels.wanted(compiled) else None
 
 
 def _arrays_from_columns_compiled(

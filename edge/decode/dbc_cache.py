@@ -254,7 +254,7 @@ class MessageView(_Lazy):
     )
 
     def __init__(self, d: dict, database: DatabaseView, index: int) -> None:
-        for name in ("name", "frame_id", "is_extended_frame", "length"):
+        for name in MESSAGE_ATTRS:
             object.__setattr__(self, name, d[name])
         object.__setattr__(self, "_multiplexed", d["is_multiplexed"])
         object.__setattr__(self, "_database", database)
@@ -309,7 +309,8 @@ class DatabaseView(_Lazy):
 
 
 SIGNAL_FIELDS = ("name", "start", "length", "byte_order", "is_float", "is_signed", "minimum", "maximum")
-MESSAGE_FIELDS = ("name", "frame_id", "is_extended_frame", "length", "is_multiplexed", "signals")
+MESSAGE_ATTRS = ("name", "frame_id", "is_extended_frame", "length")  # a message's plain attributes
+MESSAGE_FIELDS = (*MESSAGE_ATTRS, "is_multiplexed", "signals")
 CONVERSION_FIELDS = ("kind", "scale", "offset", "is_float")
 
 
@@ -354,16 +355,8 @@ def describe(db: Any) -> dict | None:
             if conv is None:
                 return None
             signals.append({**{n: getattr(s, n) for n in SIGNAL_FIELDS}, "conversion": conv})
-        messages.append(
-            {
-                "name": m.name,
-                "frame_id": m.frame_id,
-                "is_extended_frame": m.is_extended_frame,
-                "length": m.length,
-                "is_multiplexed": m.is_multiplexed(),
-                "signals": signals,
-            }
-        )
+        plain = {n: getattr(m, n) for n in MESSAGE_ATTRS}
+        messages.append({**plain, "is_multiplexed": m.is_multiplexed(), "signals": signals})
     return {"messages": messages}
 
 
@@ -383,7 +376,7 @@ def mismatches(view: Any, real: Any) -> list[str]:
     if len(view.messages) != len(real.messages):
         return [f"{len(view.messages)} messages, cantools {len(real.messages)}"]
     for mv, mr in zip(view.messages, real.messages, strict=True):
-        for n in ("name", "frame_id", "is_extended_frame", "length"):
+        for n in MESSAGE_ATTRS:
             if not _same(getattr(mv, n), getattr(mr, n)):
                 out.append(f"{mr.name}.{n}")
         if not _same(mv.is_multiplexed(), mr.is_multiplexed()):
