@@ -120,3 +120,13 @@ def test_bad_arguments_are_refused(rows_fn):
     bad[1] = len(CLASS_CODES)
     with pytest.raises(IndexError):
         rows_fn(AdhesionEstimate, CLASS_CODES, ef, bad, 3)
+    with pytest.raises(ValueError):  # a row count whose array sizes do not fit a size_t
+        rows_fn(AdhesionEstimate, CLASS_CODES, ef, ei, 2**62)
+
+    class Slotted:
+        __slots__ = ("t",)
+
+    with pytest.raises(TypeError):  # no __dict__ to fill
+        rows_fn(Slotted, CLASS_CODES, ef, ei, 3)
+    with pytest.raises(TypeError):  # made by another __new__ than object's
+        rows_fn(int, CLASS_CODES, ef, ei, 3)

@@ -44,21 +44,6 @@ static int out_buffer(PyObject *obj, int which, Py_buffer *view, Py_ssize_t item
     return 0;
 }
 
-/* An exact int that fits int64 into *v; 0 if it is not one (the reference then decides). */
-static int int64_of(PyObject *o, int64_t *v) {
-    if (!PyLong_CheckExact(o)) {
-        return 0;
-    }
-    int overflow = 0;
-    long long x = PyLong_AsLongLongAndOverflow(o, &overflow);
-    if (overflow != 0 || (x == -1 && PyErr_Occurred())) {
-        PyErr_Clear();
-        return 0;
-    }
-    *v = (int64_t)x;
-    return 1;
-}
-
 /* columns_fill(timestamp, arbitration_id, flags, data, flag_extended, flag_error, flag_remote,
  *              extended_key, ts, key, length, payload, error, remote) -> int | None
  *
@@ -68,8 +53,6 @@ static int int64_of(PyObject *o, int64_t *v) {
  * Returns width; the arrays are filled only when `payload` holds n * width bytes, so a caller that
  * passed another width allocates (n, returned width) and calls again. None: the lists hold
  * something else than the reader makes (see above); outputs partly written, to be discarded. */
-PyObject *ae_columns_fill(PyObject *self, PyObject *const *args, Py_ssize_t nargs); /* (module.c) */
-
 PyObject *ae_columns_fill(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     if (nargs != 14) {
@@ -79,7 +62,7 @@ PyObject *ae_columns_fill(PyObject *self, PyObject *const *args, Py_ssize_t narg
     PyObject *ts_list = args[0], *id_list = args[1], *flag_list = args[2], *data_list = args[3];
     int64_t bits[4];
     for (int k = 0; k < 4; k++) {
-        if (!int64_of(args[4 + k], &bits[k])) {
+        if (!ae_int64_of(args[4 + k], &bits[k])) {
             PyErr_SetString(PyExc_TypeError, "columns_fill: the flag bits and the extended key bit must be ints");
             return NULL;
         }
@@ -130,7 +113,7 @@ PyObject *ae_columns_fill(PyObject *self, PyObject *const *args, Py_ssize_t narg
         Py_INCREF(result);
         goto done;
     }
-    if (view[OUT_DATA].len != n * width) {
+    if (view[OUT_DATA].len % width != 0 || view[OUT_DATA].len / width != n) {
         result = PyLong_FromSsize_t(width); /* the caller's row is another width: nothing written */
         goto done;
     }
@@ -143,8 +126,8 @@ PyObject *ae_columns_fill(PyObject *self, PyObject *const *args, Py_ssize_t narg
     for (Py_ssize_t k = 0; k < n; k++) {
         PyObject *t = PyList_GET_ITEM(ts_list, k);
         int64_t id, fl;
-        if (!PyFloat_CheckExact(t) || !int64_of(PyList_GET_ITEM(id_list, k), &id) ||
-            !int64_of(PyList_GET_ITEM(flag_list, k), &fl)) {
+        if (!PyFloat_CheckExact(t) || !ae_int64_of(PyList_GET_ITEM(id_list, k), &id) ||
+            !ae_int64_of(PyList_GET_ITEM(flag_list, k), &fl)) {
             result = Py_None;
             Py_INCREF(result);
             goto done;

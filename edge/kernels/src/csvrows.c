@@ -18,15 +18,6 @@
 
 #include "pyfuncs.h"
 
-enum { F_T, F_WS, F_LF, F_YM, F_LFR, F_YMR, F_ME, F_MU, F_CLS, F_CONF, F_Q, F_SP, N_FIELDS };
-
-static const char *const FIELD_NAMES[N_FIELDS] = {
-    "t", "wheelset", "lateral_force", "yaw_moment", "lateral_force_rms", "yaw_moment_rms",
-    "measure", "mu", "adhesion_class", "confidence", "quality", "speed",
-};
-
-static PyObject *field_names[N_FIELDS];
-
 typedef struct {
     char *buf;
     size_t len, cap;
@@ -79,13 +70,7 @@ static int put_float(Buffer *b, double x, char sep, LastText *last) {
             if (s == NULL) {
                 return -1;
             }
-            size_t n = strlen(s);
-            if (n >= sizeof last->text) { /* longer than any repr of a double: not cached */
-                int rc = put(b, s, n);
-                PyMem_Free(s);
-                last->valid = 0;
-                return rc < 0 ? -1 : put(b, &sep, 1);
-            }
+            size_t n = strlen(s); /* at most 24 characters: "-2.2250738585072014e-308" */
             memcpy(last->text, s, n);
             PyMem_Free(s);
             last->len = n;
@@ -108,34 +93,21 @@ static int put_text(Buffer *b, PyObject *text) {
     return put(b, s, (size_t)n);
 }
 
-static int init_names(void) {
-    if (field_names[0] != NULL) {
-        return 0;
-    }
-    for (int k = 0; k < N_FIELDS; k++) {
-        field_names[k] = PyUnicode_InternFromString(FIELD_NAMES[k]);
-        if (field_names[k] == NULL) {
-            return -1;
-        }
-    }
-    return 0;
-}
-
 /* One row into b: 1 written, 0 not this way (b unchanged), -1 a Python error. */
 static int write_row(Buffer *b, PyObject *e, PyObject *tails, LastText *last) {
-    PyObject *v[N_FIELDS] = {NULL};
+    PyObject *v[AE_N_ESTIMATE_FIELDS] = {NULL};
     int rc = 0;
     size_t mark = b->len;
-    for (int k = 0; k < N_FIELDS; k++) {
-        v[k] = PyObject_GetAttr(e, field_names[k]);
+    for (int k = 0; k < AE_N_ESTIMATE_FIELDS; k++) {
+        v[k] = PyObject_GetAttr(e, ae_estimate_field_names[k]);
         if (v[k] == NULL) {
             PyErr_Clear(); /* Python's own writer names the missing attribute */
             goto done;
         }
-        if (k == F_CLS) {
+        if (k == AE_F_CLS) {
             continue;
         }
-        if (k == F_WS || k == F_Q) {
+        if (k == AE_F_WS || k == AE_F_Q) {
             if (!PyLong_CheckExact(v[k])) {
                 goto done;
             }
@@ -143,13 +115,11 @@ static int write_row(Buffer *b, PyObject *e, PyObject *tails, LastText *last) {
             goto done;
         }
     }
-    int overflow = 0;
-    long long ws = PyLong_AsLongLongAndOverflow(v[F_WS], &overflow);
-    if (overflow || (ws == -1 && PyErr_Occurred())) {
-        PyErr_Clear();
+    int64_t ws;
+    if (!ae_int64_of(v[AE_F_WS], &ws)) {
         goto done;
     }
-    PyObject *key = PyTuple_Pack(2, v[F_CLS], v[F_Q]);
+    PyObject *key = PyTuple_Pack(2, v[AE_F_CLS], v[AE_F_Q]);
     if (key == NULL) {
         rc = -1;
         goto done;
@@ -167,16 +137,15 @@ static int write_row(Buffer *b, PyObject *e, PyObject *tails, LastText *last) {
         goto done;
     }
     char num[32];
-    int n = snprintf(num, sizeof num, "%lld,", ws);
+    int n = snprintf(num, sizeof num, "%lld,", (long long)ws);
 #define FLOAT_FIELD(k, sep) put_float(b, PyFloat_AS_DOUBLE(v[k]), sep, &last[k])
-    if (FLOAT_FIELD(F_T, ',') < 0 || put(b, num, (size_t)n) < 0 || FLOAT_FIELD(F_LF, ',') < 0 ||
-        FLOAT_FIELD(F_YM, ',') < 0 || FLOAT_FIELD(F_LFR, ',') < 0 || FLOAT_FIELD(F_YMR, ',') < 0 ||
-        FLOAT_FIELD(F_ME, ',') < 0 || FLOAT_FIELD(F_MU, ',') < 0 || put_text(b, PyTuple_GET_ITEM(tail, 0)) < 0 ||
-        put(b, ",", 1) < 0 || FLOAT_FIELD(F_CONF, ',') < 0 || put_text(b, PyTuple_GET_ITEM(tail, 1)) < 0 ||
-        put(b, ",", 1) < 0 || FLOAT_FIELD(F_SP, '\r') < 0 || put(b, "\n", 1) < 0) {
+    if (FLOAT_FIELD(AE_F_T, ',') < 0 || put(b, num, (size_t)n) < 0 || FLOAT_FIELD(AE_F_LF, ',') < 0 ||
+        FLOAT_FIELD(AE_F_YM, ',') < 0 || FLOAT_FIELD(AE_F_LFR, ',') < 0 || FLOAT_FIELD(AE_F_YMR, ',') < 0 ||
+        FLOAT_FIELD(AE_F_ME, ',') < 0 || FLOAT_FIELD(AE_F_MU, ',') < 0 || put_text(b, PyTuple_GET_ITEM(tail, 0)) < 0 ||
+        put(b, ",", 1) < 0 || FLOAT_FIELD(AE_F_CONF, ',') < 0 || put_text(b, PyTuple_GET_ITEM(tail, 1)) < 0 ||
+        put(b, ",", 1) < 0 || FLOAT_FIELD(AE_F_SP, '\r') < 0 || put(b, "\n", 1) < 0) {
 #undef FLOAT_FIELD
-        b->len = mark;
-        rc = -1;
+        rc = -1; /* (the caller frees the whole buffer) */
         goto done;
     }
     rc = 1;
@@ -184,7 +153,7 @@ done:
     if (rc == 0) {
         b->len = mark;
     }
-    for (int k = 0; k < N_FIELDS; k++) {
+    for (int k = 0; k < AE_N_ESTIMATE_FIELDS; k++) {
         Py_XDECREF(v[k]);
     }
     return rc;
@@ -194,9 +163,6 @@ PyObject *ae_csv_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
     (void)self;
     if (nargs != 3 || !PyList_Check(args[0]) || !PyLong_Check(args[1]) || !PyDict_Check(args[2])) {
         PyErr_SetString(PyExc_TypeError, "csv_rows(estimates: list, start: int, tails: dict)");
-        return NULL;
-    }
-    if (init_names() < 0) {
         return NULL;
     }
     PyObject *rows = args[0], *tails = args[2];
@@ -209,7 +175,7 @@ PyObject *ae_csv_rows(PyObject *self, PyObject *const *args, Py_ssize_t nargs) {
         return NULL;
     }
     Buffer b = {NULL, 0, 0};
-    LastText last[N_FIELDS];
+    LastText last[AE_N_ESTIMATE_FIELDS];
     memset(last, 0, sizeof last);
     Py_ssize_t k = start;
     for (; k < PyList_GET_SIZE(rows); k++) {

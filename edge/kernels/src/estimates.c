@@ -15,17 +15,8 @@
 
 #include "pyfuncs.h"
 
-#define N_EST_FIELDS 12
-
-static const char *const EST_FIELDS[N_EST_FIELDS] = {
-    "t", "wheelset", "lateral_force", "yaw_moment", "lateral_force_rms", "yaw_moment_rms",
-    "measure", "mu", "adhesion_class", "confidence", "quality", "speed",
-};
-
-/* where each field comes from: >= 0 a float column, -1 - k the int column k */
-static const int EST_SOURCE[N_EST_FIELDS] = {0, -1, 1, 2, 3, 4, 5, 6, -2, 7, -3, 8};
-
-static PyObject *est_names[N_EST_FIELDS];
+/* where each field (pyfuncs.h's order) comes from: >= 0 a float column, -1 - k the int column k */
+static const int EST_SOURCE[AE_N_ESTIMATE_FIELDS] = {0, -1, 1, 2, 3, 4, 5, 6, -2, 7, -3, 8};
 
 /* A C-contiguous buffer of 8-byte items of one of the formats in `formats`, holding >= need items */
 static int view_of(PyObject *obj, Py_buffer *view, const char *formats, Py_ssize_t need, const char *what) {
@@ -49,29 +40,26 @@ PyObject *ae_estimates_from_rows(PyObject *self, PyObject *const *args, Py_ssize
                         "estimates_from_rows(cls: type, codes: tuple, floats, ints, rows: int)");
         return NULL;
     }
-    if (est_names[0] == NULL) {
-        for (int k = 0; k < N_EST_FIELDS; k++) {
-            est_names[k] = PyUnicode_InternFromString(EST_FIELDS[k]);
-            if (est_names[k] == NULL) {
-                return NULL;
-            }
-        }
-    }
     PyTypeObject *cls = (PyTypeObject *)args[0];
+    if (cls->tp_new != PyBaseObject_Type.tp_new || cls->tp_dictoffset == 0) {
+        /* made by object.__new__ with a __dict__, as the dataclass's objects are */
+        PyErr_SetString(PyExc_TypeError, "estimates_from_rows: cls must be a plain class with a __dict__");
+        return NULL;
+    }
     PyObject *codes = args[1];
     Py_ssize_t rows = PyLong_AsSsize_t(args[4]);
     if (rows == -1 && PyErr_Occurred()) {
         return NULL;
     }
-    if (rows < 0) {
-        PyErr_SetString(PyExc_ValueError, "rows must be >= 0");
+    if (rows < 0 || rows > PY_SSIZE_T_MAX / (9 * 8)) {
+        PyErr_SetString(PyExc_ValueError, "rows must be >= 0 and fit the arrays' sizes");
         return NULL;
     }
     Py_buffer fv, iv;
     if (view_of(args[2], &fv, "d", 9 * rows, "floats") < 0) {
         return NULL;
     }
-    if (view_of(args[3], &iv, sizeof(long) == 8 ? "lq" : "q", 3 * rows, "ints") < 0) {
+    if (view_of(args[3], &iv, "lq", 3 * rows, "ints") < 0) { /* (8-byte items: l only where it is 8) */
         PyBuffer_Release(&fv);
         return NULL;
     }
@@ -98,10 +86,10 @@ PyObject *ae_estimates_from_rows(PyObject *self, PyObject *const *args, Py_ssize
         if (d == NULL) {
             goto fail;
         }
-        for (int k = 0; k < N_EST_FIELDS; k++) {
+        for (int k = 0; k < AE_N_ESTIMATE_FIELDS; k++) {
             int src = EST_SOURCE[k];
             PyObject *v;
-            if (k == 8) {
+            if (k == AE_F_CLS) {
                 v = PyTuple_GET_ITEM(codes, il[1]);
                 Py_INCREF(v);
             } else if (src >= 0) {
@@ -109,7 +97,7 @@ PyObject *ae_estimates_from_rows(PyObject *self, PyObject *const *args, Py_ssize
             } else {
                 v = PyLong_FromLongLong((long long)il[-1 - src]);
             }
-            if (v == NULL || PyDict_SetItem(d, est_names[k], v) < 0) {
+            if (v == NULL || PyDict_SetItem(d, ae_estimate_field_names[k], v) < 0) {
                 Py_XDECREF(v);
                 Py_DECREF(d);
                 goto fail;

@@ -8,6 +8,25 @@
 #include "pyfuncs.h"
 #include "kernels.h"
 
+static const char *const ESTIMATE_FIELD_NAMES[AE_N_ESTIMATE_FIELDS] = {
+    "t", "wheelset", "lateral_force", "yaw_moment", "lateral_force_rms", "yaw_moment_rms",
+    "measure", "mu", "adhesion_class", "confidence", "quality", "speed",
+};
+
+PyObject *ae_estimate_field_names[AE_N_ESTIMATE_FIELDS];
+
+int ae_pyfuncs_init(void) {
+    for (int k = 0; k < AE_N_ESTIMATE_FIELDS; k++) {
+        if (ae_estimate_field_names[k] == NULL) {
+            ae_estimate_field_names[k] = PyUnicode_InternFromString(ESTIMATE_FIELD_NAMES[k]);
+            if (ae_estimate_field_names[k] == NULL) {
+                return -1;
+            }
+        }
+    }
+    return 0;
+}
+
 static PyObject *abi_version(PyObject *self, PyObject *args) {
     (void)self;
     (void)args;
@@ -27,4 +46,9 @@ static PyMethodDef methods[] = {
 
 static struct PyModuleDef module = {PyModuleDef_HEAD_INIT, "_compiled", NULL, -1, methods};
 
-PyMODINIT_FUNC PyInit__compiled(void) { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__compiled(void) {
+    if (ae_pyfuncs_init() < 0) {
+        return NULL;
+    }
+    return PyModule_Create(&module);
+}
